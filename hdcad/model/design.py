@@ -1,0 +1,356 @@
+"""Design files: the TOML format, its defaults and its validation.
+
+A design file has the sections [gear] and [mesh] (required) and [criteria],
+[optimizer], [optimizer.bounds], [material] (optional, defaults below). Every
+problem is reported as a :class:`DesignError` whose message names the key and
+the value, so the command line can print one line and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+#: Order of the design vector X used everywhere in the model.
+VARIABLES = ("x1", "x2", "h1", "h2", "w", "c")
+
+
+class DesignError(ValueError):
+    """An input that cannot be used; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class Gear:
+    """Gear data of a harmonic drive.
+
+    Args:
+        z1: flexspline tooth count.
+        z2: circular-spline tooth count (z1 + 2 for a two-lobe cam).
+        module: module, mm.
+        alpha_deg: pressure angle, degrees.
+        bore_diameter: flexspline bore = flexible-bearing outer diameter Db, mm.
+        rim_thickness: flexspline wall under the tooth root delta, mm.
+        bearing_thickness: flexible-bearing radial thickness Sb, mm.
+    """
+
+    z1: int
+    z2: int
+    module: float
+    alpha_deg: float
+    bore_diameter: float
+    rim_thickness: float
+    bearing_thickness: float
+
+    @property
+    def alpha(self) -> float:
+        """Pressure angle in radians."""
+        return math.radians(self.alpha_deg)
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """The six meshing parameters (profile shifts, heights, w, c), dimensionless."""
+
+    x1: float
+    x2: float
+    h1: float
+    h2: float
+    w: float
+    c: float
+
+    def vector(self) -> np.ndarray:
+        """The design vector X = [x1, x2, h1, h2, w, c]."""
+        return np.array([getattr(self, name) for name in VARIABLES], dtype=float)
+
+    @classmethod
+    def from_vector(cls, x) -> "Mesh":
+        return cls(**{name: float(v) for name, v in zip(VARIABLES, x)})
+
+
+@dataclass(frozen=True)
+class Criteria:
+    """Meshing criteria; clearances in micrometres, min_tip in modules."""
+
+    J0_um: float = 2.0
+    Jm_um: float = 6.0
+    Jc_um: float = 4.0
+    min_tip: float = 0.25
+    root_constraints: bool = True
+
+
+@dataclass(frozen=True)
+class OptimizerSettings:
+    """Genetic-algorithm settings and the bounds of the six variables."""
+
+    population: int = 400
+    crossover: float = 0.9
+    mutation: float = 0.2
+    generations: int = 200
+    alpha: float = 1.0
+    beta: float = 1.5
+    seed: int = 1
+    bounds: dict = field(
+        default_factory=lambda: {
+            "x1": (2.0, 5.0),
+            "x2": (2.0, 5.0),
+            "h1": (1.2, 2.2),
+            "h2": (1.2, 2.2),
+            "w": (0.7, 1.3),
+            "c": (0.1, 0.9),
+        }
+    )
+
+    def bounds_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        low = np.array([self.bounds[name][0] for name in VARIABLES], dtype=float)
+        high = np.array([self.bounds[name][1] for name in VARIABLES], dtype=float)
+        return low, high
+
+
+@dataclass(frozen=True)
+class Material:
+    """Linear elastic material; E in GPa."""
+
+    E_gpa: float = 206.0
+    nu: float = 0.3
+
+
+@dataclass(frozen=True)
+class Design:
+    """A whole design file."""
+
+    name: str
+    gear: Gear
+    mesh: Mesh
+    criteria: Criteria = Criteria()
+    optimizer: OptimizerSettings = OptimizerSettings()
+    material: Material = Material()
+    extra: dict = field(default_factory=dict)  # sections owned by other parts (e.g. [cad])
+
+    def with_mesh(self, mesh: Mesh) -> "Design":
+        return replace(self, mesh=mesh)
+
+
+_GEAR_TYPES = {
+    "z1": int,
+    "z2": int,
+    "module": float,
+    "alpha_deg": float,
+    "bore_diameter": float,
+    "rim_thickness": float,
+    "bearing_thickness": float,
+}
+_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material"}
+#: Sections read by later stages (CAD, FEM, report); kept as they are.
+_PASSTHROUGH_SECTIONS = {"cad", "fem", "report"}
+
+
+def _number(section: str, key: str, value, kind=float):
+    where = f"{section}.{key}"
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DesignError(f"{where} = {value!r}: expected a number")
+    if kind is int:
+        if isinstance(value, float) and not value.is_integer():
+            raise DesignError(f"{where} = {value!r}: expected a whole number")
+        return int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise DesignError(f"{where} = {value!r}: expected a finite number")
+    return value
+
+
+def _check_keys(section: str, table: dict, allowed, required=()):
+    if not isinstance(table, dict):
+        raise DesignError(f"[{section}] = {table!r}: expected a table")
+    for key in table:
+        if key not in allowed:
+            raise DesignError(
+                f"{section}.{key} = {table[key]!r}: unknown key (expected one of {', '.join(allowed)})"
+            )
+    for key in required:
+        if key not in table:
+            raise DesignError(f"{section}.{key} is missing")
+
+
+def _section(data: dict, name: str, cls, types: dict):
+    table = data.get(name, {})
+    _check_keys(name, table, list(types))
+    values = {}
+    for key, kind in types.items():
+        if key in table:
+            if kind is bool:
+                if not isinstance(table[key], bool):
+                    raise DesignError(f"{name}.{key} = {table[key]!r}: expected true or false")
+                values[key] = table[key]
+            else:
+                values[key] = _number(name, key, table[key], kind)
+    return cls(**values)
+
+
+def design_from_dict(data: dict, name: str = "design") -> Design:
+    """Build and validate a :class:`Design` from parsed TOML."""
+    for section in data:
+        if section not in _KNOWN_SECTIONS | _PASSTHROUGH_SECTIONS:
+            raise DesignError(f"[{section}]: unknown section")
+    for section in ("gear", "mesh"):
+        if section not in data:
+            raise DesignError(f"[{section}] is missing")
+
+    _check_keys("gear", data["gear"], list(_GEAR_TYPES), required=list(_GEAR_TYPES))
+    gear = Gear(**{k: _number("gear", k, data["gear"][k], t) for k, t in _GEAR_TYPES.items()})
+    _check_keys("mesh", data["mesh"], list(VARIABLES), required=list(VARIABLES))
+    mesh = Mesh(**{k: _number("mesh", k, data["mesh"][k]) for k in VARIABLES})
+
+    criteria = _section(
+        data,
+        "criteria",
+        Criteria,
+        {"J0_um": float, "Jm_um": float, "Jc_um": float, "min_tip": float, "root_constraints": bool},
+    )
+    material = _section(data, "material", Material, {"E_gpa": float, "nu": float})
+
+    opt_table = dict(data.get("optimizer", {}))
+    bounds_table = opt_table.pop("bounds", {})
+    optimizer = _section(
+        {"optimizer": opt_table},
+        "optimizer",
+        OptimizerSettings,
+        {
+            "population": int,
+            "crossover": float,
+            "mutation": float,
+            "generations": int,
+            "alpha": float,
+            "beta": float,
+            "seed": int,
+        },
+    )
+    _check_keys("optimizer.bounds", bounds_table, list(VARIABLES))
+    bounds = dict(OptimizerSettings().bounds)
+    for key, pair in bounds_table.items():
+        where = f"optimizer.bounds.{key}"
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise DesignError(f"{where} = {pair!r}: expected [low, high]")
+        low, high = (_number("optimizer.bounds", key, v) for v in pair)
+        if low > high:
+            raise DesignError(f"{where} = {pair!r}: low > high")
+        bounds[key] = (low, high)
+    optimizer = replace(optimizer, bounds=bounds)
+
+    extra = {k: v for k, v in data.items() if k in _PASSTHROUGH_SECTIONS}
+    design = Design(name, gear, mesh, criteria, optimizer, material, extra)
+    validate_design(design)
+    return design
+
+
+def validate_design(design: Design) -> None:
+    """Check the gear data and settings; raise DesignError naming the key."""
+    g = design.gear
+    if g.z1 < 8:
+        raise DesignError(f"gear.z1 = {g.z1}: expected at least 8 teeth")
+    if g.z2 - g.z1 != 2:
+        raise DesignError(f"gear.z2 = {g.z2}: z2 - z1 must be 2 for a two-lobe cam (z1 = {g.z1})")
+    for key in ("module", "bore_diameter", "rim_thickness", "bearing_thickness"):
+        value = getattr(g, key)
+        if value <= 0:
+            raise DesignError(f"gear.{key} = {value}: must be positive")
+    if not 0 < g.alpha_deg < 45:
+        raise DesignError(f"gear.alpha_deg = {g.alpha_deg}: expected 0 < alpha_deg < 45")
+    if g.bearing_thickness >= g.bore_diameter / 2:
+        raise DesignError(
+            f"gear.bearing_thickness = {g.bearing_thickness}: must be less than bore_diameter/2 = {g.bore_diameter / 2}"
+        )
+    m = design.mesh
+    for key in ("h1", "h2", "w"):
+        if getattr(m, key) <= 0:
+            raise DesignError(f"mesh.{key} = {getattr(m, key)}: must be positive")
+    c = design.criteria
+    for key in ("J0_um", "Jm_um", "Jc_um", "min_tip"):
+        if getattr(c, key) < 0:
+            raise DesignError(f"criteria.{key} = {getattr(c, key)}: must not be negative")
+    o = design.optimizer
+    if o.population < 4:
+        raise DesignError(f"optimizer.population = {o.population}: expected at least 4")
+    if o.generations < 1:
+        raise DesignError(f"optimizer.generations = {o.generations}: expected at least 1")
+    for key in ("crossover", "mutation"):
+        if not 0 <= getattr(o, key) <= 1:
+            raise DesignError(f"optimizer.{key} = {getattr(o, key)}: expected a probability in [0, 1]")
+    for key in ("w", "h1", "h2"):
+        low = o.bounds[key][0]
+        if low <= 0:
+            raise DesignError(f"optimizer.bounds.{key} = {list(o.bounds[key])}: low must be positive")
+    if design.material.E_gpa <= 0:
+        raise DesignError(f"material.E_gpa = {design.material.E_gpa}: must be positive")
+    if not 0 <= design.material.nu < 0.5:
+        raise DesignError(f"material.nu = {design.material.nu}: expected 0 <= nu < 0.5")
+
+
+def load_design(path: str | Path) -> Design:
+    """Read and validate a design file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise DesignError(f"{path}: cannot read ({err.strerror})") from err
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise DesignError(f"{path}: not valid TOML ({err})") from err
+    return design_from_dict(data, name=path.stem)
+
+
+def design_to_dict(design: Design) -> dict:
+    """The TOML tables of a design (inverse of :func:`design_from_dict`)."""
+    optimizer = asdict(design.optimizer)
+    bounds = optimizer.pop("bounds")
+    optimizer["bounds"] = {k: [float(v[0]), float(v[1])] for k, v in bounds.items()}
+    data = {
+        "gear": asdict(design.gear),
+        "mesh": asdict(design.mesh),
+        "criteria": asdict(design.criteria),
+        "optimizer": optimizer,
+        "material": asdict(design.material),
+    }
+    data.update(design.extra)
+    return data
+
+
+def write_design(design: Design, path: str | Path) -> None:
+    """Write a complete design file atomically (temporary name, then rename)."""
+    import os
+    import tempfile
+
+    import tomli_w
+
+    path = Path(path)
+    text = tomli_w.dumps(design_to_dict(design))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            handle.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+__all__ = [
+    "VARIABLES",
+    "DesignError",
+    "Gear",
+    "Mesh",
+    "Criteria",
+    "OptimizerSettings",
+    "Material",
+    "Design",
+    "design_from_dict",
+    "validate_design",
+    "load_design",
+    "design_to_dict",
+    "write_design",
+]

@@ -1,0 +1,180 @@
+"""Backlash, meshing interval, constraints and objective of whole populations.
+
+``evaluate(gear, X, criteria)`` is the model's one entry point for many designs:
+it derives the geometry (MODEL.md 2), runs the compiled kernels over designs x
+cam angles (MODEL.md 3-6) and returns plain arrays. Internally lengths are mm
+and angles radians; the Evaluation fields say their units.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.special import ellipe
+
+from . import _kernels as kern
+from .design import Criteria, Gear
+from .geometry import Geometry, derive
+
+#: Cam-angle grid of the analysis (MODEL.md: Phi_a and g3 found on at most 0.05 deg).
+ANALYSIS_STEP_DEG = 0.05
+#: Grid of the optimizer (the seed's 0.25 deg); run ends and the g minimum are
+#: still refined by root finding and bracketing, so only features narrower than
+#: the step can be missed. The chosen design is re-analysed on the 0.05 deg grid.
+OPTIMIZER_STEP_DEG = 0.25
+
+CONSTRAINTS = ("g1", "g2", "g3", "g4", "g5", "g6", "g7")
+#: Unit of each constraint value as reported.
+CONSTRAINT_UNITS = {"g1": "mm", "g2": "mm", "g3": "um", "g4": "module", "g5": "um", "g6": "mm", "g7": "mm"}
+
+
+def theta_grid(step_deg: float) -> np.ndarray:
+    """Cam angles 0..90 deg inclusive with at most the given step, in radians."""
+    if not step_deg > 0:
+        raise ValueError(f"theta step = {step_deg}: must be positive")
+    n = int(math.ceil(90.0 / step_deg - 1e-9)) + 1
+    return np.radians(np.linspace(0.0, 90.0, n))
+
+
+def pack(gear: Gear, geometry: Geometry) -> np.ndarray:
+    """Kernel parameter rows (n, NPARAM) from the derived geometry."""
+    n = geometry.a.shape[0]
+    p = np.empty((n, kern.NPARAM))
+    m_ell = 1.0 - (geometry.b / geometry.a) ** 2
+    p[:, kern.Z1] = gear.z1
+    p[:, kern.Z2] = gear.z2
+    p[:, kern.A] = geometry.a
+    p[:, kern.B] = geometry.b
+    p[:, kern.M_ELL] = m_ell
+    p[:, kern.E_ELL] = ellipe(m_ell)
+    p[:, kern.H] = geometry.H
+    p[:, kern.R_NEUTRAL] = geometry.r
+    p[:, kern.RB1] = geometry.rb1
+    p[:, kern.K1] = geometry.K1
+    p[:, kern.RF1] = geometry.rf1
+    p[:, kern.RA1] = geometry.ra1
+    p[:, kern.RA1E] = geometry.ra1_eff
+    p[:, kern.RF1E] = geometry.rf1_eff
+    p[:, kern.RB2] = geometry.rb2
+    p[:, kern.K2] = geometry.K2
+    p[:, kern.RA2] = geometry.ra2
+    p[:, kern.RA2E] = geometry.ra2_eff
+    p[:, kern.RF2] = geometry.rf2
+    p[:, kern.RF2E] = geometry.rf2_eff
+    return p
+
+
+class Evaluation(NamedTuple):
+    """Results for n designs (arrays of length n; curves (n, len(theta)))."""
+
+    geometry: Geometry
+    theta: np.ndarray  # rad
+    backlash: np.ndarray | None  # c(theta), mm, NaN where undefined
+    clearance: np.ndarray | None  # g(theta), mm
+    phi_a: np.ndarray  # rad, exact
+    phi_a_total: np.ndarray  # rad
+    phi_a_step: np.ndarray  # rad, the seed's count on the 0.25 deg grid
+    run_start: np.ndarray  # rad, first run (NaN if none)
+    run_end: np.ndarray
+    theta_peak: np.ndarray  # rad
+    theta_exit: np.ndarray  # rad, NaN if the FS tip never clears the CS tip
+    exit_clearance: np.ndarray  # g(theta_x), mm (-inf if no exit point)
+    g_min: np.ndarray  # min of g over [0, 90 deg], mm
+    theta_g_min: np.ndarray  # rad
+    constraints: np.ndarray  # (n, 7) g1..g7 in CONSTRAINT_UNITS (NaN for invalid designs)
+    valid: np.ndarray  # bool: the tooth outlines exist
+    feasible: np.ndarray  # bool: valid and every active constraint >= 0
+
+    def objective(self, alpha: float, beta: float) -> np.ndarray:
+        """F = alpha Phi_a[deg] - beta w0[mm] (MODEL.md 5)."""
+        return alpha * np.degrees(self.phi_a) - beta * self.geometry.w0
+
+    def violation(self, criteria: Criteria) -> np.ndarray:
+        """Total constraint violation (sum of -g over violated constraints, each in its unit).
+
+        Invalid designs (no tooth outline) get a violation above every valid one.
+        """
+        g = self.constraints
+        active = np.ones(7, dtype=bool)
+        if not criteria.root_constraints:
+            active[5:] = False
+        v = np.where(np.isfinite(g), np.maximum(-g, 0.0), 1e6)[:, active].sum(axis=1)
+        return np.where(self.valid, v, 1e9)
+
+
+def evaluate(
+    gear: Gear,
+    X,
+    criteria: Criteria = Criteria(),
+    theta_step_deg: float = ANALYSIS_STEP_DEG,
+    keep_curves: bool = True,
+) -> Evaluation:
+    """Evaluate the designs X (n, 6) on a cam-angle grid of the given step."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    geometry = derive(gear, X)
+    n = X.shape[0]
+    valid = np.array([reason is None for reason in geometry.invalid], dtype=bool)
+    thetas = theta_grid(theta_step_deg)
+    params = pack(gear, geometry)
+    jm = criteria.Jm_um * 1e-3
+
+    out = np.full((n, kern.NOUT), np.nan)
+    c_curves = np.full((n, thetas.size), np.nan)
+    g_curves = np.full((n, thetas.size), np.nan)
+    rows = np.flatnonzero(valid)
+    if rows.size:
+        sub_out = np.empty((rows.size, kern.NOUT))
+        sub_c = np.empty((rows.size, thetas.size))
+        sub_g = np.empty((rows.size, thetas.size))
+        kern.evaluate_population(np.ascontiguousarray(params[rows]), thetas, jm, sub_c, sub_g, sub_out)
+        out[rows] = sub_out
+        c_curves[rows] = sub_c
+        g_curves[rows] = sub_g
+
+    m = gear.module
+    min_tip = criteria.min_tip * m
+    cons = np.empty((n, 7))
+    cons[:, 0] = geometry.tip_thickness_fs - min_tip
+    cons[:, 1] = geometry.tip_thickness_cs - min_tip
+    cons[:, 2] = (out[:, kern.OUT_G_MIN] * 1e3) - criteria.J0_um
+    cons[:, 3] = geometry.h0 - 1.0
+    cons[:, 4] = (out[:, kern.OUT_EXIT_G] * 1e3) - criteria.Jc_um
+    cons[:, 5] = geometry.root_space_fs - min_tip
+    cons[:, 6] = geometry.root_space_cs - min_tip
+    cons[~valid] = np.nan
+    active = slice(0, 7) if criteria.root_constraints else slice(0, 5)
+    feasible = valid & np.all(cons[:, active] >= 0.0, axis=1)
+
+    return Evaluation(
+        geometry=geometry,
+        theta=thetas,
+        backlash=c_curves if keep_curves else None,
+        clearance=g_curves if keep_curves else None,
+        phi_a=out[:, kern.OUT_PHI_A],
+        phi_a_total=out[:, kern.OUT_PHI_TOTAL],
+        phi_a_step=out[:, kern.OUT_PHI_STEP],
+        run_start=out[:, kern.OUT_RUN_START],
+        run_end=out[:, kern.OUT_RUN_END],
+        theta_peak=out[:, kern.OUT_PEAK],
+        theta_exit=out[:, kern.OUT_THETA_X],
+        exit_clearance=out[:, kern.OUT_EXIT_G],
+        g_min=out[:, kern.OUT_G_MIN],
+        theta_g_min=out[:, kern.OUT_THETA_G_MIN],
+        constraints=cons,
+        valid=valid,
+        feasible=feasible,
+    )
+
+
+def curves(gear: Gear, X, theta_rad) -> tuple[np.ndarray, np.ndarray]:
+    """c(theta) and g(theta) in mm of designs X at arbitrary cam angles (rad)."""
+    X = np.atleast_2d(np.asarray(X, dtype=float))
+    geometry = derive(gear, X)
+    params = pack(gear, geometry)
+    theta_rad = np.ascontiguousarray(np.atleast_1d(np.asarray(theta_rad, dtype=float)))
+    c_out = np.empty((X.shape[0], theta_rad.size))
+    g_out = np.empty_like(c_out)
+    kern.curves_at(params, theta_rad, c_out, g_out)
+    return c_out, g_out
