@@ -36,7 +36,14 @@ _ellipeinc = types.ExternalFunction("hdcad_ellipeinc", types.float64(types.float
 Z1, Z2, A, B, M_ELL, E_ELL, H, R_NEUTRAL = 0, 1, 2, 3, 4, 5, 6, 7
 RB1, K1, RF1, RA1, RA1E, RF1E = 8, 9, 10, 11, 12, 13
 RB2, K2, RA2, RA2E, RF2, RF2E = 14, 15, 16, 17, 18, 19
-NPARAM = 20
+# Precomputed per design (meshing.pack): half-angles at the outline radii and the
+# end points of the flanks and arcs, so the distance kernels need no trigonometry
+# for them.
+H_RA1, H_RF1, H_RA1E, H_RF1E, H_RA2, H_RF2, H_RA2E, H_RF2E = range(20, 28)
+FS_LO_X, FS_LO_Y, FS_HI_X, FS_HI_Y, FS_ROOT_END_X, FS_ROOT_END_Y = range(28, 34)
+CS_LO_X, CS_LO_Y, CS_HI_X, CS_HI_Y, CS_TIP_END_X, CS_TIP_END_Y = range(34, 40)
+FS_RADIAL_X, FS_RADIAL_Y = 40, 41  # FS flank foot when it lies below the base circle
+NPARAM = 42
 
 HALF_PI = 0.5 * math.pi
 INF = np.inf
@@ -111,66 +118,62 @@ def half_angle(K, rb, R):
 
 
 @nb.njit(cache=True, inline="always")
+def _norm(x, y):
+    return math.sqrt(x * x + y * y)
+
+
+@nb.njit(cache=True, inline="always")
 def _point_dist(qx, qy, px, py):
-    return math.hypot(qx - px, qy - py)
+    dx = qx - px
+    dy = qy - py
+    return math.sqrt(dx * dx + dy * dy)
 
 
-@nb.njit(cache=True)
-def flank_distance(qx, qy, rb, K, r_lo, r_hi):
-    """Distance from q to the right flank {R (sin h(R), cos h(R)), r_lo <= R <= r_hi}.
+@nb.njit(cache=True, inline="always")
+def flank_distance(qx, qy, beta, rb, K, r_lo, r_hi, e0x, e0y, e1x, e1y):
+    """Distance from q (polar angle beta) to a right flank over [r_lo, r_hi].
 
-    Above the base circle the flank is an involute: the feet of the normals
-    from q lie on the two tangents from q to the base circle, at roll angles
-    u = K - beta_q +- atan(L/rb) with L = sqrt(|q|^2 - rb^2), and the distance
+    Above the base circle the flank is an involute: the feet of the normals from
+    q lie on the two tangents from q to the base circle, at roll angles
+    u = K - beta +- atan(L/rb) with L = sqrt(|q|^2 - rb^2), and the distance
     along such a normal is |+-L - rb u|. The minimum over the flank is at one of
-    these feet (if on the flank) or at an end. Below the base circle the flank is a
-    radial segment.
+    these feet (if on the flank) or at an end, e0 at max(r_lo, rb) and e1 at r_hi.
+    Below the base circle the flank is the radial segment r_lo..rb at angle K.
     """
-    best = INF
+    best = min(_point_dist(qx, qy, e0x, e0y), _point_dist(qx, qy, e1x, e1y))
     lo = max(r_lo, rb)
-    if lo < r_hi:
-        d2 = qx * qx + qy * qy
-        if d2 > rb * rb:
-            L = math.sqrt(d2 - rb * rb)
-            beta = math.atan2(qx, qy)
-            spread = math.atan(L / rb)
-            for sign in (1.0, -1.0):
-                u = K - beta + sign * spread
-                if u >= 0.0:
-                    foot = rb * math.sqrt(1.0 + u * u)
-                    if lo <= foot <= r_hi:
-                        d = abs(sign * L - rb * u)
-                        if d < best:
-                            best = d
-        for R in (lo, r_hi):
-            h = half_angle(K, rb, R)
-            d = _point_dist(qx, qy, R * math.sin(h), R * math.cos(h))
-            if d < best:
-                best = d
+    d2 = qx * qx + qy * qy
+    if d2 > rb * rb:
+        L = math.sqrt(d2 - rb * rb)
+        spread = math.atan(L / rb)
+        u = K - beta + spread
+        if u >= 0.0:
+            foot2 = rb * rb * (1.0 + u * u)
+            if lo * lo <= foot2 <= r_hi * r_hi:
+                best = min(best, abs(L - rb * u))
+        u = K - beta - spread
+        if u >= 0.0:
+            foot2 = rb * rb * (1.0 + u * u)
+            if lo * lo <= foot2 <= r_hi * r_hi:
+                best = min(best, L + rb * u)
     if r_lo < rb:
-        top = min(rb, r_hi)
         sx = math.sin(K)
         cy = math.cos(K)
-        s = qx * sx + qy * cy
-        s = min(max(s, r_lo), top)
-        d = _point_dist(qx, qy, s * sx, s * cy)
-        if d < best:
-            best = d
+        t = min(max(qx * sx + qy * cy, r_lo), min(rb, r_hi))
+        best = min(best, _point_dist(qx, qy, t * sx, t * cy))
     return best
 
 
-@nb.njit(cache=True)
-def arc_distance(qx, qy, radius, beta0, beta1):
-    """Distance from q to the arc of the given radius about the origin, beta0 <= beta <= beta1."""
-    beta = math.atan2(qx, qy)
+@nb.njit(cache=True, inline="always")
+def arc_distance(qx, qy, beta, radius, beta0, beta1, ex, ey):
+    """Distance from q (polar angle beta) to the arc of the given radius over beta0..beta1.
+
+    Off the arc's angular range the nearest point is an end; the end shared with
+    the flank is already counted by flank_distance, so only the free end e is.
+    """
     if beta0 <= beta <= beta1:
-        return abs(math.hypot(qx, qy) - radius)
-    d0 = _point_dist(qx, qy, radius * math.sin(beta0), radius * math.cos(beta0))
-    d1 = _point_dist(qx, qy, radius * math.sin(beta1), radius * math.cos(beta1))
-    return min(d0, d1)
-
-
-# --------------------------------------------------------------------------- signed distances
+        return abs(math.sqrt(qx * qx + qy * qy) - radius)
+    return _point_dist(qx, qy, ex, ey)
 
 
 @nb.njit(cache=True)
@@ -186,18 +189,35 @@ def sd_cs(p, X, Y):
     pitch = 2.0 * math.pi / p[Z2]
     beta = math.atan2(X, Y)
     k = math.floor(beta / pitch + 0.5)
-    beta = abs(beta - k * pitch)
-    R = math.hypot(X, Y)
-    qx = R * math.sin(beta)
-    qy = R * math.cos(beta)
-    rb2 = p[RB2]
-    K2v = p[K2]
-    d = flank_distance(qx, qy, rb2, K2v, p[RA2E], p[RF2E])
+    if k != 0.0:
+        ang = k * pitch
+        ca = math.cos(ang)
+        sa = math.sin(ang)
+        X, Y = X * ca - Y * sa, X * sa + Y * ca
+        beta -= ang
+    qx = abs(X)
+    qy = Y
+    beta = abs(beta)
+    d = flank_distance(
+        qx, qy, beta, p[RB2], p[K2], p[RA2E], p[RF2E],
+        p[CS_LO_X], p[CS_LO_Y], p[CS_HI_X], p[CS_HI_Y],
+    )  # fmt: skip
     if p[RF2E] >= p[RF2]:  # open root: arc on rf2 from the axis to the flank foot
-        d = min(d, arc_distance(qx, qy, p[RF2], 0.0, half_angle(K2v, rb2, p[RF2])))
+        d = min(d, arc_distance(qx, qy, beta, p[RF2], 0.0, p[H_RF2], 0.0, p[RF2]))
     if p[RA2E] <= p[RA2]:  # tip arc on ra2 from the flank to the tooth axis
-        d = min(d, arc_distance(qx, qy, p[RA2], half_angle(K2v, rb2, p[RA2]), 0.5 * pitch))
-    inside = R >= p[RA2] and (R >= p[RF2] or beta >= half_angle(K2v, rb2, R))
+        d = min(
+            d,
+            arc_distance(
+                qx, qy, beta, p[RA2], p[H_RA2], 0.5 * pitch, p[CS_TIP_END_X], p[CS_TIP_END_Y],
+            ),
+        )  # fmt: skip
+    R2 = qx * qx + qy * qy
+    inside = False
+    if R2 >= p[RA2] * p[RA2]:
+        if R2 >= p[RF2] * p[RF2]:
+            inside = True
+        else:
+            inside = beta >= half_angle(p[K2], p[RB2], math.sqrt(R2))
     return -d if inside else d
 
 
@@ -213,17 +233,23 @@ def sd_fs(p, cpsi, spsi, tx, ty, X, Y):
     dy = Y - ty
     x = abs(cpsi * dx - spsi * dy)
     y = spsi * dx + cpsi * dy
-    rb1 = p[RB1]
-    K1v = p[K1]
-    half_pitch = math.pi / p[Z1]
-    d = flank_distance(x, y, rb1, K1v, p[RF1E], p[RA1E])
-    if p[RA1E] >= p[RA1]:
-        d = min(d, arc_distance(x, y, p[RA1], 0.0, half_angle(K1v, rb1, p[RA1])))
-    if p[RF1E] <= p[RF1]:
-        d = min(d, arc_distance(x, y, p[RF1], half_angle(K1v, rb1, p[RF1]), half_pitch))
-    R = math.hypot(x, y)
     beta = math.atan2(x, y)
-    inside = beta <= half_pitch and (R <= p[RF1] or (R <= p[RA1] and beta <= half_angle(K1v, rb1, R)))
+    half_pitch = math.pi / p[Z1]
+    d = flank_distance(
+        x, y, beta, p[RB1], p[K1], p[RF1E], p[RA1E],
+        p[FS_LO_X], p[FS_LO_Y], p[FS_HI_X], p[FS_HI_Y],
+    )  # fmt: skip
+    if p[RA1E] >= p[RA1]:
+        d = min(d, arc_distance(x, y, beta, p[RA1], 0.0, p[H_RA1], 0.0, p[RA1]))
+    if p[RF1E] <= p[RF1]:
+        d = min(d, arc_distance(x, y, beta, p[RF1], p[H_RF1], half_pitch, p[FS_ROOT_END_X], p[FS_ROOT_END_Y]))
+    R2 = x * x + y * y
+    inside = False
+    if beta <= half_pitch:
+        if R2 <= p[RF1] * p[RF1]:
+            inside = True
+        elif R2 <= p[RA1] * p[RA1]:
+            inside = beta <= half_angle(p[K1], p[RB1], math.sqrt(R2))
     return -d if inside else d
 
 
@@ -231,69 +257,63 @@ def sd_fs(p, cpsi, spsi, tx, ty, X, Y):
 
 
 @nb.njit(cache=True)
-def _line_involute_roots(px, py, nx, ny, rb, K, u_lo, u_hi, out_t):
-    """Parameters t of P + t n on the involute (rb, K) with roll u in [u_lo, u_hi].
+def _line_involute_root(px, py, nx, ny, rb, lam, ua, ub):
+    """t of the crossing of P + t n with the involute in the roll bracket [ua, ub], or NaN.
 
-    f(u) = cross(F(u) - P, n) has f'(u) = rb u sin(nu - g(u)), so it is monotone
-    between the points where the flank tangent is parallel to n; each such
-    interval holds at most one root, found by safeguarded Newton. Returns the count.
+    Safeguarded Newton on f(u) = cross(F(u) - P, n), which is monotone in the bracket.
+    """
+    fa = _f_line(px, py, nx, ny, rb, lam, ua)
+    fb = _f_line(px, py, nx, ny, rb, lam, ub)
+    if fa == 0.0:
+        u = ua
+    elif fb == 0.0:
+        u = ub
+    elif (fa < 0.0) == (fb < 0.0):
+        return NAN
+    else:
+        u = ua - fa * (ub - ua) / (fb - fa)
+        for _ in range(60):
+            f = _f_line(px, py, nx, ny, rb, lam, u)
+            if f == 0.0:
+                break
+            if (f < 0.0) == (fa < 0.0):
+                ua = u
+            else:
+                ub = u
+            g = lam + u
+            slope = rb * u * (math.cos(g) * ny - math.sin(g) * nx)
+            nxt = u - f / slope if slope != 0.0 else 0.5 * (ua + ub)
+            if not (ua < nxt < ub):
+                nxt = 0.5 * (ua + ub)
+            done = abs(nxt - u) <= 1e-15 * (1.0 + abs(u))
+            u = nxt
+            if done:
+                break
+    g = lam + u
+    fx = rb * (math.cos(g) + u * math.sin(g))
+    fy = rb * (math.sin(g) - u * math.cos(g))
+    return (fx - px) * nx + (fy - py) * ny
+
+
+@nb.njit(cache=True)
+def _line_involute_t(px, py, nx, ny, rb, K, u_lo, u_hi):
+    """t of P + t n on the involute (rb, K) with roll u in [u_lo, u_hi]; smallest |t|, NaN if none.
+
+    f(u) = cross(F(u) - P, n) has f'(u) = rb u sin(nu - lam - u), so it is
+    monotone between the rolls u* = nu - lam - k pi where the flank tangent is
+    parallel to n; the flank (a roll range well under pi) holds at most one u*,
+    hence at most two crossings.
     """
     lam = HALF_PI - K
-    nu = math.atan2(ny, nx)
-    # split points u* = nu - lam - k pi inside (u_lo, u_hi)
-    splits = np.empty(6)
-    count = 0
-    splits[count] = u_lo
-    count += 1
-    base = nu - lam
-    k0 = math.floor((base - u_hi) / math.pi)
-    for k in range(int(k0), int(k0) + 4):
-        u_star = base - k * math.pi
-        if u_lo < u_star < u_hi and count < 5:
-            splits[count] = u_star
-            count += 1
-    splits[count] = u_hi
-    count += 1
-    splits[:count].sort()
-    found = 0
-    for i in range(count - 1):
-        ua = splits[i]
-        ub = splits[i + 1]
-        fa = _f_line(px, py, nx, ny, rb, lam, ua)
-        fb = _f_line(px, py, nx, ny, rb, lam, ub)
-        if fa == 0.0:
-            u = ua
-        elif fb == 0.0:
-            u = ub
-        elif (fa < 0.0) == (fb < 0.0):
-            continue
-        else:
-            u = ua - fa * (ub - ua) / (fb - fa)
-            for _ in range(60):
-                f = _f_line(px, py, nx, ny, rb, lam, u)
-                if f == 0.0:
-                    break
-                if (f < 0.0) == (fa < 0.0):
-                    ua = u
-                    fa = f
-                else:
-                    ub = u
-                    fb = f
-                g = lam + u
-                slope = rb * u * (math.cos(g) * ny - math.sin(g) * nx)
-                nxt = u - f / slope if slope != 0.0 else 0.5 * (ua + ub)
-                if not (ua < nxt < ub):
-                    nxt = 0.5 * (ua + ub)
-                if abs(nxt - u) < 1e-15:
-                    u = nxt
-                    break
-                u = nxt
-        g = lam + u
-        fx = rb * (math.cos(g) + u * math.sin(g))
-        fy = rb * (math.sin(g) - u * math.cos(g))
-        out_t[found] = (fx - px) * nx + (fy - py) * ny
-        found += 1
-    return found
+    base = math.atan2(ny, nx) - lam
+    u_star = base - math.pi * math.floor((base - u_lo) / math.pi)  # first u* >= u_lo
+    if u_lo < u_star < u_hi:
+        t1 = _line_involute_root(px, py, nx, ny, rb, lam, u_lo, u_star)
+        t2 = _line_involute_root(px, py, nx, ny, rb, lam, u_star, u_hi)
+        if t1 != t1 or (t2 == t2 and abs(t2) < abs(t1)):
+            return t2
+        return t1
+    return _line_involute_root(px, py, nx, ny, rb, lam, u_lo, u_hi)
 
 
 @nb.njit(cache=True, inline="always")
@@ -308,13 +328,16 @@ def _f_line(px, py, nx, ny, rb, lam, u):
 def backlash(p, theta):
     """Tip-normal backlash c(theta) in mm (MODEL.md 4); NaN where the normal misses the flank."""
     psi, tx, ty = placement(p, theta)
-    cpsi = math.cos(psi)
-    spsi = math.sin(psi)
+    return backlash_placed(p, math.cos(psi), math.sin(psi), tx, ty)
+
+
+@nb.njit(cache=True)
+def backlash_placed(p, cpsi, spsi, tx, ty):
+    """c in mm for the FS tooth placed by (psi, tx, ty)."""
     rb1 = p[RB1]
     R = p[RA1E]
-    h = half_angle(p[K1], rb1, R)
-    lx = R * math.sin(h)
-    ly = R * math.cos(h)
+    lx = p[FS_HI_X]
+    ly = p[FS_HI_Y]
     roll = math.sqrt(max(R * R - rb1 * rb1, 0.0)) / rb1
     nlx = math.cos(p[K1] - roll)
     nly = -math.sin(p[K1] - roll)
@@ -326,72 +349,71 @@ def backlash(p, theta):
     lo = max(p[RA2E], rb2)
     u_lo = math.sqrt(lo * lo / (rb2 * rb2) - 1.0)
     u_hi = math.sqrt(p[RF2E] * p[RF2E] / (rb2 * rb2) - 1.0)
-    ts = np.empty(6)
-    n = _line_involute_roots(px, py, nx, ny, rb2, p[K2], u_lo, u_hi, ts)
-    best = NAN
-    for i in range(n):
-        if not (abs(ts[i]) >= abs(best)):
-            best = ts[i]
-    return best
+    return _line_involute_t(px, py, nx, ny, rb2, p[K2], u_lo, u_hi)
 
 
 @nb.njit(cache=True, inline="always")
-def _fs_vertex(p, R, mirror, cpsi, spsi, tx, ty):
-    h = half_angle(p[K1], p[RB1], R)
-    x = R * math.sin(h) * mirror
-    y = R * math.cos(h)
+def _to_cs(x, y, cpsi, spsi, tx, ty):
     return x * cpsi + y * spsi + tx, -x * spsi + y * cpsi + ty
 
 
 @nb.njit(cache=True)
-def _common_normal_feet(p, psi, tx, ty, out):
-    """Feet of the common normals of the FS right flank and the CS space-0 right flank.
+def _common_normals(p, mirror, psi, cpsi, spsi, tx, ty, best):
+    """Feet of the common normals of an FS flank and the facing CS space-0 flank.
 
     A common normal of two involutes is a common tangent of their base circles:
-    e = (cos g, sin g) with dot(O1, e) = rb2 - rb1, O1 = (tx, ty) the FS centre.
-    Writes up to 2 FS feet and 2 CS feet as rows (x, y, side) with side 0 for FS
-    and 1 for CS; returns the count.
+    e = (cos g, sin g) with dot(O1, e) = rb2 - rb1, O1 the FS centre. Computed for
+    the right flanks in the configuration mirrored by ``mirror`` (-1: left flanks,
+    by the mirror symmetry of MODEL.md 3); returns min(best, signed distances of
+    the feet that lie on their flanks).
     """
     rb1 = p[RB1]
     rb2 = p[RB2]
-    E = math.hypot(tx, ty)
+    mtx = mirror * tx
+    E = _norm(mtx, ty)
     delta = rb2 - rb1
-    count = 0
-    if E <= abs(delta) or E == 0.0:
-        return 0
-    omega = math.atan2(ty, tx)
+    if E <= abs(delta):
+        return best
+    omega = math.atan2(ty, mtx)
     spread = math.acos(delta / E)
-    lam1 = HALF_PI - p[K1] - psi
+    lam1 = HALF_PI - p[K1] - mirror * psi
     lam2 = HALF_PI - p[K2]
     fs_lo = max(p[RF1E], rb1)
     cs_lo = max(p[RA2E], rb2)
+    ra1 = p[RA1]
+    ra2 = p[RA2]
     for sign in (1.0, -1.0):
         g = omega + sign * spread
         ex = math.cos(g)
         ey = math.sin(g)
-        dx = ey
-        dy = -ex
         v = (g - lam1 + math.pi) % (2.0 * math.pi) - math.pi
         if v >= 0.0:
-            foot = rb1 * math.sqrt(1.0 + v * v)
-            if fs_lo <= foot <= p[RA1E]:
-                out[count, 0] = tx + rb1 * ex + rb1 * v * dx
-                out[count, 1] = ty + rb1 * ey + rb1 * v * dy
-                out[count, 2] = 0.0
-                count += 1
+            foot2 = rb1 * rb1 * (1.0 + v * v)
+            if fs_lo * fs_lo <= foot2 <= p[RA1E] * p[RA1E]:
+                X = mirror * (mtx + rb1 * ex + rb1 * v * ey)
+                Y = ty + rb1 * ey - rb1 * v * ex
+                if ra2 - _norm(X, Y) < best:
+                    best = min(best, sd_cs(p, X, Y))
         u = (g - lam2 + math.pi) % (2.0 * math.pi) - math.pi
         if u >= 0.0:
-            foot = rb2 * math.sqrt(1.0 + u * u)
-            if cs_lo <= foot <= p[RF2E]:
-                out[count, 0] = rb2 * ex + rb2 * u * dx
-                out[count, 1] = rb2 * ey + rb2 * u * dy
-                out[count, 2] = 1.0
-                count += 1
-    return count
+            foot2 = rb2 * rb2 * (1.0 + u * u)
+            if cs_lo * cs_lo <= foot2 <= p[RF2E] * p[RF2E]:
+                X = mirror * (rb2 * ex + rb2 * u * ey)
+                Y = rb2 * ey - rb2 * u * ex
+                if _norm(X - tx, Y - ty) - ra1 < best:
+                    best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
+    return best
 
 
 @nb.njit(cache=True)
 def clearance(p, theta):
+    """Profile clearance g(theta) in mm (MODEL.md 4); see clearance_placed."""
+    psi, tx, ty = placement(p, theta)
+    return clearance_placed(p, psi, math.cos(psi), math.sin(psi), tx, ty)
+
+
+@nb.njit(cache=True)
+def clearance_placed(p, psi, cpsi, spsi, tx, ty):
     """Profile clearance g(theta) in mm (MODEL.md 4): signed distance of the solids.
 
     g is the minimum of the signed distance of boundary points of one solid to
@@ -400,77 +422,70 @@ def clearance(p, theta):
     junctions), the feet of the flank-flank common normals and the points of the
     tip and root arcs on the line of centres. Where the solids overlap the same
     candidates give the penetration depth at corners and common normals.
+    Candidates are taken nearest first, and a candidate whose distance is bounded
+    below by the best so far (outside the other part's tip circle) is skipped.
     """
-    psi, tx, ty = placement(p, theta)
-    cpsi = math.cos(psi)
-    spsi = math.sin(psi)
     best = INF
     ra2 = p[RA2]
     ra1 = p[RA1]
 
-    # FS corners (both sides) against the CS.
+    # Tip corners first: they are the nearest points almost everywhere.
     for mirror in (1.0, -1.0):
-        for which in range(3):
-            if which == 0:
-                R = p[RA1E]
-            elif which == 1:
-                R = p[RF1E]
-            else:
-                R = p[RB1]
-                if not (p[RF1E] < R < p[RA1E]):
-                    continue
-            X, Y = _fs_vertex(p, R, mirror, cpsi, spsi, tx, ty)
-            if ra2 - math.hypot(X, Y) >= best:
-                continue  # inside the CS tip circle by more than the best so far
-            d = sd_cs(p, X, Y)
-            if d < best:
-                best = d
-
-    # CS corners of the spaces -1, 0, 1 that face the FS tooth, against the FS.
+        X, Y = _to_cs(mirror * p[FS_HI_X], p[FS_HI_Y], cpsi, spsi, tx, ty)
+        best = min(best, sd_cs(p, X, Y))
     pitch = 2.0 * math.pi / p[Z2]
-    h_tip = half_angle(p[K2], p[RB2], p[RA2E])
-    h_root = half_angle(p[K2], p[RB2], p[RF2E])
+    for side in (1.0, -1.0):
+        X = side * p[CS_LO_X]
+        Y = p[CS_LO_Y]
+        if _norm(X - tx, Y - ty) - ra1 < best:
+            best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
+
+    # FS flank feet and base-circle junctions against the CS.
+    for mirror in (1.0, -1.0):
+        for which in range(2):
+            if which == 0:
+                x = p[FS_LO_X]
+                y = p[FS_LO_Y]
+            else:
+                if not (p[RF1E] < p[RB1] < p[RA1E]):
+                    continue
+                x = p[FS_RADIAL_X]
+                y = p[FS_RADIAL_Y]
+            X, Y = _to_cs(mirror * x, y, cpsi, spsi, tx, ty)
+            if ra2 - _norm(X, Y) >= best:
+                continue  # inside the CS tip circle by more than the best so far
+            best = min(best, sd_cs(p, X, Y))
+
+    # The other CS corners of the spaces -1, 0, 1 that face the FS tooth.
     for k in range(-1, 2):
-        axis = k * pitch
+        ang = k * pitch
+        ca = math.cos(ang)
+        sa = math.sin(ang)
         for side in (1.0, -1.0):
             if (k == -1 and side < 0) or (k == 1 and side > 0):
                 continue  # corners beyond the neighbouring teeth
             for which in range(2):
                 if which == 0:
-                    R = p[RA2E]
-                    ang = axis + side * h_tip
+                    if k == 0:
+                        continue  # done above
+                    x = side * p[CS_LO_X]
+                    y = p[CS_LO_Y]
                 else:
-                    R = p[RF2E]
-                    ang = axis + side * h_root
-                X = R * math.sin(ang)
-                Y = R * math.cos(ang)
-                if math.hypot(X - tx, Y - ty) - ra1 >= best:
+                    x = side * p[CS_HI_X]
+                    y = p[CS_HI_Y]
+                X = x * ca + y * sa
+                Y = -x * sa + y * ca
+                if _norm(X - tx, Y - ty) - ra1 >= best:
                     continue
-                d = sd_fs(p, cpsi, spsi, tx, ty, X, Y)
-                if d < best:
-                    best = d
+                best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
 
-    # Flank-flank common normals, right side and (by mirror symmetry) left side.
-    feet = np.empty((4, 3))
-    for mirror in (1.0, -1.0):
-        n = _common_normal_feet(p, mirror * psi, mirror * tx, ty, feet)
-        for i in range(n):
-            X = mirror * feet[i, 0]
-            Y = feet[i, 1]
-            if feet[i, 2] == 0.0:
-                if ra2 - math.hypot(X, Y) >= best:
-                    continue
-                d = sd_cs(p, X, Y)
-            else:
-                if math.hypot(X - tx, Y - ty) - ra1 >= best:
-                    continue
-                d = sd_fs(p, cpsi, spsi, tx, ty, X, Y)
-            if d < best:
-                best = d
+    # Flank-flank common normals, right side and (mirrored) left side.
+    best = _common_normals(p, 1.0, psi, cpsi, spsi, tx, ty, best)
+    best = _common_normals(p, -1.0, psi, cpsi, spsi, tx, ty, best)
 
     # Arcs on the line of centres (tip against root, radially): the common normal
     # of two circular arcs, kept where its foot lies on the arc.
-    E = math.hypot(tx, ty)
+    E = _norm(tx, ty)
     if E > 0.0:
         ux = tx / E
         uy = ty / E
@@ -478,10 +493,10 @@ def clearance(p, theta):
         fs_root_open = p[RF1E] <= p[RF1]
         cs_tip_open = p[RA2E] <= ra2
         cs_root_open = p[RF2E] >= p[RF2]
-        fs_tip_half = half_angle(p[K1], p[RB1], ra1)
-        fs_root_half = half_angle(p[K1], p[RB1], p[RF1])
-        cs_tip_half = half_angle(p[K2], p[RB2], ra2)
-        cs_root_half = half_angle(p[K2], p[RB2], p[RF2])
+        fs_tip_half = p[H_RA1]
+        fs_root_half = p[H_RF1]
+        cs_tip_half = p[H_RA2]
+        cs_root_half = p[H_RF2]
         for sign in (1.0, -1.0):
             # local polar angle of the direction sign*u about the FS centre
             lx = sign * (cpsi * ux - spsi * uy)
@@ -498,7 +513,7 @@ def clearance(p, theta):
                     radius = p[RF1]
                 X = tx + sign * radius * ux
                 Y = ty + sign * radius * uy
-                if ra2 - math.hypot(X, Y) >= best:
+                if ra2 - _norm(X, Y) >= best:
                     continue
                 d = sd_cs(p, X, Y)
                 if d < best:
@@ -516,7 +531,7 @@ def clearance(p, theta):
                     radius = p[RF2]
                 X = sign * radius * ux
                 Y = sign * radius * uy
-                if math.hypot(X - tx, Y - ty) - ra1 >= best:
+                if _norm(X - tx, Y - ty) - ra1 >= best:
                     continue
                 d = sd_fs(p, cpsi, spsi, tx, ty, X, Y)
                 if d < best:
@@ -567,9 +582,14 @@ GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 def evaluate_design(p, thetas, jm, c_row, g_row, out):
     """Curves and scalar results of one design on the cam-angle grid ``thetas`` (rad)."""
     n = thetas.size
+    tip_radius = np.empty(n)  # CS-frame radius of the FS tip's axis point
     for k in range(n):
-        c_row[k] = backlash(p, thetas[k])
-        g_row[k] = clearance(p, thetas[k])
+        psi, tx, ty = placement(p, thetas[k])
+        cpsi = math.cos(psi)
+        spsi = math.sin(psi)
+        c_row[k] = backlash_placed(p, cpsi, spsi, tx, ty)
+        g_row[k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)
+        tip_radius[k] = _norm(p[RA1E] * spsi + tx, p[RA1E] * cpsi + ty)
 
     # theta_peak: first interior local maximum of c where c is defined.
     peak = thetas[n - 1]
@@ -626,20 +646,35 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
     theta_x = NAN
     prev = thetas[0]
     for k in range(n):
-        if exit_radius(p, thetas[k]) <= target:
+        if tip_radius[k] <= target:
             if k == 0:
                 theta_x = thetas[0]
             else:
+                # Illinois regula falsi on the smooth radius, to 1e-13 rad
                 lo = prev
                 hi = thetas[k]
-                for _ in range(200):
-                    mid = 0.5 * (lo + hi)
-                    if mid == lo or mid == hi:
-                        break
-                    if exit_radius(p, mid) <= target:
+                f_lo = tip_radius[k - 1] - target
+                f_hi = tip_radius[k] - target
+                side = 0
+                for _ in range(100):
+                    mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+                    if not (lo < mid < hi):
+                        mid = 0.5 * (lo + hi)
+                    f_mid = exit_radius(p, mid) - target
+                    if f_mid <= 0.0:
                         hi = mid
+                        f_hi = f_mid
+                        if side == -1:
+                            f_lo *= 0.5
+                        side = -1
                     else:
                         lo = mid
+                        f_lo = f_mid
+                        if side == 1:
+                            f_hi *= 0.5
+                        side = 1
+                    if hi - lo < 1e-13 or f_mid == 0.0:
+                        break
                 theta_x = hi
             break
         prev = thetas[k]
@@ -659,7 +694,9 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
     x2 = lo + GOLDEN * (hi - lo)
     f1 = clearance(p, x1)
     f2 = clearance(p, x2)
-    for _ in range(40):
+    for _ in range(60):
+        if hi - lo < 1e-7:  # 6e-6 deg: g moves by far less than 0.001 um
+            break
         if f1 < f2:
             hi = x2
             x2 = x1
@@ -672,8 +709,6 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
             f1 = f2
             x2 = lo + GOLDEN * (hi - lo)
             f2 = clearance(p, x2)
-        if hi - lo < 1e-9:
-            break
     for t, f in ((x1, f1), (x2, f2)):
         if f < best_g:
             best_g = f
@@ -693,6 +728,10 @@ def evaluate_population(params, thetas, jm, c_curves, g_curves, out):
 def curves_at(params, thetas, c_out, g_out):
     """c and g of every design at the given angles (rad), no refinement."""
     for i in nb.prange(params.shape[0]):
+        p = params[i]
         for k in range(thetas.size):
-            c_out[i, k] = backlash(params[i], thetas[k])
-            g_out[i, k] = clearance(params[i], thetas[k])
+            psi, tx, ty = placement(p, thetas[k])
+            cpsi = math.cos(psi)
+            spsi = math.sin(psi)
+            c_out[i, k] = backlash_placed(p, cpsi, spsi, tx, ty)
+            g_out[i, k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)

@@ -16,7 +16,7 @@ from scipy.special import ellipe
 
 from . import _kernels as kern
 from .design import Criteria, Gear
-from .geometry import Geometry, derive
+from .geometry import Geometry, derive, half_angle
 
 #: Cam-angle grid of the analysis (MODEL.md: Phi_a and g3 found on at most 0.05 deg).
 ANALYSIS_STEP_DEG = 0.05
@@ -63,6 +63,32 @@ def pack(gear: Gear, geometry: Geometry) -> np.ndarray:
     p[:, kern.RA2E] = geometry.ra2_eff
     p[:, kern.RF2] = geometry.rf2
     p[:, kern.RF2E] = geometry.rf2_eff
+
+    g = geometry
+    fs_half = lambda R: half_angle(g.K1, g.rb1, R)
+    cs_half = lambda R: half_angle(g.K2, g.rb2, R)
+    p[:, kern.H_RA1] = fs_half(g.ra1)
+    p[:, kern.H_RF1] = fs_half(g.rf1)
+    p[:, kern.H_RA1E] = fs_half(g.ra1_eff)
+    p[:, kern.H_RF1E] = fs_half(g.rf1_eff)
+    p[:, kern.H_RA2] = cs_half(g.ra2)
+    p[:, kern.H_RF2] = cs_half(g.rf2)
+    p[:, kern.H_RA2E] = cs_half(g.ra2_eff)
+    p[:, kern.H_RF2E] = cs_half(g.rf2_eff)
+
+    def polar(R, ang, x_col, y_col):
+        p[:, x_col] = R * np.sin(ang)
+        p[:, y_col] = R * np.cos(ang)
+
+    fs_lo = np.maximum(g.rf1_eff, g.rb1)
+    polar(fs_lo, fs_half(fs_lo), kern.FS_LO_X, kern.FS_LO_Y)
+    polar(g.ra1_eff, p[:, kern.H_RA1E], kern.FS_HI_X, kern.FS_HI_Y)
+    polar(g.rf1, np.pi / gear.z1, kern.FS_ROOT_END_X, kern.FS_ROOT_END_Y)
+    polar(g.rf1_eff, g.K1, kern.FS_RADIAL_X, kern.FS_RADIAL_Y)
+    cs_lo = np.maximum(g.ra2_eff, g.rb2)
+    polar(cs_lo, cs_half(cs_lo), kern.CS_LO_X, kern.CS_LO_Y)
+    polar(g.rf2_eff, p[:, kern.H_RF2E], kern.CS_HI_X, kern.CS_HI_Y)
+    polar(g.ra2, np.pi / gear.z2, kern.CS_TIP_END_X, kern.CS_TIP_END_Y)
     return p
 
 
