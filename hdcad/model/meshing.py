@@ -117,17 +117,19 @@ class Evaluation(NamedTuple):
         """F = alpha Phi_a[deg] - beta w0[mm] (MODEL.md 5)."""
         return alpha * np.degrees(self.phi_a) - beta * self.geometry.w0
 
-    def violation(self, criteria: Criteria) -> np.ndarray:
-        """Total constraint violation (sum of -g over violated constraints, each in its unit).
+    def violation(self, criteria: Criteria, module: float) -> np.ndarray:
+        """Total constraint violation in micrometres (sum over the violated active constraints).
 
-        Invalid designs (no tooth outline) get a violation above every valid one.
+        g1, g2, g6, g7 (mm) and g4 (modules) are converted to micrometres so that
+        the sum has one unit; a missing exit point (g5 = -inf) counts 1000 um and a
+        design whose outline cannot exist counts more than any valid design.
         """
-        g = self.constraints
-        active = np.ones(7, dtype=bool)
+        scale = np.array([1e3, 1e3, 1.0, 1e3 * module, 1.0, 1e3, 1e3])
+        g = self.constraints * scale
+        v = np.where(np.isneginf(g), 1e3, np.maximum(-np.nan_to_num(g, nan=0.0, neginf=0.0), 0.0))
         if not criteria.root_constraints:
-            active[5:] = False
-        v = np.where(np.isfinite(g), np.maximum(-g, 0.0), 1e6)[:, active].sum(axis=1)
-        return np.where(self.valid, v, 1e9)
+            v = v[:, :5]
+        return np.where(self.valid, v.sum(axis=1), 1e9)
 
 
 def evaluate(

@@ -1,0 +1,162 @@
+"""Analysis of one design: the numbers `hdcad analyze` reports, in interface units."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .design import Design
+from .geometry import derive_one
+from .meshing import ANALYSIS_STEP_DEG, CONSTRAINT_UNITS, CONSTRAINTS, Evaluation, evaluate
+from .stress import ring_bending_stress, seed_stress
+
+#: What each constraint means (MODEL.md 6).
+CONSTRAINT_MEANING = {
+    "g1": "FS tip thickness - min tip",
+    "g2": "CS tip thickness - min tip",
+    "g3": "min clearance g over 0..90 deg - J0",
+    "g4": "working depth h0 - 1",
+    "g5": "clearance at the exit point - Jc",
+    "g6": "FS root space - min tip",
+    "g7": "CS root space - min tip",
+}
+
+
+def _finite_or_none(value, scale=1.0):
+    value = float(value)
+    return value * scale if math.isfinite(value) else None
+
+
+def analyze(design: Design, theta_step_deg: float = ANALYSIS_STEP_DEG) -> dict:
+    """Every number of MODEL.md for one design, as the JSON of `hdcad analyze --json`.
+
+    Lengths in mm, backlash and clearance in um, angles in deg.
+    """
+    derive_one(design)  # raises DesignError if the outline cannot exist
+    ev = evaluate(design.gear, design.mesh.vector(), design.criteria, theta_step_deg)
+    return _report(design, ev)
+
+
+def _report(design: Design, ev: Evaluation) -> dict:
+    g = ev.geometry
+    crit = design.criteria
+    cons = ev.constraints[0]
+    active = CONSTRAINTS if crit.root_constraints else CONSTRAINTS[:5]
+    opt = design.optimizer
+    F = float(ev.objective(opt.alpha, opt.beta)[0])
+    return {
+        "w0_mm": float(g.w0[0]),
+        "a_mm": float(g.a[0]),
+        "b_mm": float(g.b[0]),
+        "ra1_mm": float(g.ra1[0]),
+        "rf1_mm": float(g.rf1),
+        "ra2_mm": float(g.ra2[0]),
+        "rf2_mm": float(g.rf2[0]),
+        "h0": float(g.h0[0]),
+        "tip_thickness_fs_mm": float(g.tip_thickness_fs[0]),
+        "tip_thickness_cs_mm": float(g.tip_thickness_cs[0]),
+        "root_space_fs_mm": float(g.root_space_fs[0]),
+        "root_space_cs_mm": float(g.root_space_cs[0]),
+        "theta_deg": [float(t) for t in np.degrees(ev.theta)],
+        "backlash_um": [_finite_or_none(c, 1e3) for c in ev.backlash[0]],
+        "clearance_um": [_finite_or_none(c, 1e3) for c in ev.clearance[0]],
+        "phi_a_deg": float(np.degrees(ev.phi_a[0])),
+        "phi_a_total_deg": float(np.degrees(ev.phi_a_total[0])),
+        "phi_a_step_deg": float(np.degrees(ev.phi_a_step[0])),
+        "theta_exit_deg": _finite_or_none(np.degrees(ev.theta_exit[0])),
+        "exit_clearance_um": _finite_or_none(ev.exit_clearance[0], 1e3),
+        "constraints": {name: _finite_or_none(cons[i]) for i, name in enumerate(CONSTRAINTS) if name in active},
+        "feasible": bool(ev.feasible[0]),
+        "stress_ring_mpa": float(ring_bending_stress(design.gear, g, design.material)[0]),
+        "objective": {"alpha": opt.alpha, "beta": opt.beta, "F": F},
+    }
+
+
+def details(design: Design, report: dict) -> dict:
+    """Extra figures for the human summary (not part of the JSON contract)."""
+    g = derive_one(design)
+    return {
+        "r_mm": g.r,
+        "H_mm": g.H,
+        "rc_mm": g.rc,
+        "rb1_mm": g.rb1,
+        "rb2_mm": g.rb2,
+        "r1_mm": g.r1,
+        "r2_mm": g.r2,
+        "ra1_eff_mm": float(g.ra1_eff[0]),
+        "rf1_eff_mm": float(g.rf1_eff[0]),
+        "ra2_eff_mm": float(g.ra2_eff[0]),
+        "rf2_eff_mm": float(g.rf2_eff[0]),
+        "fs_pointed": bool(g.fs_pointed[0]),
+        "fs_fused": bool(g.fs_fused[0]),
+        "cs_pointed": bool(g.cs_pointed[0]),
+        "cs_fused": bool(g.cs_fused[0]),
+        "stress_seed_mpa": float(seed_stress(design.gear, g, design.material)[0]),
+    }
+
+
+def summary_text(design: Design, report: dict) -> str:
+    """Human-readable summary of an analysis."""
+    extra = details(design, report)
+    gear, mesh, crit = design.gear, design.mesh, design.criteria
+    lines = [
+        f"hdcad analysis of {design.name}",
+        f"  gear: z1={gear.z1} z2={gear.z2} m={gear.module} mm alpha={gear.alpha_deg} deg "
+        f"Db={gear.bore_diameter} delta={gear.rim_thickness} Sb={gear.bearing_thickness} mm",
+        f"  mesh: x1={mesh.x1} x2={mesh.x2} h1={mesh.h1} h2={mesh.h2} w={mesh.w} c={mesh.c}",
+        "",
+        "Derived geometry (mm)",
+        f"  w0 = {report['w0_mm']:.4f}   cam a = {report['a_mm']:.6f}   b = {report['b_mm']:.6f}"
+        f"   neutral r = {extra['r_mm']:.4f}   H = {extra['H_mm']:.4f}",
+        f"  FS: r1 = {extra['r1_mm']:.4f}  rb1 = {extra['rb1_mm']:.4f}  rf1 = {report['rf1_mm']:.4f}"
+        f"  ra1 = {report['ra1_mm']:.4f}",
+        f"  CS: r2 = {extra['r2_mm']:.4f}  rb2 = {extra['rb2_mm']:.4f}  ra2 = {report['ra2_mm']:.4f}"
+        f"  rf2 = {report['rf2_mm']:.4f}",
+        f"  h0 = {report['h0']:.4f}   tip thickness FS {report['tip_thickness_fs_mm']:.4f}"
+        f"  CS {report['tip_thickness_cs_mm']:.4f}   root space FS {report['root_space_fs_mm']:.4f}"
+        f"  CS {report['root_space_cs_mm']:.4f}",
+    ]
+    outline = []
+    if extra["fs_pointed"]:
+        outline.append(f"FS tooth pointed at {extra['ra1_eff_mm']:.4f} mm")
+    if extra["fs_fused"]:
+        outline.append(f"FS root fused at {extra['rf1_eff_mm']:.4f} mm")
+    if extra["cs_pointed"]:
+        outline.append(f"CS tooth pointed at {extra['ra2_eff_mm']:.4f} mm")
+    if extra["cs_fused"]:
+        outline.append(f"CS root fused at {extra['rf2_eff_mm']:.4f} mm")
+    if outline:
+        lines.append("  real outline: " + "; ".join(outline))
+    exit_text = (
+        f"{report['theta_exit_deg']:.3f} deg, clearance {report['exit_clearance_um']:.3f} um"
+        if report["theta_exit_deg"] is not None
+        else "none (the FS tip never clears the CS tip)"
+    )
+    lines += [
+        "",
+        f"Meshing (Jm = {crit.Jm_um} um)",
+        f"  Phi_a = {report['phi_a_deg']:.3f} deg   (all runs {report['phi_a_total_deg']:.3f} deg,"
+        f" seed-style 0.25-deg count {report['phi_a_step_deg']:.2f} deg)",
+        f"  exit point {exit_text}",
+        "",
+        "Constraints (feasible when >= 0)",
+    ]
+    for name, value in report["constraints"].items():
+        unit = CONSTRAINT_UNITS[name]
+        status = "pass" if value is not None and value >= 0 else "FAIL"
+        shown = "-inf" if value is None else f"{value:+.4f}"
+        lines.append(f"  {name} = {shown:>10} {unit:<6} {status}   {CONSTRAINT_MEANING[name]}")
+    if not crit.root_constraints:
+        lines.append("  (g6, g7 switched off: criteria.root_constraints = false)")
+    obj = report["objective"]
+    lines += [
+        f"  feasible: {'yes' if report['feasible'] else 'no'}",
+        "",
+        f"Stress (E = {design.material.E_gpa} GPa, nu = {design.material.nu})",
+        f"  ring-theory bending stress {report['stress_ring_mpa']:.2f} MPa;"
+        f" seed formula (C_sigma = 1.5) {extra['stress_seed_mpa']:.2f} MPa",
+        "",
+        f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj['F']:.4f}",
+    ]
+    return "\n".join(lines)

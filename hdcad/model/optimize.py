@@ -1,0 +1,185 @@
+"""The seed's genetic algorithm over the six meshing parameters (MODEL.md 6).
+
+Problem and algorithm are kept apart in pymoo's way: :class:`MeshingProblem`
+evaluates a whole population in one vectorised call; the algorithm is pymoo's
+real-coded GA (binary tournament, simulated binary crossover SBX, polynomial
+mutation PM) or NSGA-II for the Pareto front, seeded with an explicit
+generator. The death penalty of the seed is pymoo's feasibility-first rule: a
+feasible design beats every infeasible one, infeasible designs are ranked by
+their total constraint violation, so the search can reach the feasible region
+while the whole population is still infeasible.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.callback import Callback
+from pymoo.core.problem import Problem
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.operators.sampling.rnd import FloatRandomSampling
+from pymoo.optimize import minimize
+
+from .design import Design, Mesh
+from .meshing import OPTIMIZER_STEP_DEG, evaluate
+
+#: The seed's weight cases (alpha_w, beta_w) and its reported results (MODEL.md 8).
+SEED_CASES = (
+    ("I", 1.0, 2.5, 12.5, 0.364, 339.7),
+    ("II", 1.0, 2.0, 13.5, 0.368, 342.9),
+    ("III", 1.0, 1.5, 16.5, 0.358, 320.1),
+    ("IV", 1.0, 1.0, 16.25, 0.356, 313.5),
+    ("V", 1.0, 0.5, 11.5, 0.388, 383.7),
+)
+SEED_INITIAL = ("initial", None, None, 9.25, 0.425, 457.7)
+
+
+class MeshingProblem(Problem):
+    """Maximise F = alpha Phi_a - beta w0 (single objective) or (Phi_a, -w0) (two objectives)."""
+
+    def __init__(self, design: Design, alpha: float, beta: float, multi: bool = False,
+                 theta_step_deg: float = OPTIMIZER_STEP_DEG):  # fmt: skip
+        low, high = design.optimizer.bounds_arrays()
+        super().__init__(n_var=6, n_obj=2 if multi else 1, n_ieq_constr=1, xl=low, xu=high, vectorized=True)
+        self.design = design
+        self.alpha = alpha
+        self.beta = beta
+        self.multi = multi
+        self.theta_step_deg = theta_step_deg
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        ev = evaluate(self.design.gear, X, self.design.criteria, self.theta_step_deg, keep_curves=False)
+        phi_deg = np.nan_to_num(np.degrees(ev.phi_a), nan=0.0)
+        w0 = ev.geometry.w0
+        if self.multi:
+            out["F"] = np.column_stack([-phi_deg, w0])
+        else:
+            out["F"] = -(self.alpha * phi_deg - self.beta * w0)[:, None]
+        out["G"] = ev.violation(self.design.criteria, self.design.gear.module)[:, None]
+
+
+class _Progress(Callback):
+    """A tqdm bar over generations, shown only on a terminal."""
+
+    def __init__(self, generations: int):
+        super().__init__()
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=generations, unit="gen", leave=False, file=sys.stderr)
+
+    def notify(self, algorithm):
+        self.bar.update(1)
+        f = algorithm.opt.get("F")
+        cv = algorithm.opt.get("CV")
+        if f is not None and len(f):
+            self.bar.set_postfix_str(f"F={-f[0, 0]:.3f} cv={cv[0, 0]:.3g}")
+
+    def close(self):
+        self.bar.close()
+
+
+@dataclass(frozen=True)
+class OptimizationResult:
+    """Best design of a single-objective run."""
+
+    mesh: Mesh
+    F: float
+    feasible: bool
+    evaluations: int
+    seconds: float
+    alpha: float
+    beta: float
+
+
+def _algorithm(design: Design, population: int, multi: bool):
+    opt = design.optimizer
+    kwargs = dict(
+        pop_size=population,
+        sampling=FloatRandomSampling(),
+        crossover=SBX(prob=opt.crossover, eta=15),
+        mutation=PM(prob=opt.mutation, eta=20),
+        eliminate_duplicates=True,
+    )
+    return NSGA2(**kwargs) if multi else GA(**kwargs)
+
+
+def optimize(
+    design: Design,
+    alpha: float | None = None,
+    beta: float | None = None,
+    seed: int | None = None,
+    population: int | None = None,
+    generations: int | None = None,
+    progress: bool | None = None,
+) -> OptimizationResult:
+    """Run the GA; None takes the value from the design's [optimizer] section."""
+    opt = design.optimizer
+    alpha = opt.alpha if alpha is None else alpha
+    beta = opt.beta if beta is None else beta
+    seed = opt.seed if seed is None else seed
+    population = opt.population if population is None else population
+    generations = opt.generations if generations is None else generations
+    if progress is None:
+        progress = sys.stderr.isatty()
+    problem = MeshingProblem(design, alpha, beta)
+    callback = _Progress(generations) if progress else None
+    start = time.perf_counter()
+    extra = {"callback": callback} if callback is not None else {}
+    try:
+        res = minimize(
+            problem,
+            _algorithm(design, population, multi=False),
+            ("n_gen", generations),
+            seed=seed,
+            verbose=False,
+            **extra,
+        )
+    finally:
+        if callback is not None:
+            callback.close()
+    seconds = time.perf_counter() - start
+    pop = res.algorithm.opt  # best individual (feasible first, then least violation)
+    x = np.asarray(pop.get("X")[0], dtype=float)
+    feasible = bool(pop.get("CV")[0, 0] <= 0.0)
+    F = float(-pop.get("F")[0, 0])
+    return OptimizationResult(
+        mesh=Mesh.from_vector(x),
+        F=F,
+        feasible=feasible,
+        evaluations=int(res.algorithm.evaluator.n_eval),
+        seconds=seconds,
+        alpha=alpha,
+        beta=beta,
+    )
+
+
+def pareto_front(design: Design, seed: int | None = None, population: int | None = None,
+                 generations: int | None = None) -> np.ndarray:  # fmt: skip
+    """Feasible non-dominated designs of (Phi_a up, w0 down): rows (x1..c, Phi_a deg, w0 mm)."""
+    opt = design.optimizer
+    problem = MeshingProblem(design, opt.alpha, opt.beta, multi=True)
+    res = minimize(
+        problem,
+        _algorithm(design, opt.population if population is None else population, multi=True),
+        ("n_gen", opt.generations if generations is None else generations),
+        seed=opt.seed if seed is None else seed,
+        verbose=False,
+    )
+    pop = res.algorithm.opt
+    X = pop.get("X")
+    F = pop.get("F")
+    cv = pop.get("CV")[:, 0]
+    keep = cv <= 0.0
+    rows = np.column_stack([X[keep], -F[keep, 0], F[keep, 1]])
+    return rows[np.argsort(rows[:, 7])]
+
+
+def with_mesh(design: Design, result: OptimizationResult) -> Design:
+    """The design file of an optimization result (weights recorded in [optimizer])."""
+    return replace(design.with_mesh(result.mesh), optimizer=replace(design.optimizer, alpha=result.alpha, beta=result.beta))
