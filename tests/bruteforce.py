@@ -158,17 +158,25 @@ class Reference:
         Y = P[:, 1] - (rho * math.cos(psi - theta_d) - self.r * math.cos(psi))
         return np.column_stack([X * math.cos(psi) - Y * math.sin(psi), X * math.sin(psi) + Y * math.cos(psi)])
 
-    @staticmethod
-    def _polyline_distance(points, pieces, k=8):
-        """Distance from each point to the union of polylines (exact per segment)."""
+    #: Points farther than this (mm) from the other outline count as this far.
+    REACH = 0.5
+
+    @classmethod
+    def _polyline_distance(cls, points, pieces, k=8):
+        """Distance from each point to the union of polylines (exact per segment), capped at REACH."""
         verts = np.vstack(pieces)
         piece_id = np.concatenate([np.full(len(pc), i) for i, pc in enumerate(pieces)])
         tree = cKDTree(verts)
-        _, idx = tree.query(points, k=k)
+        dist, idx = tree.query(points, k=k, distance_upper_bound=cls.REACH)
+        near = np.isfinite(dist[:, 0])
+        points = points[near]
+        idx = idx[near]
+        capped = np.full(len(near), cls.REACH)
         best = np.full(len(points), np.inf)
         for nb in (-1, 1):
-            j0 = idx
-            j1 = np.clip(idx + nb, 0, len(verts) - 1)
+            j0 = np.minimum(idx, len(verts) - 1)  # missing neighbours (index n) repeat the nearest
+            j0 = np.where(idx < len(verts), idx, j0[:, :1])
+            j1 = np.clip(j0 + nb, 0, len(verts) - 1)
             same = piece_id[j0] == piece_id[j1]
             a = verts[j0]
             seg = verts[j1] - a
@@ -178,7 +186,8 @@ class Reference:
             d = np.linalg.norm(rel - t[..., None] * seg, axis=2)
             d = np.where(same, d, np.linalg.norm(rel, axis=2))
             best = np.minimum(best, d.min(axis=1))
-        return best
+        capped[near] = np.minimum(best, cls.REACH)
+        return capped
 
     # --- the measures of MODEL.md 4
     def clearance(self, theta, spacing=1e-4):

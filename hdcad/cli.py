@@ -1,0 +1,227 @@
+"""Command line of hdcad.
+
+Bad input ends with one line on stderr that names the key and the value, exit
+status 2, and nothing written. CAD modules are imported only by the commands
+that need them, so `analyze` and `optimize` start fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(Exception):
+    """A command-line argument that cannot be used."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2
+        raise UsageError(message)
+
+
+def _positive(name, kind=float, upper=None):
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a {kind.__name__}") from None
+        if not (value > 0 and math.isfinite(value)) or (upper is not None and value > upper):
+            limit = f" and at most {upper}" if upper is not None else ""
+            raise argparse.ArgumentTypeError(f"{name} = {text}: must be positive{limit}")
+        return value
+
+    return parse
+
+
+def _number(name):
+    def parse(text):
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{name} = {text}: expected a finite number")
+        return value
+
+    return parse
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hdcad", description="Harmonic-drive meshing optimization and CAD.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("analyze", help="meshing analysis of one design")
+    p.add_argument("file", type=Path)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--theta-step", type=_positive("--theta-step", upper=1.0), default=0.05, metavar="DEG",
+                   help="cam-angle grid step (default 0.05)")  # fmt: skip
+    p.add_argument("--plot", type=Path, metavar="PNG", help="plot c(theta) and g(theta)")
+
+    p = sub.add_parser("optimize", help="genetic optimization of the meshing parameters")
+    p.add_argument("file", type=Path)
+    p.add_argument("--alpha", type=_number("--alpha"))
+    p.add_argument("--beta", type=_number("--beta"))
+    p.add_argument("--seed", type=int)
+    p.add_argument("--population", type=_positive("--population", int))
+    p.add_argument("--generations", type=_positive("--generations", int))
+    p.add_argument("--json", action="store_true")
+    p.add_argument("-o", "--output", type=Path, metavar="BEST.toml", help="write the best design as a design file")
+    p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
+    p.add_argument("--pareto", type=Path, metavar="PNG", help="add a two-objective run and plot its front")
+    p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
+    return parser
+
+
+def _load(path: Path):
+    from .model.design import load_design
+
+    return load_design(path)
+
+
+def _check_output(path: Path | None, what: str):
+    if path is not None and path.exists() and path.is_dir():
+        raise UsageError(f"{what} = {path}: is a folder")
+
+
+# --------------------------------------------------------------------------- analyze
+
+
+def cmd_analyze(args) -> int:
+    from .model.analysis import analyze, summary_text
+
+    _check_output(args.plot, "--plot")
+    design = _load(args.file)
+    report = analyze(design, args.theta_step)
+    if args.plot is not None:
+        from .plots import backlash_figure, save_atomic
+
+        save_atomic(backlash_figure([(design.name, report)], design.criteria, f"{design.name}"), args.plot)
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(summary_text(design, report))
+    return 0
+
+
+# --------------------------------------------------------------------------- optimize
+
+
+def _best_json(result, report) -> dict:
+    from .model.design import VARIABLES
+
+    return {
+        "best": {name: getattr(result.mesh, name) for name in VARIABLES},
+        "phi_a_deg": report["phi_a_deg"],
+        "w0_mm": report["w0_mm"],
+        "F": report["objective"]["F"],
+        "feasible": report["feasible"],
+        "evaluations": result.evaluations,
+        "seconds": result.seconds,
+    }
+
+
+def cmd_optimize(args) -> int:
+    from .model.analysis import analyze
+    from .model.design import write_design
+    from .model.optimize import SEED_CASES, SEED_INITIAL, optimize, pareto_front, with_mesh
+
+    _check_output(args.output, "-o")
+    _check_output(args.pareto, "--pareto")
+    design = _load(args.file)
+    if args.no_root_constraints:
+        design = replace(design, criteria=replace(design.criteria, root_constraints=False))
+    run = dict(seed=args.seed, population=args.population, generations=args.generations)
+
+    if not args.cases:
+        result = optimize(design, alpha=args.alpha, beta=args.beta, **run)
+        best = with_mesh(design, result)
+        report = analyze(best)
+        if args.output is not None:
+            write_design(best, args.output)
+        if args.json:
+            print(json.dumps(_best_json(result, report)))
+        else:
+            m = result.mesh
+            print(f"hdcad optimize {design.name}: alpha = {result.alpha}, beta = {result.beta}, "
+                  f"{result.evaluations} evaluations in {result.seconds:.1f} s")  # fmt: skip
+            print(f"  best x1={m.x1:.4f} x2={m.x2:.4f} h1={m.h1:.4f} h2={m.h2:.4f} w={m.w:.4f} c={m.c:.4f}")
+            print(f"  Phi_a = {report['phi_a_deg']:.3f} deg, w0 = {report['w0_mm']:.4f} mm, "
+                  f"F = {report['objective']['F']:.4f}, feasible: {'yes' if report['feasible'] else 'no'}")  # fmt: skip
+            if args.output is not None:
+                print(f"  written to {args.output}")
+        if args.pareto is not None:
+            _pareto(design, args, [], SEED_CASES, SEED_INITIAL, pareto_front)
+        return 0
+
+    rows = []
+    for label, alpha, beta, seed_phi, seed_w0, seed_stress in SEED_CASES:
+        result = optimize(design, alpha=alpha, beta=beta, **run)
+        report = analyze(with_mesh(design, result))
+        rows.append((label, alpha, beta, result, report, seed_phi, seed_w0, seed_stress))
+    if args.json:
+        print(json.dumps([
+            {"case": label, "alpha": alpha, "beta": beta, **_best_json(result, report),
+             "stress_ring_mpa": report["stress_ring_mpa"],
+             "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss}}
+            for label, alpha, beta, result, report, sp, sw, ss in rows
+        ]))  # fmt: skip
+    else:
+        constraint_set = "g1..g7" if design.criteria.root_constraints else "g1..g5 (the seed's)"
+        print(f"Weight cases of the seed, this model under {constraint_set}; seed's figures from its own model")
+        print(f"{'case':<5} {'alpha':>5} {'beta':>5} | {'Phi_a deg':>9} {'w0 mm':>7} {'F':>8} {'feas':>4} "
+              f"{'ring MPa':>8} | {'seed Phi_a':>10} {'seed w0':>7} {'seed FEM MPa':>12} | best x1 x2 h1 h2 w c")  # fmt: skip
+        for label, alpha, beta, result, report, sp, sw, ss in rows:
+            m = result.mesh
+            print(
+                f"{label:<5} {alpha:>5.1f} {beta:>5.1f} | {report['phi_a_deg']:>9.3f} {report['w0_mm']:>7.4f} "
+                f"{report['objective']['F']:>8.3f} {'yes' if report['feasible'] else 'no':>4} "
+                f"{report['stress_ring_mpa']:>8.2f} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | "
+                f"{m.x1:.4f} {m.x2:.4f} {m.h1:.4f} {m.h2:.4f} {m.w:.4f} {m.c:.4f}"
+            )
+        _, _, _, sp, sw, ss = SEED_INITIAL
+        initial = analyze(design)
+        print(
+            f"{'init':<5} {'':>5} {'':>5} | {initial['phi_a_deg']:>9.3f} {initial['w0_mm']:>7.4f} "
+            f"{'':>8} {'yes' if initial['feasible'] else 'no':>4} {initial['stress_ring_mpa']:>8.2f} | "
+            f"{sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | (the design file's own mesh)"
+        )
+    if args.pareto is not None:
+        cases = [(label, report["phi_a_deg"], report["w0_mm"]) for label, _, _, _, report, *_ in rows]
+        _pareto(design, args, cases, SEED_CASES, SEED_INITIAL, pareto_front)
+    return 0
+
+
+def _pareto(design, args, cases, seed_cases, seed_initial, pareto_front):
+    from .plots import pareto_figure, save_atomic
+
+    front = pareto_front(design, seed=args.seed, population=args.population, generations=args.generations)
+    seed_points = [(label, phi, w0) for label, _, _, phi, w0, _ in seed_cases]
+    seed_points.append((seed_initial[0], seed_initial[3], seed_initial[4]))
+    save_atomic(pareto_figure(front, cases, seed_points, f"{design.name}: Pareto front"), args.pareto)
+    if not args.json:
+        print(f"Pareto front: {len(front)} feasible non-dominated designs, plotted in {args.pareto}")
+
+
+COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize}
+
+
+def main(argv=None) -> int:
+    from .model.design import DesignError
+
+    try:
+        args = _parser().parse_args(argv)
+        return COMMANDS[args.command](args)
+    except (UsageError, DesignError) as err:
+        print(f"hdcad: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,39 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TESTS = Path(__file__).parent
+ROOT = TESTS.parent
+sys.path.insert(0, str(TESTS))
+
+from hdcad.model import Gear  # noqa: E402
+
+XB60 = Gear(z1=150, z2=152, module=0.4, alpha_deg=20.0, bore_diameter=60.0, rim_thickness=0.3, bearing_thickness=1.5)
+SEED_INITIAL = np.array([3.225, 3.275, 1.8, 1.8, 1.0625, 0.2875])
+SEED_OPTIMUM = np.array([3.785, 3.705, 1.725, 1.725, 0.89, 0.6725])
+
+#: Designs that exercise every kind of real outline (MODEL.md 2).
+OUTLINE_CASES = {
+    "seed-initial (fused FS root)": (XB60, SEED_INITIAL),
+    "seed-optimum (pointed CS tooth, fused FS root)": (XB60, SEED_OPTIMUM),
+    "open outlines, apart": (XB60, np.array([2.4272, 2.4361, 2.2, 1.6597, 0.9858, 0.799])),
+    "pointed FS tooth": (XB60, np.array([1.0, 1.6, 2.2, 1.8, 1.0, 0.4])),
+    "fused CS root": (XB60, np.array([3.0, 1.5, 1.6, 2.2, 1.0, 0.4])),
+    "deep interference": (XB60, np.array([3.5, 3.0, 1.8, 1.8, 1.2, 0.2])),
+    "FS flank starting at the base circle": (
+        Gear(z1=100, z2=102, module=0.5, alpha_deg=20.0, bore_diameter=46.0, rim_thickness=0.3, bearing_thickness=1.5),
+        np.array([0.0, 0.0, 1.6, 1.6, 1.0, 0.5]),
+    ),
+}
+
+
+@pytest.fixture
+def xb60():
+    return XB60
+
+
+@pytest.fixture
+def templates():
+    return ROOT / "templates"
