@@ -18,7 +18,7 @@ SEED_OPTIMUM = np.array([3.785, 3.705, 1.725, 1.725, 0.89, 0.6725])
 OUTLINE_CASES = {
     "seed-initial (fused FS root)": (XB60, SEED_INITIAL),
     "seed-optimum (pointed CS tooth, fused FS root)": (XB60, SEED_OPTIMUM),
-    "open outlines, apart": (XB60, np.array([2.4272, 2.4361, 2.2, 1.6597, 0.9858, 0.799])),
+    "open outlines, apart": (XB60, np.array([2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799])),
     "pointed FS tooth": (XB60, np.array([1.0, 1.6, 2.2, 1.8, 1.0, 0.4])),
     "fused CS root": (XB60, np.array([3.0, 1.5, 1.6, 2.2, 1.0, 0.4])),
     "deep interference": (XB60, np.array([3.5, 3.0, 1.8, 1.8, 1.2, 0.2])),

@@ -1,0 +1,111 @@
+"""Command line: outputs, the JSON contract, and bad input (one line, exit 2, nothing written)."""
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+from conftest import ROOT
+
+TEMPLATE = ROOT / "templates" / "xb60-initial.toml"
+ANALYZE_KEYS = {
+    "w0_mm", "a_mm", "b_mm", "ra1_mm", "rf1_mm", "ra2_mm", "rf2_mm", "h0",
+    "tip_thickness_fs_mm", "tip_thickness_cs_mm", "root_space_fs_mm", "root_space_cs_mm",
+    "theta_deg", "backlash_um", "clearance_um", "phi_a_deg", "phi_a_total_deg", "phi_a_step_deg",
+    "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective",
+}  # fmt: skip
+
+
+def hdcad(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_analyze_json_contract(tmp_path):
+    out = hdcad("analyze", TEMPLATE, "--json", "--theta-step", "0.25")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == ANALYZE_KEYS
+    assert data["theta_deg"][0] == 0.0 and data["theta_deg"][-1] == 90.0 and len(data["theta_deg"]) == 361
+    assert len(data["backlash_um"]) == len(data["clearance_um"]) == 361
+    assert set(data["constraints"]) == {f"g{i}" for i in range(1, 8)}
+    assert set(data["objective"]) == {"alpha", "beta", "F"}
+    assert data["objective"]["F"] == pytest.approx(data["phi_a_deg"] - 1.5 * data["w0_mm"])
+    assert data["feasible"] is False  # the seed's initial design: fused FS root under this model
+
+
+def test_analyze_summary_and_plot(tmp_path):
+    png = tmp_path / "c.png"
+    out = hdcad("analyze", ROOT / "templates" / "xb60-seed-optimum.toml", "--plot", png)
+    assert out.returncode == 0, out.stderr
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for word in ("Phi_a", "g3", "FAIL", "ring-theory", "w0"):
+        assert word in out.stdout
+
+
+def test_optimize_writes_a_design_that_analyze_accepts(tmp_path):
+    best = tmp_path / "best.toml"
+    out = hdcad("optimize", TEMPLATE, "--population", "40", "--generations", "8", "--seed", "3", "--json", "-o", best)
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == {"best", "phi_a_deg", "w0_mm", "F", "feasible", "evaluations", "seconds"}
+    assert set(data["best"]) == {"x1", "x2", "h1", "h2", "w", "c"}
+    again = json.loads(hdcad("analyze", best, "--json").stdout)
+    assert again["phi_a_deg"] == pytest.approx(data["phi_a_deg"])
+    assert again["w0_mm"] == pytest.approx(data["best"]["w"] * 0.4)
+
+
+def _variant(tmp_path, old, new):
+    text = TEMPLATE.read_text()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+BAD_FILES = [
+    ("z2 = 152", "z2 = 153", r"gear\.z2 = 153"),
+    ("module = 0.4", "module = -0.4", r"gear\.module = -0\.4"),
+    ("module = 0.4", "modul = 0.4", r"gear\.modul = 0\.4"),
+    ("x1 = 3.225\n", "", r"mesh\.x1 is missing"),
+    ("x1 = [2.0, 5.0]", "x1 = [5.0, 2.0]", r"optimizer\.bounds\.x1 = \[5\.0, 2\.0\]: low > high"),
+    ("bore_diameter = 60.0", "bore_diameter = 50.0", r"base circle rb1 = 28\.19\d* mm is not below the tip circle"),
+    ("J0_um = 2.0", "J0_um = \"2\"", r"criteria\.J0_um = '2'"),
+    ("[mesh]", "[mesh\n", r"not valid TOML"),
+    ("z1 = 150", "z1 = 150.5", r"gear\.z1 = 150\.5"),
+]
+
+
+@pytest.mark.parametrize("old,new,pattern", BAD_FILES, ids=[b[2] for b in BAD_FILES])
+@pytest.mark.parametrize("command", ["analyze", "optimize"])
+def test_bad_design_files(tmp_path, command, old, new, pattern):
+    path = _variant(tmp_path, old, new)
+    target = tmp_path / "out.toml" if command == "optimize" else tmp_path / "plot.png"
+    flag = "-o" if command == "optimize" else "--plot"
+    out = hdcad(command, path, flag, target)
+    assert out.returncode == 2
+    assert out.stdout == ""
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
+    assert "Traceback" not in out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]  # nothing written
+
+
+@pytest.mark.parametrize(
+    "args,pattern",
+    [
+        (("analyze", TEMPLATE, "--theta-step", "0"), r"--theta-step = 0"),
+        (("analyze", TEMPLATE, "--theta-step", "abc"), r"--theta-step = 'abc'"),
+        (("optimize", TEMPLATE, "--population", "-5"), r"--population = -5"),
+        (("analyze", "missing.toml"), r"missing\.toml: cannot read"),
+        (("frobnicate",), r"invalid choice"),
+    ],
+)
+def test_bad_arguments(tmp_path, args, pattern):
+    out = hdcad(*args, cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
+    assert list(tmp_path.iterdir()) == []

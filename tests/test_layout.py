@@ -1,0 +1,30 @@
+"""Layout rules: the numeric model never loads the CAD kernel, and the CLI starts without it."""
+
+import subprocess
+import sys
+
+from conftest import ROOT
+
+
+def fresh(code):
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+
+
+def test_model_imports_without_cad_kernel():
+    code = (
+        "import sys, hdcad.model, hdcad.model.optimize, hdcad.model.analysis, hdcad.cli, hdcad.plots\n"
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('OCP', 'build123d', 'cadquery')]\n"
+        "print(bad)\n"
+        "assert not bad, bad\n"
+    )
+    out = fresh(code)
+    assert out.returncode == 0, out.stderr + out.stdout
+
+
+def test_top_level_holds_exactly_the_project_files():
+    tracked = subprocess.run(["git", "ls-files"], capture_output=True, text=True, cwd=ROOT).stdout.split()
+    if not tracked:  # not a checkout (e.g. an sdist): nothing to check
+        return
+    top = {path.split("/")[0] for path in tracked}
+    assert top <= {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md", "Makefile", ".ci", ".gitignore"}
+    assert {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md"} <= top
