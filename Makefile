@@ -22,7 +22,9 @@ run: $(STAMP)
 	$(BIN)/hdcad optimize templates/xb60-initial.toml -o $(OUT)/optimum.toml --json > $(OUT)/optimum.json
 	$(BIN)/hdcad analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
 	$(BIN)/hdcad optimize templates/xb60-initial.toml --cases --pareto $(OUT)/pareto.png > $(OUT)/cases.txt
-	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt
+	$(BIN)/hdcad optimize templates/xb60-initial.toml --cases --no-root-constraints \
+		--pareto $(OUT)/pareto-seed-constraints.png > $(OUT)/cases-seed-constraints.txt
+	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt
 	@echo "results in $(OUT)/"
 
 test: $(STAMP)

@@ -129,8 +129,8 @@ def _best_json(result, report) -> dict:
 
 def cmd_optimize(args) -> int:
     from .model.analysis import analyze
-    from .model.design import write_design
-    from .model.optimize import SEED_CASES, SEED_INITIAL, optimize, pareto_front, with_mesh
+    from .model.design import Mesh, write_design
+    from .model.optimize import SEED_CASES, SEED_INITIAL, best_on_front, optimize, pareto_front, with_mesh
 
     _check_output(args.output, "-o")
     _check_output(args.pareto, "--pareto")
@@ -157,51 +157,68 @@ def cmd_optimize(args) -> int:
             if args.output is not None:
                 print(f"  written to {args.output}")
         if args.pareto is not None:
-            _pareto(design, args, [], SEED_CASES, SEED_INITIAL, pareto_front)
+            front = pareto_front(design, **run)
+            _plot_pareto(design, args, front, [("GA", report["phi_a_deg"], report["w0_mm"])], SEED_CASES, SEED_INITIAL)
         return 0
 
+    # One two-objective run serves every weight case: the weighted optimum of a
+    # case is also read off the front, a check on the single-objective GA.
+    front = pareto_front(design, **run)
     rows = []
     for label, alpha, beta, seed_phi, seed_w0, seed_stress in SEED_CASES:
         result = optimize(design, alpha=alpha, beta=beta, **run)
         report = analyze(with_mesh(design, result))
-        rows.append((label, alpha, beta, result, report, seed_phi, seed_w0, seed_stress))
+        on_front = best_on_front(front, alpha, beta)
+        front_report = None
+        if on_front is not None:
+            front_report = analyze(design.with_mesh(Mesh.from_vector(on_front[:6])))
+        rows.append((label, alpha, beta, result, report, front_report, seed_phi, seed_w0, seed_stress))
     if args.json:
         print(json.dumps([
             {"case": label, "alpha": alpha, "beta": beta, **_best_json(result, report),
              "stress_ring_mpa": report["stress_ring_mpa"],
+             "front": None if fr is None else {
+                 "phi_a_deg": fr["phi_a_deg"], "w0_mm": fr["w0_mm"], "feasible": fr["feasible"],
+                 "F": alpha * fr["phi_a_deg"] - beta * fr["w0_mm"]},
              "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss}}
-            for label, alpha, beta, result, report, sp, sw, ss in rows
+            for label, alpha, beta, result, report, fr, sp, sw, ss in rows
         ]))  # fmt: skip
     else:
         constraint_set = "g1..g7" if design.criteria.root_constraints else "g1..g5 (the seed's)"
         print(f"Weight cases of the seed, this model under {constraint_set}; seed's figures from its own model")
-        print(f"{'case':<5} {'alpha':>5} {'beta':>5} | {'Phi_a deg':>9} {'w0 mm':>7} {'F':>8} {'feas':>4} "
-              f"{'ring MPa':>8} | {'seed Phi_a':>10} {'seed w0':>7} {'seed FEM MPa':>12} | best x1 x2 h1 h2 w c")  # fmt: skip
-        for label, alpha, beta, result, report, sp, sw, ss in rows:
+        print("GA: single-objective run per case; front: best design of the two-objective front for the case")
+        print(f"{'case':<5} {'alpha':>5} {'beta':>5} | {'GA Phi_a':>8} {'w0 mm':>7} {'F':>7} {'feas':>4} "
+              f"{'ring MPa':>8} | {'front Phi_a':>11} {'w0 mm':>7} {'F':>7} | {'seed Phi_a':>10} {'seed w0':>7} "
+              f"{'seed FEM MPa':>12} | GA best x1 x2 h1 h2 w c")  # fmt: skip
+        for label, alpha, beta, result, report, fr, sp, sw, ss in rows:
             m = result.mesh
+            front_text = (
+                f"{fr['phi_a_deg']:>11.3f} {fr['w0_mm']:>7.4f} {alpha * fr['phi_a_deg'] - beta * fr['w0_mm']:>7.3f}"
+                if fr is not None
+                else f"{'-':>11} {'-':>7} {'-':>7}"
+            )
             print(
-                f"{label:<5} {alpha:>5.1f} {beta:>5.1f} | {report['phi_a_deg']:>9.3f} {report['w0_mm']:>7.4f} "
-                f"{report['objective']['F']:>8.3f} {'yes' if report['feasible'] else 'no':>4} "
-                f"{report['stress_ring_mpa']:>8.2f} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | "
+                f"{label:<5} {alpha:>5.1f} {beta:>5.1f} | {report['phi_a_deg']:>8.3f} {report['w0_mm']:>7.4f} "
+                f"{report['objective']['F']:>7.3f} {'yes' if report['feasible'] else 'no':>4} "
+                f"{report['stress_ring_mpa']:>8.2f} | {front_text} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | "
                 f"{m.x1:.4f} {m.x2:.4f} {m.h1:.4f} {m.h2:.4f} {m.w:.4f} {m.c:.4f}"
             )
         _, _, _, sp, sw, ss = SEED_INITIAL
         initial = analyze(design)
         print(
-            f"{'init':<5} {'':>5} {'':>5} | {initial['phi_a_deg']:>9.3f} {initial['w0_mm']:>7.4f} "
-            f"{'':>8} {'yes' if initial['feasible'] else 'no':>4} {initial['stress_ring_mpa']:>8.2f} | "
-            f"{sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | (the design file's own mesh)"
+            f"{'init':<5} {'':>5} {'':>5} | {initial['phi_a_deg']:>8.3f} {initial['w0_mm']:>7.4f} "
+            f"{'':>7} {'yes' if initial['feasible'] else 'no':>4} {initial['stress_ring_mpa']:>8.2f} | "
+            f"{'':>11} {'':>7} {'':>7} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | (the design file's own mesh)"
         )
     if args.pareto is not None:
         cases = [(label, report["phi_a_deg"], report["w0_mm"]) for label, _, _, _, report, *_ in rows]
-        _pareto(design, args, cases, SEED_CASES, SEED_INITIAL, pareto_front)
+        _plot_pareto(design, args, front, cases, SEED_CASES, SEED_INITIAL)
     return 0
 
 
-def _pareto(design, args, cases, seed_cases, seed_initial, pareto_front):
+def _plot_pareto(design, args, front, cases, seed_cases, seed_initial):
     from .plots import pareto_figure, save_atomic
 
-    front = pareto_front(design, seed=args.seed, population=args.population, generations=args.generations)
     seed_points = [(label, phi, w0) for label, _, _, phi, w0, _ in seed_cases]
     seed_points.append((seed_initial[0], seed_initial[3], seed_initial[4]))
     save_atomic(pareto_figure(front, cases, seed_points, f"{design.name}: Pareto front"), args.pareto)

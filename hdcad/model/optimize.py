@@ -2,8 +2,9 @@
 
 Problem and algorithm are kept apart in pymoo's way: :class:`MeshingProblem`
 evaluates a whole population in one vectorised call; the algorithm is pymoo's
-real-coded GA (binary tournament, simulated binary crossover SBX, polynomial
-mutation PM) or NSGA-II for the Pareto front, seeded with an explicit
+real-coded GA (binary tournament, simulated binary crossover SBX with the
+crossover probability per mating, polynomial mutation PM with the mutation
+probability per variable) or NSGA-II for the Pareto front, seeded with an explicit
 generator. The death penalty of the seed is pymoo's feasibility-first rule: a
 feasible design beats every infeasible one, infeasible designs are ranked by
 their total constraint violation, so the search can reach the feasible region
@@ -103,7 +104,9 @@ def _algorithm(design: Design, population: int, multi: bool):
         pop_size=population,
         sampling=FloatRandomSampling(),
         crossover=SBX(prob=opt.crossover, eta=15),
-        mutation=PM(prob=opt.mutation, eta=20),
+        # the seed's mutation probability is per variable (classical GA usage):
+        # every offspring is offered to mutation, each variable mutates with it
+        mutation=PM(prob=1.0, prob_var=opt.mutation, eta=20),
         eliminate_duplicates=True,
     )
     return NSGA2(**kwargs) if multi else GA(**kwargs)
@@ -178,6 +181,13 @@ def pareto_front(design: Design, seed: int | None = None, population: int | None
     keep = cv <= 0.0
     rows = np.column_stack([X[keep], -F[keep, 0], F[keep, 1]])
     return rows[np.argsort(rows[:, 7])]
+
+
+def best_on_front(front: np.ndarray, alpha: float, beta: float) -> np.ndarray | None:
+    """The row of a Pareto front (see pareto_front) that maximises alpha Phi_a - beta w0."""
+    if not len(front):
+        return None
+    return front[np.argmax(alpha * front[:, 6] - beta * front[:, 7])]
 
 
 def with_mesh(design: Design, result: OptimizationResult) -> Design:

@@ -1,0 +1,76 @@
+"""Speed of the meshing model: compiled population evaluation against the brute-force reference.
+
+Run: .venv/bin/python tests/benchmarks/bench_model.py
+Prints design evaluations per second on the 0.25 deg grid (0..90 deg, 361 angles,
+c and g at every angle plus the refinements of Phi_a, theta_x and g3), the same
+figure for the dense brute force of tests/bruteforce.py, their ratio, and the wall
+time of the seed's run (population 400, 100 generations) through the command line,
+start-up included.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "tests"))
+
+from bruteforce import Reference  # noqa: E402
+
+from hdcad.model import evaluate, load_design  # noqa: E402
+
+
+def main() -> None:
+    design = load_design(ROOT / "templates" / "xb60-initial.toml")
+    low, high = design.optimizer.bounds_arrays()
+    rng = np.random.default_rng(2024)
+    X = low + (high - low) * rng.random((400, 6))
+    evaluate(design.gear, X[:4], design.criteria, 0.25)  # compile or load the kernel cache
+
+    rates = []
+    for _ in range(5):
+        start = time.perf_counter()
+        evaluate(design.gear, X, design.criteria, 0.25, keep_curves=False)
+        rates.append(len(X) / (time.perf_counter() - start))
+    rate = float(np.median(rates))
+    print(f"model: {rate:,.0f} design evaluations/s (population of 400, 0.25 deg grid, median of 5)")
+
+    warnings.simplefilter("ignore")
+    ref = Reference(design.gear, design.mesh.vector())
+    thetas = np.radians(np.linspace(0.0, 90.0, 7))
+    start = time.perf_counter()
+    for t in thetas:
+        ref.backlash(t)
+        ref.clearance(t)
+    per_angle = (time.perf_counter() - start) / len(thetas)
+    ref_rate = 1.0 / (per_angle * 361)
+    print(f"brute force: {per_angle:.2f} s per angle, {ref_rate:.5f} design evaluations/s")
+    print(f"ratio: {rate / ref_rate:,.0f}x")
+
+    start = time.perf_counter()
+    out = subprocess.run(
+        [str(Path(sys.executable).with_name("hdcad")), "optimize", str(ROOT / "templates" / "xb60-initial.toml"),
+         "--generations", "100", "--json"],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    wall = time.perf_counter() - start
+    data = json.loads(out.stdout)
+    print(
+        f"seed's run, 100 generations x 400: {wall:.1f} s wall including start-up "
+        f"({data['evaluations']} evaluations, {data['seconds']:.1f} s in the GA; "
+        f"best Phi_a {data['phi_a_deg']:.3f} deg, w0 {data['w0_mm']:.4f} mm, feasible {data['feasible']})"
+    )
+    import numba
+
+    print(f"numba threads: {numba.get_num_threads()}")
+
+
+if __name__ == "__main__":
+    main()
