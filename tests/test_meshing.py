@@ -137,3 +137,14 @@ def test_evaluate_marks_invalid_designs_without_failing():
     assert list(ev.valid) == [r is None for r in low.invalid]
     assert np.all(np.isnan(ev.constraints[~ev.valid]))
     assert not np.any(ev.feasible[~ev.valid])
+
+
+def test_narrow_dip_of_g_is_found_on_the_coarse_grid():
+    """A design whose clearance minimum is a dip narrower than 0.25 deg (a tip corner passing a corner)."""
+    x = np.array([2.8220, 2.7810, 2.1183, 1.9094, 0.9346, 0.9000])
+    coarse = evaluate(XB60, x, Criteria(), 0.25)
+    fine = evaluate(XB60, x, Criteria(), 0.01)
+    assert coarse.g_min[0] == pytest.approx(fine.g_min[0], abs=2e-6)
+    # the dip near the exit (below J0), not the broad minimum near the major axis (just above J0)
+    assert math.degrees(coarse.theta_g_min[0]) == pytest.approx(52.705, abs=0.01)
+    assert coarse.constraints[0, 2] < 0.0

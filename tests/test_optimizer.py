@@ -27,7 +27,7 @@ def test_same_seed_same_result_other_seed_other_result(design):
 def test_optimum_is_feasible_and_beats_random_designs(design):
     result = optimize(design, seed=1, population=100, generations=60, progress=False)
     assert result.feasible
-    ev = evaluate(design.gear, result.mesh.vector(), design.criteria, 0.25)
+    ev = evaluate(design.gear, result.mesh.vector(), design.criteria, 0.05)
     assert ev.feasible[0]
     F = ev.objective(1.0, 1.5)[0]
     assert F == pytest.approx(result.F, abs=1e-9)

@@ -681,21 +681,51 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
     out[OUT_THETA_X] = theta_x
     out[OUT_EXIT_G] = clearance(p, theta_x) if theta_x == theta_x else -INF
 
-    # Minimum of g: grid minimum refined by golden-section search on its bracket.
+    # Minimum of g: every grid local minimum that could hold the minimum is refined
+    # by golden-section search on its bracket. Between grid points g can dip below
+    # the grid values by about its slope times the step (a V where a tip corner
+    # passes a corner), so a local minimum is refined unless even a dip of twice
+    # its neighbouring differences keeps it above the best so far.
     kmin = 0
     for k in range(1, n):
         if g_row[k] < g_row[kmin]:
             kmin = k
-    lo = thetas[max(kmin - 1, 0)]
-    hi = thetas[min(kmin + 1, n - 1)]
-    best_t = thetas[kmin]
-    best_g = g_row[kmin]
+    best_g, best_t = _refine_g_min(p, thetas, g_row, kmin)
+    for k in range(n):
+        if k == kmin:
+            continue
+        left = g_row[k - 1] if k > 0 else INF
+        right = g_row[k + 1] if k < n - 1 else INF
+        if not (g_row[k] <= left and g_row[k] <= right):
+            continue
+        jump = 0.0
+        if k > 0:
+            jump = max(jump, abs(g_row[k] - left))
+        if k < n - 1:
+            jump = max(jump, abs(right - g_row[k]))
+        if g_row[k] - 2.0 * jump < best_g:
+            g_k, t_k = _refine_g_min(p, thetas, g_row, k)
+            if g_k < best_g:
+                best_g = g_k
+                best_t = t_k
+    out[OUT_G_MIN] = best_g
+    out[OUT_THETA_G_MIN] = best_t
+
+
+@nb.njit(cache=True)
+def _refine_g_min(p, thetas, g_row, k):
+    """Golden-section search for the minimum of g on [theta_{k-1}, theta_{k+1}]."""
+    n = thetas.size
+    lo = thetas[max(k - 1, 0)]
+    hi = thetas[min(k + 1, n - 1)]
+    best_t = thetas[k]
+    best_g = g_row[k]
     x1 = hi - GOLDEN * (hi - lo)
     x2 = lo + GOLDEN * (hi - lo)
     f1 = clearance(p, x1)
     f2 = clearance(p, x2)
     for _ in range(60):
-        if hi - lo < 1e-7:  # 6e-6 deg: g moves by far less than 0.001 um
+        if hi - lo < 2e-6:  # 1e-4 deg: g moves by about 0.001 um
             break
         if f1 < f2:
             hi = x2
@@ -713,8 +743,7 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
         if f < best_g:
             best_g = f
             best_t = t
-    out[OUT_G_MIN] = best_g
-    out[OUT_THETA_G_MIN] = best_t
+    return best_g, best_t
 
 
 @nb.njit(cache=True, parallel=True)

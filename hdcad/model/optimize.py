@@ -28,7 +28,7 @@ from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.optimize import minimize
 
 from .design import Design, Mesh
-from .meshing import OPTIMIZER_STEP_DEG, evaluate
+from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
 
 #: The seed's weight cases (alpha_w, beta_w) and its reported results (MODEL.md 8).
 SEED_CASES = (
@@ -146,11 +146,8 @@ def optimize(
     finally:
         if callback is not None:
             callback.close()
+    x, F, feasible = _confirmed_best(design, res.algorithm.pop, alpha, beta)
     seconds = time.perf_counter() - start
-    pop = res.algorithm.opt  # best individual (feasible first, then least violation)
-    x = np.asarray(pop.get("X")[0], dtype=float)
-    feasible = bool(pop.get("CV")[0, 0] <= 0.0)
-    F = float(-pop.get("F")[0, 0])
     return OptimizationResult(
         mesh=Mesh.from_vector(x),
         F=F,
@@ -160,6 +157,25 @@ def optimize(
         alpha=alpha,
         beta=beta,
     )
+
+
+def _confirmed_best(design: Design, pop, alpha: float, beta: float, candidates: int = 20):
+    """Best of the final population, confirmed on the analysis grid.
+
+    The GA runs on the 0.25 deg grid; the leading designs are re-evaluated on
+    the 0.05 deg grid of `analyze` and the best one feasible there is returned,
+    so the result never rests on a feature the coarse grid missed.
+    """
+    X = pop.get("X")
+    order = np.lexsort([pop.get("F")[:, 0], pop.get("CV")[:, 0]])[:candidates]
+    ev = evaluate(design.gear, X[order], design.criteria, ANALYSIS_STEP_DEG, keep_curves=False)
+    F = ev.objective(alpha, beta)
+    if ev.feasible.any():
+        i = int(np.flatnonzero(ev.feasible)[np.argmax(F[ev.feasible])])
+        return np.asarray(X[order[i]], dtype=float), float(F[i]), True
+    violation = ev.violation(design.criteria, design.gear.module)
+    i = int(np.argmin(violation))
+    return np.asarray(X[order[i]], dtype=float), float(F[i]), False
 
 
 def pareto_front(design: Design, seed: int | None = None, population: int | None = None,
