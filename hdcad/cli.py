@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -76,6 +77,13 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
     p.add_argument("--pareto", type=Path, metavar="PNG", help="add a two-objective run and plot its front")
     p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
+    p = sub.add_parser("build", help="solids of the design: STEP, STL and DXF")
+    p.add_argument("file", type=Path)
+    p.add_argument("-o", "--output", type=Path, metavar="DIR", help="output folder (default exports/<design name>/)")
+    p.add_argument("--format", default="step,stl", help="comma-separated: step, stl, dxf (default step,stl)")
+    p.add_argument("--stl-tolerance", type=_positive("--stl-tolerance"), default=1e-3, metavar="MM",
+                   help="STL chordal deflection (default 0.001)")  # fmt: skip
+    p.add_argument("--json", action="store_true")
     return parser
 
 
@@ -226,7 +234,52 @@ def _plot_pareto(design, args, front, cases, seed_cases, seed_initial):
         print(f"Pareto front: {len(front)} feasible non-dominated designs, plotted in {args.pareto}")
 
 
-COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize}
+def cmd_build(args) -> int:
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    from .cad.build import FORMATS
+
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise UsageError(f"--format = {args.format}: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
+    _check_output(args.output, "-o") if args.output is not None and args.output.is_file() else None
+    if args.output is not None and args.output.exists() and not args.output.is_dir():
+        raise UsageError(f"-o = {args.output}: is a file, expected a folder")
+    design = _load(args.file)
+    from .model.outline import circular_spline_outline, flexspline_outline
+
+    flexspline_outline(design)  # buildable? (pointed, fused: a clear error before any CAD call)
+    circular_spline_outline(design)
+    from .cad.build import build_set, export_set
+    from .cad.parts import cad_sizes
+
+    cad_sizes(design)
+    out_dir = args.output if args.output is not None else Path("exports") / design.name
+    start = time.perf_counter()
+    drive = build_set(design)
+    files = export_set(drive, out_dir, formats, args.stl_tolerance)
+    seconds = time.perf_counter() - start
+    parts = {
+        "flexspline": drive.flexspline,
+        "circular_spline": drive.circular_spline,
+        "wave_generator": drive.wave_generator,
+    }
+    info = {
+        "files": [str(f) for f in files],
+        "seconds": seconds,
+        "parts": {name: {"volume_mm3": p.volume, "valid": p.is_valid} for name, p in parts.items()},
+        "flank_deviation_um": max(drive.flexspline.flank_deviation, drive.circular_spline.flank_deviation) * 1e3,
+    }
+    if args.json:
+        print(json.dumps(info))
+    else:
+        print(f"hdcad build {design.name}: {len(files)} files in {out_dir} ({seconds:.1f} s)")
+        for name, p in info["parts"].items():
+            print(f"  {name}: volume {p['volume_mm3']:.3f} mm^3, valid: {'yes' if p['valid'] else 'NO'}")
+        print(f"  largest flank deviation from the involute: {info['flank_deviation_um']:.4f} um")
+    return 0
+
+
+COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build}
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,113 @@
+"""Build the parts of a design and export them: STEP, STL, DXF, written whole or not at all."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from build123d import Axis, Compound, ExportDXF, Unit, export_step, export_stl
+
+from ..model.design import Design, DesignError
+from .parts import CircularSpline, Flexspline, WaveGenerator, deformed_rim, ring_wire
+
+FORMATS = ("step", "stl", "dxf")
+
+
+@dataclass
+class DriveSet:
+    """The three parts, the deformed flexspline ring and the assembly at one wave-generator angle."""
+
+    flexspline: Flexspline
+    circular_spline: CircularSpline
+    wave_generator: WaveGenerator
+    deformed: Compound
+    assembly: Compound
+    seconds: dict = field(default_factory=dict)
+
+
+def build_set(design: Design, wg_angle: float = 0.0) -> DriveSet:
+    """Build every part of a design (wg_angle in degrees for the assembly)."""
+    seconds = {}
+    start = time.perf_counter()
+    fs = Flexspline(design)
+    seconds["flexspline"] = time.perf_counter() - start
+    start = time.perf_counter()
+    cs = CircularSpline(design)
+    seconds["circular_spline"] = time.perf_counter() - start
+    start = time.perf_counter()
+    wg = WaveGenerator(design)
+    seconds["wave_generator"] = time.perf_counter() - start
+    start = time.perf_counter()
+    rim = deformed_rim(design, wg_angle)
+    cam = wg.rotate(Axis.Z, -wg_angle) if wg_angle else wg  # beta grows clockwise
+    # the assembly holds its own nodes: a shape made a child elsewhere no longer exports alone
+    nodes = [
+        Compound(obj=shape.wrapped, label=shape.label, color=shape.color)
+        for shape in (cs, cam, rim)
+    ]
+    assembly = Compound(children=nodes)
+    assembly.label = f"{design.name}_assembly"
+    seconds["assembly"] = time.perf_counter() - start
+    return DriveSet(fs, cs, wg, rim, assembly, seconds)
+
+
+def _write_step(shape, path):
+    if not export_step(shape, str(path), unit=Unit.MM):
+        raise DesignError(f"{path.name}: the STEP writer failed")
+
+
+def _write_stl(shape, path, tolerance):
+    if not export_stl(shape, str(path), tolerance=tolerance, angular_tolerance=0.1):
+        raise DesignError(f"{path.name}: the STL writer failed")
+
+
+def _write_dxf(part, path):
+    wire, _ = ring_wire(part.outline)
+    exporter = ExportDXF(unit=Unit.MM)
+    exporter.add_shape(wire)
+    exporter.write(str(path))
+
+
+def export_set(drive: DriveSet, out_dir: Path, formats=("step", "stl"), stl_tolerance: float = 1e-3) -> list[Path]:
+    """Write the files of a drive set into out_dir; all appear, or none.
+
+    Everything is written into a temporary folder beside out_dir first and moved
+    into place only when every file is complete.
+    """
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise DesignError(f"--format = {','.join(formats)}: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
+    if not stl_tolerance > 0:
+        raise DesignError(f"--stl-tolerance = {stl_tolerance}: must be positive")
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    parts = {
+        "flexspline": drive.flexspline,
+        "circular_spline": drive.circular_spline,
+        "wave_generator": drive.wave_generator,
+        "assembly": drive.assembly,
+    }
+    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    written = []
+    try:
+        for name, shape in parts.items():
+            if "step" in formats:
+                _write_step(shape, staging / f"{name}.step")
+                written.append(f"{name}.step")
+            if "stl" in formats:
+                _write_stl(shape, staging / f"{name}.stl", stl_tolerance)
+                written.append(f"{name}.stl")
+        if "dxf" in formats:
+            for name in ("flexspline", "circular_spline"):
+                _write_dxf(parts[name], staging / f"{name}_profile.dxf")
+                written.append(f"{name}_profile.dxf")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in written:
+            os.replace(staging / name, out_dir / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return [out_dir / name for name in written]

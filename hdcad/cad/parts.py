@@ -1,0 +1,443 @@
+"""build123d parts of a harmonic drive: flexspline cup, circular spline, wave-generator cam.
+
+Every toothed ring is built as one 2D outline (rotated copies of one pitch
+sector's edges, in one wire) extruded once; the flanks are B-splines
+interpolating the analytic involute at roll angles chosen until the measured
+deviation is below FLANK_TOLERANCE. Radii, tooth thickness and cam semi-axes come
+from hdcad.model (MODEL.md 2); nothing here recomputes geometry by another formula.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from build123d import (
+    Axis,
+    BasePartObject,
+    Color,
+    Compound,
+    Edge,
+    Face,
+    Location,
+    Mode,
+    Plane,
+    Pos,
+    Rot,
+    Solid,
+    Vector,
+    Wire,
+)
+
+from ..model.design import Design, DesignError
+from ..model.geometry import derive_one
+from ..model.outline import Arc, Involute, Line, RingOutline, circular_spline_outline, flexspline_outline
+
+#: Largest allowed deviation of a flank edge from the analytic involute, mm (0.1 um,
+#: with a margin for the kernel's own tolerances).
+FLANK_TOLERANCE = 0.5e-4
+
+
+# --------------------------------------------------------------------------- [cad] section
+
+
+@dataclass(frozen=True)
+class CadSizes:
+    """Sizes of the solids, mm. Defaults scale with the bore diameter Db (XB60: Db = 60)."""
+
+    face_width: float
+    cup_length: float
+    wall_thickness: float
+    diaphragm_thickness: float
+    hub_diameter: float
+    hub_thickness: float
+    hub_bore: float
+    hub_bolt_circle: float
+    hub_bolt_count: int
+    hub_bolt_diameter: float
+    cs_outer_diameter: float
+    cs_bolt_circle: float
+    cs_bolt_count: int
+    cs_bolt_diameter: float
+    cam_width: float
+    cam_bore: float
+    keyway_width: float
+    keyway_depth: float
+    root_fillet: float  # modules
+    bearing: bool
+
+    KEYS = (
+        "face_width", "cup_length", "wall_thickness", "diaphragm_thickness", "hub_diameter",
+        "hub_thickness", "hub_bore", "hub_bolt_circle", "hub_bolt_count", "hub_bolt_diameter",
+        "cs_outer_diameter", "cs_bolt_circle", "cs_bolt_count", "cs_bolt_diameter", "cam_width",
+        "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing",
+    )  # fmt: skip
+
+
+def cad_sizes(design: Design) -> CadSizes:
+    """The [cad] section of a design, defaults filled in and checked."""
+    gear = design.gear
+    D = gear.bore_diameter
+    geo = derive_one(design)
+    rf2 = float(geo.rf2[0])
+    table = dict(design.extra.get("cad", {}))
+    for key in table:
+        if key not in CadSizes.KEYS:
+            raise DesignError(f"cad.{key} = {table[key]!r}: unknown key (expected one of {', '.join(CadSizes.KEYS)})")
+    face = table.get("face_width", round(D / 6.0, 1))
+    cs_outer = table.get("cs_outer_diameter", round(2 * rf2 + 0.3 * D, 1))
+    cam_bore = table.get("cam_bore", round(0.25 * D, 1))
+    defaults = dict(
+        face_width=face,
+        cup_length=round(0.7 * D, 1),
+        wall_thickness=gear.rim_thickness,
+        diaphragm_thickness=round(0.02 * D, 2),
+        hub_diameter=round(0.45 * D, 1),
+        hub_thickness=round(0.1 * D, 1),
+        hub_bore=round(0.2 * D, 1),
+        hub_bolt_circle=round(0.33 * D, 1),
+        hub_bolt_count=8,
+        hub_bolt_diameter=round(0.055 * D, 2),
+        cs_outer_diameter=cs_outer,
+        cs_bolt_circle=round((2 * rf2 + cs_outer) / 2, 2),
+        cs_bolt_count=12,
+        cs_bolt_diameter=round(0.055 * D, 2),
+        cam_width=face,
+        cam_bore=cam_bore,
+        keyway_width=round(cam_bore / 3.0, 2),
+        keyway_depth=round(cam_bore / 6.0, 2),
+        root_fillet=0.25,
+        bearing=False,
+    )
+    values = {**defaults, **table}
+    for key, value in values.items():
+        if key == "bearing":
+            if not isinstance(value, bool):
+                raise DesignError(f"cad.bearing = {value!r}: expected true or false")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            if not (key == "root_fillet" and value == 0):
+                raise DesignError(f"cad.{key} = {value!r}: expected a positive number")
+    for key in ("hub_bolt_count", "cs_bolt_count"):
+        if float(values[key]) != int(values[key]) or values[key] < 1:
+            raise DesignError(f"cad.{key} = {values[key]!r}: expected a whole number of at least 1")
+        values[key] = int(values[key])
+    sizes = CadSizes(**values)
+    _check_sizes(design, geo, sizes)
+    return sizes
+
+
+def _check_sizes(design, geo, s: CadSizes):
+    Db = design.gear.bore_diameter
+    rf1 = geo.rf1
+    if s.face_width >= s.cup_length - s.diaphragm_thickness:
+        raise DesignError(f"cad.face_width = {s.face_width}: must be shorter than the cup ({s.cup_length} mm less the diaphragm)")
+    if s.wall_thickness >= rf1 - Db / 2 + 1e-12 and s.wall_thickness > design.gear.rim_thickness:
+        raise DesignError(f"cad.wall_thickness = {s.wall_thickness}: must not exceed the rim thickness {design.gear.rim_thickness}")
+    if not s.hub_bore < s.hub_bolt_circle - s.hub_bolt_diameter:
+        raise DesignError(f"cad.hub_bore = {s.hub_bore}: bolts on the {s.hub_bolt_circle} mm circle would cut the bore")
+    if not s.hub_bolt_circle + s.hub_bolt_diameter < s.hub_diameter:
+        raise DesignError(f"cad.hub_bolt_circle = {s.hub_bolt_circle}: bolts must lie inside the hub ({s.hub_diameter} mm)")
+    if not s.hub_diameter < Db:
+        raise DesignError(f"cad.hub_diameter = {s.hub_diameter}: must be smaller than the bore {Db}")
+    if not s.hub_thickness > s.diaphragm_thickness:
+        raise DesignError(f"cad.hub_thickness = {s.hub_thickness}: must exceed the diaphragm {s.diaphragm_thickness}")
+    rf2 = float(geo.rf2[0])
+    if not s.cs_outer_diameter / 2 > rf2 + s.cs_bolt_diameter:
+        raise DesignError(f"cad.cs_outer_diameter = {s.cs_outer_diameter}: leaves no ring outside the root circle {2 * rf2:.3f}")
+    if not (2 * rf2 + s.cs_bolt_diameter < s.cs_bolt_circle < s.cs_outer_diameter - s.cs_bolt_diameter):
+        raise DesignError(f"cad.cs_bolt_circle = {s.cs_bolt_circle}: bolts must lie between the root circle and the outside")
+    b = float(geo.b[0])
+    if not s.cam_bore / 2 + s.keyway_depth < b - 0.5:
+        raise DesignError(f"cad.cam_bore = {s.cam_bore}: bore and keyway leave no cam (minor semi-axis {b:.3f} mm)")
+    if not s.keyway_width < s.cam_bore:
+        raise DesignError(f"cad.keyway_width = {s.keyway_width}: must be narrower than the bore {s.cam_bore}")
+
+
+# --------------------------------------------------------------------------- outlines to edges
+
+
+def _point(x, y):
+    return Vector(float(x), float(y), 0.0)
+
+
+def involute_edge(seg: Involute, tolerance: float = FLANK_TOLERANCE) -> tuple[list[Edge], float]:
+    """Edges of a flank: a B-spline through the involute (and a line below the base circle).
+
+    The spline interpolates points equally spaced in roll angle with the exact end
+    tangents; the count doubles until the largest deviation from the analytic
+    involute, measured on the edge, is within the tolerance. Returns the edges and
+    that deviation (mm).
+    """
+    edges = []
+    r_lo, r_hi = sorted((seg.r0, seg.r1))
+    if r_lo < seg.rb:  # radial continuation below the base circle
+        p_lo, p_base = seg.point(r_lo), seg.point(seg.rb)
+        line = Edge.make_line(_point(*p_lo), _point(*p_base))
+        edges.append(line)
+        r_lo = seg.rb
+    u0 = math.sqrt(max(r_lo**2 - seg.rb**2, 0.0)) / seg.rb
+    u1 = math.sqrt(r_hi**2 - seg.rb**2) / seg.rb
+    count = 6
+    while True:
+        u = np.linspace(u0, u1, count)
+        R = seg.rb * np.sqrt(1.0 + u * u)
+        pts = seg.point(R)
+        tangent = _involute_tangent(seg, R[[0, -1]])
+        spline = Edge.make_spline([_point(*p) for p in pts], tangents=[_point(*t) for t in tangent],
+                                  parameters=list(u))  # fmt: skip
+        check = np.array([tuple(spline @ t)[:2] for t in np.linspace(0.0, 1.0, 8 * count + 1)])
+        deviation = float(seg.distance(check).max())
+        if deviation <= tolerance or count > 400:
+            break
+        count *= 2
+    if deviation > tolerance:
+        raise DesignError(f"flank spline deviates {deviation * 1e3:.3f} um from the involute (rb = {seg.rb:.4f} mm)")
+    if seg.r0 > seg.r1:  # traverse from r0 to r1
+        spline = spline.reversed() if hasattr(spline, "reversed") else Edge(spline.wrapped.Reversed())
+        edges = [Edge(e.wrapped.Reversed()) for e in reversed(edges)]
+        return [spline] + edges, deviation
+    return edges + [spline], deviation
+
+
+def _involute_tangent(seg: Involute, R):
+    """Unit tangents d(point)/dR of the flank at radii R above the base circle."""
+    eps = 1e-7
+    a = seg.point(R - eps)
+    b = seg.point(R + eps)
+    t = b - a
+    t /= np.linalg.norm(t, axis=1)[:, None]
+    return t
+
+
+def arc_edge(seg: Arc) -> Edge:
+    mid = 0.5 * (seg.beta0 + seg.beta1)
+    p = [seg.cx + seg.radius * np.sin([seg.beta0, mid, seg.beta1]), seg.cy + seg.radius * np.cos([seg.beta0, mid, seg.beta1])]
+    return Edge.make_three_point_arc(_point(p[0][0], p[1][0]), _point(p[0][1], p[1][1]), _point(p[0][2], p[1][2]))
+
+
+def sector_edges(outline: RingOutline) -> tuple[list[Edge], float]:
+    """Edges of one pitch sector and the largest flank deviation (mm)."""
+    edges, worst = [], 0.0
+    cache = {}
+    for seg in outline.segments:
+        if isinstance(seg, Involute):
+            key = (seg.rb, seg.K, abs(seg.r0 - seg.r1))
+            flank, dev = involute_edge(seg)
+            worst = max(worst, dev)
+            edges += flank
+            cache[key] = dev
+        elif isinstance(seg, Arc):
+            edges.append(arc_edge(seg))
+        elif isinstance(seg, Line):
+            edges.append(Edge.make_line(_point(seg.x0, seg.y0), _point(seg.x1, seg.y1)))
+    return edges, worst
+
+
+def ring_wire(outline: RingOutline) -> tuple[Wire, float]:
+    """The closed wire of the whole toothed ring: rotated copies of one sector's edges."""
+    base, worst = sector_edges(outline)
+    edges = []
+    for k in range(outline.teeth):
+        angle = -360.0 * k / outline.teeth  # beta grows clockwise
+        loc = Location((0, 0, 0), (0, 0, 1), angle)
+        edges += [e.moved(loc) for e in base]
+    return Wire(edges), worst
+
+
+# --------------------------------------------------------------------------- parts
+
+
+def _circle_wire(radius, x=0.0, y=0.0):
+    return Wire([Edge.make_circle(radius, Plane(origin=(x, y, 0), z_dir=(0, 0, 1)))])
+
+
+def _bolt_circles(count, circle_diameter, hole_diameter, phase_deg=0.0):
+    wires = []
+    for k in range(count):
+        a = math.radians(phase_deg + 360.0 * k / count)
+        wires.append(_circle_wire(hole_diameter / 2, circle_diameter / 2 * math.sin(a), circle_diameter / 2 * math.cos(a)))
+    return wires
+
+
+def _extrude(face: Face, height: float, z0: float = 0.0) -> Solid:
+    solid = Solid.extrude(face, Vector(0, 0, height))
+    return solid.moved(Location((0, 0, z0))) if z0 else solid
+
+
+def _wrap_kernel(err, what):
+    raise DesignError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
+
+
+class Flexspline(BasePartObject):
+    """Flexspline cup as manufactured (undeformed), axis along Z, teeth at the open end (z = 0).
+
+    Args:
+        design: the design (MODEL.md inputs; sizes from its [cad] section, mm).
+        rotation, align, mode: as for any build123d part.
+
+    Attributes: ra1, rf1, rb1, r1 (mm), teeth, sizes, flank_deviation (mm).
+    """
+
+    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        geo = derive_one(design)
+        self.design = design
+        self.sizes = sizes = cad_sizes(design)
+        self.outline = flexspline_outline(design, sizes.root_fillet)
+        self.teeth = design.gear.z1
+        self.r1, self.rb1, self.rf1, self.ra1 = geo.r1, geo.rb1, geo.rf1, float(geo.ra1[0])
+        Db = design.gear.bore_diameter
+        try:
+            wire, self.flank_deviation = ring_wire(self.outline)
+            rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
+            body = _cup_body(Db, sizes)
+            solid = rim.fuse(body, glue=True).clean()
+        except DesignError:
+            raise
+        except Exception as err:  # OCCT failures (StdFail_NotDone and the like)
+            _wrap_kernel(err, "flexspline")
+        super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
+        self.label = "flexspline"
+        self.color = Color(0.75, 0.75, 0.78)
+
+
+def _cup_body(Db, s: CadSizes):
+    """Wall, diaphragm and hub as one revolved profile, bolt holes cut once.
+
+    The wall starts on the rim's end face (z = face_width), inside its root
+    circle, so the one fuse with the rim only glues along that face.
+    """
+    r_in = Db / 2
+    r_out = r_in + s.wall_thickness
+    L = s.cup_length
+    t = s.diaphragm_thickness
+    # profile in the XZ half-plane (x = radius), counter-clockwise
+    pts = [
+        (r_in, s.face_width),
+        (r_out, s.face_width),
+        (r_out, L),
+        (s.hub_bore / 2, L),
+        (s.hub_bore / 2, L - s.hub_thickness),
+        (s.hub_diameter / 2, L - s.hub_thickness),
+        (s.hub_diameter / 2, L - t),
+        (r_in, L - t),
+    ]
+    profile = Face(Wire.make_polygon([Vector(x, 0, z) for x, z in pts], close=True))
+    body = Solid.revolve(profile, 360, Axis.Z)
+    holes = [
+        Solid.make_cylinder(s.hub_bolt_diameter / 2, s.hub_thickness * 2, Plane(
+            origin=(s.hub_bolt_circle / 2 * math.sin(a), s.hub_bolt_circle / 2 * math.cos(a), L - 1.5 * s.hub_thickness),
+            z_dir=(0, 0, 1)))
+        for a in (2 * math.pi * k / s.hub_bolt_count for k in range(s.hub_bolt_count))
+    ]  # fmt: skip
+    return body.cut(*holes)
+
+
+class CircularSpline(BasePartObject):
+    """Circular spline: ring with z2 internal involute teeth, bolt holes, axis along Z from z = 0.
+
+    Attributes: ra2, rf2, rb2, r2 (mm), teeth, sizes, flank_deviation (mm).
+    """
+
+    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        geo = derive_one(design)
+        self.design = design
+        self.sizes = sizes = cad_sizes(design)
+        self.outline = circular_spline_outline(design, sizes.root_fillet)
+        self.teeth = design.gear.z2
+        self.r2, self.rb2, self.ra2, self.rf2 = geo.r2, geo.rb2, float(geo.ra2[0]), float(geo.rf2[0])
+        try:
+            wire, self.flank_deviation = ring_wire(self.outline)
+            holes = [wire] + _bolt_circles(sizes.cs_bolt_count, sizes.cs_bolt_circle, sizes.cs_bolt_diameter,
+                                           180.0 / sizes.cs_bolt_count)  # fmt: skip
+            solid = _extrude(Face(_circle_wire(sizes.cs_outer_diameter / 2), holes), sizes.face_width)
+        except DesignError:
+            raise
+        except Exception as err:
+            _wrap_kernel(err, "circular spline")
+        super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
+        self.label = "circular_spline"
+        self.color = Color(0.55, 0.6, 0.7)
+
+
+class WaveGenerator(BasePartObject):
+    """Elliptical cam plug with semi-axes a (along Y, the major axis) and b, a bore and a keyway.
+
+    Attributes: a, b (mm), sizes.
+    """
+
+    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        geo = derive_one(design)
+        self.design = design
+        self.sizes = s = cad_sizes(design)
+        self.a, self.b = float(geo.a[0]), float(geo.b[0])
+        try:
+            # x radius b, y radius a: the major axis along +Y as in MODEL.md 3
+            cam = Face(Wire([Edge.make_ellipse(self.b, self.a, Plane.XY)]), [_keyed_bore(s)])
+            solid = _extrude(cam, s.cam_width)
+        except Exception as err:
+            _wrap_kernel(err, "wave generator")
+        super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
+        self.label = "wave_generator"
+        self.color = Color(0.8, 0.55, 0.3)
+
+
+def _keyed_bore(s: CadSizes) -> Wire:
+    """Bore circle with a rectangular keyway towards +Y, as one wire."""
+    r = s.cam_bore / 2
+    w = s.keyway_width / 2
+    top = math.sqrt(r * r - w * w)
+    depth = r + s.keyway_depth
+    a0 = math.atan2(w, top)
+    mid = math.pi  # opposite the keyway
+    arc = Edge.make_three_point_arc(_point(w, top), _point(r * math.sin(mid), r * math.cos(mid)), _point(-w, top))
+    return Wire([
+        arc,
+        Edge.make_line(_point(-w, top), _point(-w, depth)),
+        Edge.make_line(_point(-w, depth), _point(w, depth)),
+        Edge.make_line(_point(w, depth), _point(w, top)),
+    ]) if a0 > 0 else _circle_wire(r)  # fmt: skip
+
+
+def tooth_solid(design: Design) -> Solid:
+    """One FS tooth with its pitch sector of rim, down to the bore, undeformed (local frame)."""
+    sizes = cad_sizes(design)
+    outline = flexspline_outline(design, sizes.root_fillet)
+    edges, _ = sector_edges(outline)
+    half = math.pi / outline.teeth
+    r_in = design.gear.bore_diameter / 2
+    rf = derive_one(design).rf1
+    right_root = _point(rf * math.sin(half), rf * math.cos(half))
+    left_root = _point(-rf * math.sin(half), rf * math.cos(half))
+    right_in = _point(r_in * math.sin(half), r_in * math.cos(half))
+    left_in = _point(-r_in * math.sin(half), r_in * math.cos(half))
+    closing = [
+        Edge.make_line(right_root, right_in),
+        Edge.make_three_point_arc(right_in, _point(0.0, r_in), left_in),
+        Edge.make_line(left_in, left_root),
+    ]
+    return _extrude(Face(Wire(edges + closing)), sizes.face_width)
+
+
+def deformed_rim(design: Design, wg_angle: float = 0.0) -> Compound:
+    """The FS tooth ring as it sits on the cam at a wave-generator angle (degrees).
+
+    Every tooth is the undeformed tooth solid placed rigidly by the kinematics of
+    MODEL.md 3 (model.outline.tooth_placements); the result is a compound of z1
+    tooth solids, labelled tooth_0 ... in the fixed frame of the circular spline.
+    """
+    from ..model.outline import tooth_placements
+
+    tooth = tooth_solid(design)
+    r = derive_one(design).r
+    children = []
+    for k, (x, y, axis) in enumerate(tooth_placements(design, math.radians(wg_angle))):
+        loc = Location((x, y, 0)) * Location((0, 0, 0), (0, 0, 1), -math.degrees(axis)) * Location((0, -r, 0))
+        placed = tooth.moved(loc)
+        placed.label = f"tooth_{k}"
+        children.append(placed)
+    rim = Compound(children=children)
+    rim.label = "flexspline_deformed"
+    rim.color = Color(0.75, 0.75, 0.78)
+    return rim
