@@ -91,23 +91,70 @@ def export_set(drive: DriveSet, out_dir: Path, formats=("step", "stl"), stl_tole
         "wave_generator": drive.wave_generator,
         "assembly": drive.assembly,
     }
+    jobs = []  # (writer, shape name, file name)
+    for name in parts:
+        if "step" in formats:
+            jobs.append(("step", name, f"{name}.step"))
+        if "stl" in formats:
+            jobs.append(("stl", name, f"{name}.stl"))
+    if "dxf" in formats:
+        for name in ("flexspline", "circular_spline"):
+            jobs.append(("dxf", name, f"{name}_profile.dxf"))
     staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    written = []
     try:
-        for name, shape in parts.items():
-            if "step" in formats:
-                _write_step(shape, staging / f"{name}.step")
-                written.append(f"{name}.step")
-            if "stl" in formats:
-                _write_stl(shape, staging / f"{name}.stl", stl_tolerance)
-                written.append(f"{name}.stl")
-        if "dxf" in formats:
-            for name in ("flexspline", "circular_spline"):
-                _write_dxf(parts[name], staging / f"{name}_profile.dxf")
-                written.append(f"{name}_profile.dxf")
+        _run_jobs(jobs, parts, staging, stl_tolerance)
         out_dir.mkdir(parents=True, exist_ok=True)
-        for name in written:
-            os.replace(staging / name, out_dir / name)
+        for _, _, file_name in jobs:
+            os.replace(staging / file_name, out_dir / file_name)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
-    return [out_dir / name for name in written]
+    return [out_dir / file_name for _, _, file_name in jobs]
+
+
+def _write(job, parts, staging, stl_tolerance):
+    kind, name, file_name = job
+    path = staging / file_name
+    if kind == "step":
+        _write_step(parts[name], path)
+    elif kind == "stl":
+        _write_stl(parts[name], path, stl_tolerance)
+    else:
+        _write_dxf(parts[name], path)
+
+
+def _run_jobs(jobs, parts, staging, stl_tolerance):
+    """Write the files, on two forked processes where the platform has fork.
+
+    The STEP and STL writers are single-threaded and the assembly alone takes
+    about as long as the three parts together, so two writers halve the wall time.
+    The children inherit the built shapes; each writes complete files or fails.
+    """
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods() or len(jobs) < 2:
+        for job in jobs:
+            _write(job, parts, staging, stl_tolerance)
+        return
+    # longest first onto the less loaded writer; a file's cost goes with its face count
+    cost = {name: len(shape.faces()) for name, shape in parts.items()}
+    groups, loads = [[], []], [0, 0]
+    for job in sorted(jobs, key=lambda j: -cost[j[1]]):
+        i = loads.index(min(loads))
+        groups[i].append(job)
+        loads[i] += cost[job[1]]
+    ctx = mp.get_context("fork")
+    procs = []
+    for group in groups:
+        proc = ctx.Process(target=_write_group, args=(group, parts, staging, stl_tolerance))
+        proc.start()
+        procs.append(proc)
+    for proc in procs:
+        proc.join()
+    failed = [job[2] for job in jobs if not (staging / job[2]).exists()]
+    if failed or any(proc.exitcode != 0 for proc in procs):
+        raise DesignError(f"export failed for {', '.join(failed) or 'a file'}")
+
+
+def _write_group(group, parts, staging, stl_tolerance):
+    for job in group:
+        _write(job, parts, staging, stl_tolerance)

@@ -292,7 +292,7 @@ class Flexspline(BasePartObject):
             wire, self.flank_deviation = ring_wire(self.outline)
             rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
             body = _cup_body(Db, sizes)
-            solid = rim.fuse(body, glue=True).clean()
+            solid = _glued_fuse(rim, body)
         except DesignError:
             raise
         except Exception as err:  # OCCT failures (StdFail_NotDone and the like)
@@ -300,6 +300,36 @@ class Flexspline(BasePartObject):
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
         self.label = "flexspline"
         self.color = Color(0.75, 0.75, 0.78)
+
+
+def _glued_fuse(a: Solid, b: Solid) -> Solid:
+    """The one fuse of the flexspline: shapes that only touch, glued, on all cores.
+
+    OCCT's gluing option skips the intersection of faces that merely touch, and its
+    parallel mode splits the face-pair work over the threads.
+    """
+    from OCP.BOPAlgo import BOPAlgo_GlueEnum
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Fuse
+    from OCP.TopAbs import TopAbs_SOLID
+    from OCP.TopTools import TopTools_ListOfShape
+
+    op = BRepAlgoAPI_Fuse()
+    arguments, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
+    arguments.Append(a.wrapped)
+    tools.Append(b.wrapped)
+    op.SetArguments(arguments)
+    op.SetTools(tools)
+    op.SetGlue(BOPAlgo_GlueEnum.BOPAlgo_GlueShift)
+    op.SetRunParallel(True)
+    op.SetUseOBB(True)
+    op.Build()
+    if not op.IsDone():
+        raise DesignError("flexspline: joining the toothed rim to the cup failed")
+    shape = op.Shape()
+    solids = Compound(shape).solids() if shape.ShapeType() != TopAbs_SOLID else [Solid(shape)]
+    if len(solids) != 1:
+        raise DesignError(f"flexspline: joining the rim to the cup gave {len(solids)} solids")
+    return solids[0]
 
 
 def _cup_body(Db, s: CadSizes):

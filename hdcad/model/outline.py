@@ -290,7 +290,12 @@ def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
         def arc(theta):
             return kern.kinematics(p, theta)[5] - target
 
-        theta = brentq(arc, -math.pi, math.pi, xtol=1e-14) if abs(rel) > 0 else 0.0
+        if abs(abs(rel) - math.pi) < 1e-12:
+            theta = math.pi  # the tooth opposite tooth 0, on the other end of the major axis
+        elif rel == 0.0:
+            theta = 0.0
+        else:  # s(theta) is odd and increasing on [-pi, pi]
+            theta = brentq(arc, -math.pi, math.pi, xtol=1e-14)
         rho_e, mu, rho, theta_d, *_ = kern.kinematics(p, theta)
         theta_n = mu - theta_d
         rows[k] = (rho * math.sin(theta_n + wg_angle), rho * math.cos(theta_n + wg_angle), mu + wg_angle)

@@ -1,0 +1,304 @@
+"""Solids against the analytic geometry: validity, volumes, radii, counts, exports and FreeCAD."""
+
+import math
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("build123d")
+
+from build123d import GeomType, Plane, import_step  # noqa: E402
+
+from hdcad.cad.build import build_set, export_set  # noqa: E402
+from hdcad.cad.parts import CircularSpline, Flexspline, WaveGenerator, cad_sizes  # noqa: E402
+from hdcad.model import Design, DesignError, Gear, Mesh, derive, evaluate, load_design  # noqa: E402
+from hdcad.model.outline import Involute, circular_spline_outline, flexspline_outline  # noqa: E402
+
+#: A feasible XB60 design (all seven constraints hold; checked below).
+XB60_DESIGN = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
+
+
+@pytest.fixture(scope="module")
+def design():
+    base = load_design(ROOT / "templates" / "xb60-initial.toml")
+    return base.with_mesh(XB60_DESIGN)
+
+
+@pytest.fixture(scope="module")
+def drive(design):
+    return build_set(design)
+
+
+@pytest.fixture(scope="module")
+def exported(drive, tmp_path_factory):
+    out = tmp_path_factory.mktemp("xb60")
+    export_set(drive, out, ("step", "stl", "dxf"))
+    return out
+
+
+def test_design_is_feasible(design):
+    ev = evaluate(design.gear, design.mesh.vector(), design.criteria)
+    assert ev.feasible[0]
+
+
+def test_parts_are_valid(drive):
+    for part in (drive.flexspline, drive.circular_spline, drive.wave_generator):
+        assert part.is_valid
+        assert len(part.solids()) == 1
+
+
+def _polygon_revolve_volume(points):
+    """Volume of a polygon (r, z) revolved about z (Pappus), exact."""
+    total = 0.0
+    for (r0, z0), (r1, z1) in zip(points, points[1:] + points[:1]):
+        total += (r0 * r0 + r0 * r1 + r1 * r1) * (z1 - z0)
+    return abs(math.pi * total / 3.0)
+
+
+def prism_volume(shape) -> float:
+    """Volume of a solid whose faces are horizontal planes or vertical surfaces (divergence theorem).
+
+    V = sum over horizontal planar faces of z n_z area; vertical faces contribute
+    nothing. Areas use OCCT's adaptive integration (eps 1e-12), which is far more
+    accurate than the default volume integration on B-spline faces.
+    """
+    from OCP.BRepGProp import BRepGProp
+    from OCP.GProp import GProp_GProps
+
+    total = 0.0
+    for face in shape.faces():
+        normal = face.normal_at(face.center())
+        if face.geom_type == GeomType.PLANE and abs(abs(normal.Z) - 1.0) < 1e-12:
+            props = GProp_GProps()
+            BRepGProp.SurfaceProperties_s(face.wrapped, props, 1e-12)
+            total += face.center().Z * normal.Z * props.Mass()
+        else:
+            for u, v in ((0.2, 0.3), (0.5, 0.5), (0.8, 0.7)):
+                assert abs(face.normal_at(u, v).Z) < 1e-9, "a face that is neither horizontal nor vertical"
+    return total
+
+
+def test_volumes_equal_the_analytic_ones(design, drive):
+    s = cad_sizes(design)
+    Db = design.gear.bore_diameter
+    fs_outline = flexspline_outline(design, s.root_fillet)
+    cs_outline = circular_spline_outline(design, s.root_fillet)
+    rim = (fs_outline.area_sector() * fs_outline.teeth - math.pi * (Db / 2) ** 2) * s.face_width
+    r_in, r_out, L, t = Db / 2, Db / 2 + s.wall_thickness, s.cup_length, s.diaphragm_thickness
+    body = _polygon_revolve_volume([
+        (r_in, s.face_width), (r_out, s.face_width), (r_out, L), (s.hub_bore / 2, L),
+        (s.hub_bore / 2, L - s.hub_thickness), (s.hub_diameter / 2, L - s.hub_thickness),
+        (s.hub_diameter / 2, L - t), (r_in, L - t),
+    ])  # fmt: skip
+    holes = s.hub_bolt_count * math.pi * (s.hub_bolt_diameter / 2) ** 2 * s.hub_thickness
+    assert prism_volume(drive.flexspline) == pytest.approx(rim + body - holes, rel=1e-6)
+
+    cs = (math.pi * (s.cs_outer_diameter / 2) ** 2 - cs_outline.area_sector() * cs_outline.teeth
+          - s.cs_bolt_count * math.pi * (s.cs_bolt_diameter / 2) ** 2) * s.face_width  # fmt: skip
+    assert prism_volume(drive.circular_spline) == pytest.approx(cs, rel=1e-6)
+
+    geo = derive(design.gear, [design.mesh.vector()])
+    a, b = geo.a[0], geo.b[0]
+    r, w = s.cam_bore / 2, s.keyway_width / 2
+    top = math.sqrt(r * r - w * w)
+    cap = r * r * math.acos(top / r) - top * w  # circular segment above the keyway chord
+    bore = math.pi * r * r - cap + 2 * w * (r + s.keyway_depth - top)
+    assert prism_volume(drive.wave_generator) == pytest.approx((math.pi * a * b - bore) * s.cam_width, rel=1e-6)
+
+
+def _section_edges(shape, z):
+    return shape.intersect(Plane.XY.offset(z)).edges()
+
+
+def test_radii_tooth_counts_and_cam_axes(design, drive):
+    geo = derive(design.gear, [design.mesh.vector()])
+    s = cad_sizes(design)
+    fs_edges = _section_edges(drive.flexspline, s.face_width / 2)
+    radii = np.array([math.hypot(*tuple(e @ t)[:2]) for e in fs_edges for t in np.linspace(0, 1, 9)])
+    assert radii.max() == pytest.approx(geo.ra1[0], abs=1e-7)
+    outer = radii[radii > design.gear.bore_diameter / 2 + 1e-3]
+    assert outer.min() == pytest.approx(geo.rf1, abs=1e-7)
+    tips = [e for e in fs_edges if e.geom_type == GeomType.CIRCLE and abs(e.radius - geo.ra1[0]) < 1e-7]
+    assert len(tips) == design.gear.z1
+
+    cs_edges = _section_edges(drive.circular_spline, s.face_width / 2)
+    cs_tips = [e for e in cs_edges if e.geom_type == GeomType.CIRCLE and abs(e.radius - geo.ra2[0]) < 1e-7]
+    tip_arc = geo.tip_thickness_cs[0]  # arc length of one CS tip on ra2
+    assert sum(e.length for e in cs_tips) == pytest.approx(design.gear.z2 * tip_arc, rel=1e-9)
+    assert len(cs_tips) in (design.gear.z2, 2 * design.gear.z2)  # half-arcs may be merged
+    cs_roots = [e for e in cs_edges if e.geom_type == GeomType.CIRCLE and abs(e.radius - geo.rf2[0]) < 1e-7]
+    assert len(cs_roots) == design.gear.z2
+    bolts = [e for e in cs_edges if e.geom_type == GeomType.CIRCLE and abs(e.radius - s.cs_bolt_diameter / 2) < 1e-7]
+    assert len(bolts) == s.cs_bolt_count
+    for e in bolts:
+        assert math.hypot(e.arc_center.X, e.arc_center.Y) == pytest.approx(s.cs_bolt_circle / 2, abs=1e-7)
+
+    box = drive.wave_generator.bounding_box()
+    assert box.max.Y == pytest.approx(geo.a[0], abs=1e-6) and box.min.Y == pytest.approx(-geo.a[0], abs=1e-6)
+    assert box.max.X == pytest.approx(geo.b[0], abs=1e-6) and box.min.X == pytest.approx(-geo.b[0], abs=1e-6)
+
+
+def _flank_deviation(edges, outline, rb, K, r_lo, r_hi):
+    """Largest distance (mm) of section points in the flank band to the analytic involutes."""
+    z = outline.teeth
+    pitch = 2 * math.pi / z
+    right = Involute(rb, K, 1.0, r_lo, r_hi)
+    worst = 0.0
+    for e in edges:
+        if e.geom_type != GeomType.BSPLINE:
+            continue
+        pts = np.array([tuple(e @ t)[:2] for t in np.linspace(0, 1, 41)])
+        R = np.hypot(pts[:, 0], pts[:, 1])
+        band = (R > r_lo + 1e-4) & (R < r_hi - 1e-4)
+        pts = pts[band]
+        beta = np.arctan2(pts[:, 0], pts[:, 1])
+        k = np.round(beta / pitch)
+        local = beta - k * pitch
+        R = R[band]
+        folded = np.column_stack([R * np.sin(np.abs(local)), R * np.cos(local)])
+        if len(folded):
+            worst = max(worst, float(right.distance(folded).max()))
+    return worst
+
+
+def test_flank_deviation_on_the_exported_step_is_below_0_1_um(design, exported):
+    geo = derive(design.gear, [design.mesh.vector()])
+    s = cad_sizes(design)
+    fs = import_step(exported / "flexspline.step")
+    fs_outline = flexspline_outline(design, s.root_fillet)
+    flank = next(seg for seg in fs_outline.segments if isinstance(seg, Involute))
+    dev_fs = _flank_deviation(_section_edges(fs, s.face_width / 2), fs_outline, geo.rb1, geo.K1[0],
+                              min(flank.r0, flank.r1), max(flank.r0, flank.r1))  # fmt: skip
+    cs = import_step(exported / "circular_spline.step")
+    cs_outline = circular_spline_outline(design, s.root_fillet)
+    flank = next(seg for seg in cs_outline.segments if isinstance(seg, Involute))
+    dev_cs = _flank_deviation(_section_edges(cs, s.face_width / 2), cs_outline, geo.rb2, geo.K2[0],
+                              min(flank.r0, flank.r1), max(flank.r0, flank.r1))  # fmt: skip
+    assert 0.0 < dev_fs <= 1e-4 and 0.0 < dev_cs <= 1e-4
+
+
+def test_step_and_stl_round_trip(drive, exported):
+    import trimesh
+
+    for name in ("flexspline", "circular_spline", "wave_generator"):
+        part = getattr(drive, name)
+        back = import_step(exported / f"{name}.step")
+        assert back.is_valid
+        assert back.volume == pytest.approx(part.volume, rel=1e-6)
+        mesh = trimesh.load(exported / f"{name}.stl")
+        assert mesh.is_watertight
+        assert mesh.volume == pytest.approx(part.volume, rel=1e-2)
+    assembly = import_step(exported / "assembly.step")
+    assert len(assembly.solids()) == 2 + 150  # circular spline, cam, 150 placed teeth
+    for name in ("flexspline_profile.dxf", "circular_spline_profile.dxf"):
+        text = (exported / name).read_text(errors="replace")
+        assert "SPLINE" in text and "ARC" in text
+
+
+def test_deformed_rim_places_teeth_on_the_cam(design, drive):
+    geo = derive(design.gear, [design.mesh.vector()])
+    rim = drive.deformed
+    assert len(rim.solids()) == design.gear.z1
+    # the tooth on the major axis: its tip reaches ra1 + w0 straight up
+    top = max(rim.solids(), key=lambda s: s.bounding_box().max.Y)
+    assert top.bounding_box().max.Y == pytest.approx(geo.ra1[0] + geo.w0[0], abs=1e-6)
+
+
+def test_unbuildable_designs_fail_before_cad(design):
+    seed_optimum = design.with_mesh(Mesh(3.785, 3.705, 1.725, 1.725, 0.89, 0.6725))
+    with pytest.raises(DesignError, match="pointed|fused"):
+        Flexspline(seed_optimum)
+    bad = Design("bad", design.gear, design.mesh, extra={"cad": {"face_width": -1}})
+    with pytest.raises(DesignError, match=r"cad\.face_width = -1"):
+        CircularSpline(bad)
+
+
+FREECAD = shutil.which("freecadcmd")
+FREECAD_SCRIPT = """
+import json, sys, Part
+out = {}
+for path in sys.argv[-1].split(","):
+    shape = Part.Shape()
+    shape.read(path)
+    out[path] = {"valid": shape.isValid(), "volume": shape.Volume, "solids": len(shape.Solids)}
+print("RESULT" + json.dumps(out))
+"""
+
+
+@pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (make test installs it)")
+def test_freecad_opens_every_step_as_valid_solids(drive, exported, tmp_path):
+    script = tmp_path / "check.py"
+    names = ["flexspline", "circular_spline", "wave_generator", "assembly"]
+    paths = ",".join(str(exported / f"{n}.step") for n in names)
+    script.write_text(FREECAD_SCRIPT.replace("sys.argv[-1]", repr(paths)))
+    out = subprocess.run([FREECAD, str(script)], capture_output=True, text=True, timeout=600)
+    line = next(l for l in out.stdout.splitlines() if l.startswith("RESULT"))
+    import json
+
+    result = json.loads(line[len("RESULT"):])
+    volumes = {"flexspline": drive.flexspline.volume, "circular_spline": drive.circular_spline.volume,
+               "wave_generator": drive.wave_generator.volume, "assembly": drive.assembly.volume}  # fmt: skip
+    for name in names:
+        info = result[str(exported / f"{name}.step")]
+        assert info["valid"], name
+        assert info["volume"] == pytest.approx(volumes[name], rel=1e-6), name
+    assert result[str(exported / "flexspline.step")]["solids"] == 1
+
+
+def test_random_designs_build_valid_solids_or_fail_clearly():
+    """Designs over z1 = 60..300 and m = 0.2..1: a valid solid or a DesignError, within a time budget."""
+    rng = np.random.default_rng(11)
+    budget = time.perf_counter() + 120.0
+    built = 0
+    low = np.array([2.0, 2.0, 1.2, 1.2, 0.7, 0.1])
+    high = np.array([3.0, 3.0, 2.2, 2.2, 1.3, 0.9])
+    while time.perf_counter() < budget and built < 12:
+        z1 = int(rng.integers(60, 301))
+        m = float(rng.choice([0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0]))
+        Db = round(m * z1, 3)
+        gear = Gear(z1, z1 + 2, m, 20.0, Db, round(0.005 * Db + 0.05, 3), round(0.025 * Db, 3))
+        X = low + (high - low) * rng.random((300, 6))
+        ev = evaluate(gear, X, theta_step_deg=0.25, keep_curves=False)
+        pick = np.flatnonzero(ev.feasible)
+        if not pick.size:
+            continue
+        design = Design(f"z{z1}m{m}", gear, Mesh.from_vector(X[pick[0]]))
+        for cls in (Flexspline, CircularSpline, WaveGenerator):
+            try:
+                part = cls(design)
+            except DesignError as err:
+                assert str(err) and "\n" not in str(err)
+                continue
+            assert part.is_valid, (design, cls.__name__)
+        built += 1
+    assert built >= 4
+
+
+def test_cadquery_entry_point_gives_the_same_solids(design, drive):
+    import cadquery as cq
+
+    from hdcad.cad import cq as hd_cq
+
+    wp = hd_cq.circular_spline(design)
+    assert isinstance(wp, cq.Workplane)
+    solid = wp.val()
+    assert solid.isValid()
+    assert solid.Volume() == pytest.approx(drive.circular_spline.volume, rel=1e-9)
+    assert wp.faces(">Z").val().Center().z == pytest.approx(cad_sizes(design).face_width)
+
+
+def test_parts_work_in_builder_and_algebra_mode(design):
+    from build123d import BuildPart, Pos
+
+    cam = WaveGenerator(design)
+    with BuildPart() as bp:
+        WaveGenerator(design)
+    assert bp.part.volume == pytest.approx(cam.volume, rel=1e-9)
+    pair = cam + Pos(100, 0, 0) * WaveGenerator(design)  # algebra mode
+    assert pair.volume == pytest.approx(2 * cam.volume, rel=1e-9)
+    assert cam.a > cam.b and cam.label == "wave_generator"
