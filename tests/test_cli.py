@@ -109,3 +109,34 @@ def test_bad_arguments(tmp_path, args, pattern):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_build_writes_every_file(tmp_path):
+    design = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+    out = hdcad("build", design, "-o", tmp_path / "cad", "--format", "step,stl,dxf", "--json")
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    names = sorted(p.name for p in (tmp_path / "cad").iterdir())
+    assert names == sorted(
+        [f"{n}.{ext}" for n in ("flexspline", "circular_spline", "wave_generator", "assembly") for ext in ("step", "stl")]
+        + ["flexspline_profile.dxf", "circular_spline_profile.dxf"]
+    )
+    assert all(p["valid"] for p in info["parts"].values())
+    assert info["flank_deviation_um"] <= 0.1
+    assert [p.name for p in tmp_path.iterdir()] == ["cad"]  # no staging folder left behind
+
+
+@pytest.mark.parametrize(
+    "args,pattern",
+    [
+        (("build", ROOT / "templates" / "xb60-seed-optimum.toml"), r"CS tooth is pointed"),
+        (("build", ROOT / "templates" / "xb60-initial.toml"), r"FS root is fused"),
+        (("build", ROOT / "tests" / "benchmarks" / "xb60-feasible.toml", "--format", "step,iges"), r"--format = step,iges"),
+    ],
+)
+def test_build_rejects_unbuildable_designs_before_writing(tmp_path, args, pattern):
+    out = hdcad(*args, "-o", tmp_path / "cad", cwd=tmp_path)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
+    assert list(tmp_path.iterdir()) == []

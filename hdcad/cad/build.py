@@ -123,38 +123,49 @@ def _write(job, parts, staging, stl_tolerance):
 
 
 def _run_jobs(jobs, parts, staging, stl_tolerance):
-    """Write the files, on two forked processes where the platform has fork.
+    """Write the files; the STEP files on two forked processes where the platform has fork.
 
-    The STEP and STL writers are single-threaded and the assembly alone takes
-    about as long as the three parts together, so two writers halve the wall time.
-    The children inherit the built shapes; each writes complete files or fails.
+    The STEP writer is single-threaded and the assembly alone takes about as long
+    as the three parts together, so two writers nearly halve the wall time. Only
+    STEP is written in the children: meshing for STL uses OCCT's thread pool,
+    which a forked child cannot use, so STL and DXF are written here meanwhile.
+    A child that fails or hangs is stopped and its files are written here.
     """
     import multiprocessing as mp
 
-    if "fork" not in mp.get_all_start_methods() or len(jobs) < 2:
+    step_jobs = [job for job in jobs if job[0] == "step"]
+    other_jobs = [job for job in jobs if job[0] != "step"]
+    if "fork" not in mp.get_all_start_methods() or len(step_jobs) < 2:
         for job in jobs:
             _write(job, parts, staging, stl_tolerance)
         return
     # longest first onto the less loaded writer; a file's cost goes with its face count
     cost = {name: len(shape.faces()) for name, shape in parts.items()}
     groups, loads = [[], []], [0, 0]
-    for job in sorted(jobs, key=lambda j: -cost[j[1]]):
+    for job in sorted(step_jobs, key=lambda j: -cost[j[1]]):
         i = loads.index(min(loads))
         groups[i].append(job)
         loads[i] += cost[job[1]]
     ctx = mp.get_context("fork")
-    procs = []
-    for group in groups:
-        proc = ctx.Process(target=_write_group, args=(group, parts, staging, stl_tolerance))
-        proc.start()
-        procs.append(proc)
+    procs = [ctx.Process(target=_write_group, args=(group, parts, staging, stl_tolerance)) for group in groups]
     for proc in procs:
-        proc.join()
-    failed = [job[2] for job in jobs if not (staging / job[2]).exists()]
-    if failed or any(proc.exitcode != 0 for proc in procs):
-        raise DesignError(f"export failed for {', '.join(failed) or 'a file'}")
+        proc.start()
+    try:
+        for job in other_jobs:
+            _write(job, parts, staging, stl_tolerance)
+    finally:
+        for proc in procs:
+            proc.join(timeout=600)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+    for job in step_jobs:  # anything a child did not finish
+        if not (staging / job[2]).exists():
+            _write(job, parts, staging, stl_tolerance)
 
 
 def _write_group(group, parts, staging, stl_tolerance):
     for job in group:
-        _write(job, parts, staging, stl_tolerance)
+        tmp = staging / f".{job[2]}.part"
+        _write((job[0], job[1], tmp.name), parts, staging, stl_tolerance)
+        os.replace(tmp, staging / job[2])  # a file appears only when complete

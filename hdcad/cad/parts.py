@@ -65,13 +65,12 @@ class CadSizes:
     keyway_width: float
     keyway_depth: float
     root_fillet: float  # modules
-    bearing: bool
 
     KEYS = (
         "face_width", "cup_length", "wall_thickness", "diaphragm_thickness", "hub_diameter",
         "hub_thickness", "hub_bore", "hub_bolt_circle", "hub_bolt_count", "hub_bolt_diameter",
         "cs_outer_diameter", "cs_bolt_circle", "cs_bolt_count", "cs_bolt_diameter", "cam_width",
-        "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing",
+        "cam_bore", "keyway_width", "keyway_depth", "root_fillet",
     )  # fmt: skip
 
 
@@ -108,14 +107,9 @@ def cad_sizes(design: Design) -> CadSizes:
         keyway_width=round(cam_bore / 3.0, 2),
         keyway_depth=round(cam_bore / 6.0, 2),
         root_fillet=0.25,
-        bearing=False,
     )
     values = {**defaults, **table}
     for key, value in values.items():
-        if key == "bearing":
-            if not isinstance(value, bool):
-                raise DesignError(f"cad.bearing = {value!r}: expected true or false")
-            continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
             if not (key == "root_fillet" and value == 0):
                 raise DesignError(f"cad.{key} = {value!r}: expected a positive number")
