@@ -43,7 +43,8 @@ H_RA1, H_RF1, H_RA1E, H_RF1E, H_RA2, H_RF2, H_RA2E, H_RF2E = range(20, 28)
 FS_LO_X, FS_LO_Y, FS_HI_X, FS_HI_Y, FS_ROOT_END_X, FS_ROOT_END_Y = range(28, 34)
 CS_LO_X, CS_LO_Y, CS_HI_X, CS_HI_Y, CS_TIP_END_X, CS_TIP_END_Y = range(34, 40)
 FS_RADIAL_X, FS_RADIAL_Y = 40, 41  # FS flank foot when it lies below the base circle
-NPARAM = 42
+COS_PITCH, SIN_PITCH = 42, 43  # of the CS pitch angle 2 pi/z2
+NPARAM = 44
 
 HALF_PI = 0.5 * math.pi
 INF = np.inf
@@ -358,51 +359,113 @@ def _to_cs(x, y, cpsi, spsi, tx, ty):
 
 
 @nb.njit(cache=True)
-def _common_normals(p, mirror, psi, cpsi, spsi, tx, ty, best):
-    """Feet of the common normals of an FS flank and the facing CS space-0 flank.
+def _common_normals(p, psi, cpsi, spsi, tx, ty, best):
+    """Feet of the common normals of the FS flanks and the facing CS space-0 flanks.
 
     A common normal of two involutes is a common tangent of their base circles:
-    e = (cos g, sin g) with dot(O1, e) = rb2 - rb1, O1 the FS centre. Computed for
-    the right flanks in the configuration mirrored by ``mirror`` (-1: left flanks,
-    by the mirror symmetry of MODEL.md 3); returns min(best, signed distances of
-    the feet that lie on their flanks).
+    e = (cos g, sin g) with dot(O1, e) = rb2 - rb1, O1 the FS centre, so
+    cos(g - omega) = (rb2 - rb1)/|O1| with omega the direction of O1; e follows
+    without trigonometry. The right flanks are taken in the placed configuration,
+    the left ones in its mirror image (MODEL.md 3). Returns min(best, signed
+    distances of the feet that lie on their flanks).
     """
     rb1 = p[RB1]
     rb2 = p[RB2]
-    mtx = mirror * tx
-    E = _norm(mtx, ty)
+    E = math.sqrt(tx * tx + ty * ty)
     delta = rb2 - rb1
     if E <= abs(delta):
         return best
-    omega = math.atan2(ty, mtx)
-    spread = math.acos(delta / E)
-    lam1 = HALF_PI - p[K1] - mirror * psi
+    c_s = delta / E  # cos and sin of the spread about omega
+    s_s = math.sqrt(1.0 - c_s * c_s)
+    fs_lo2 = max(p[RF1E], rb1) ** 2
+    fs_hi2 = p[RA1E] ** 2
+    cs_lo2 = max(p[RA2E], rb2) ** 2
+    cs_hi2 = p[RF2E] ** 2
     lam2 = HALF_PI - p[K2]
-    fs_lo = max(p[RF1E], rb1)
-    cs_lo = max(p[RA2E], rb2)
-    ra1 = p[RA1]
-    ra2 = p[RA2]
-    for sign in (1.0, -1.0):
-        g = omega + sign * spread
-        ex = math.cos(g)
-        ey = math.sin(g)
-        v = (g - lam1 + math.pi) % (2.0 * math.pi) - math.pi
-        if v >= 0.0:
-            foot2 = rb1 * rb1 * (1.0 + v * v)
-            if fs_lo * fs_lo <= foot2 <= p[RA1E] * p[RA1E]:
-                X = mirror * (mtx + rb1 * ex + rb1 * v * ey)
-                Y = ty + rb1 * ey - rb1 * v * ex
-                if ra2 - _norm(X, Y) < best:
-                    best = min(best, sd_cs(p, X, Y))
-        u = (g - lam2 + math.pi) % (2.0 * math.pi) - math.pi
-        if u >= 0.0:
-            foot2 = rb2 * rb2 * (1.0 + u * u)
-            if cs_lo * cs_lo <= foot2 <= p[RF2E] * p[RF2E]:
-                X = mirror * (rb2 * ex + rb2 * u * ey)
-                Y = rb2 * ey - rb2 * u * ex
-                if _norm(X - tx, Y - ty) - ra1 < best:
-                    best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
+    for mirror in (1.0, -1.0):
+        mtx = mirror * tx
+        c_w = mtx / E
+        s_w = ty / E
+        lam1 = HALF_PI - p[K1] - mirror * psi
+        for sign in (1.0, -1.0):
+            ex = c_w * c_s - sign * s_w * s_s
+            ey = s_w * c_s + sign * c_w * s_s
+            g = math.atan2(ey, ex)
+            v = g - lam1
+            if v < -math.pi:
+                v += 2.0 * math.pi
+            elif v > math.pi:
+                v -= 2.0 * math.pi
+            if v >= 0.0:
+                foot2 = rb1 * rb1 * (1.0 + v * v)
+                if fs_lo2 <= foot2 <= fs_hi2:
+                    X = mirror * (mtx + rb1 * ex + rb1 * v * ey)
+                    Y = ty + rb1 * ey - rb1 * v * ex
+                    if _skip_not(_cs_bound(p, X, Y), best):
+                        best = min(best, sd_cs(p, X, Y))
+            u = g - lam2
+            if u < -math.pi:
+                u += 2.0 * math.pi
+            elif u > math.pi:
+                u -= 2.0 * math.pi
+            if u >= 0.0:
+                foot2 = rb2 * rb2 * (1.0 + u * u)
+                if cs_lo2 <= foot2 <= cs_hi2:
+                    X = mirror * (rb2 * ex + rb2 * u * ey)
+                    Y = rb2 * ey - rb2 * u * ex
+                    if _skip_not(_fs_bound(p, cpsi, spsi, tx, ty, X, Y), best):
+                        best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
     return best
+
+
+@nb.njit(cache=True, inline="always")
+def _skip_not(bound, best):
+    """Whether a candidate with this distance bound must still be evaluated.
+
+    A positive bound means the point is certainly outside the other solid, so its
+    signed distance is at least the bound; a zero bound decides nothing (the point
+    may be inside, with a negative distance, which matters where solids overlap).
+    """
+    return bound == 0.0 or bound < best
+
+
+@nb.njit(cache=True, inline="always")
+def _cs_bound(p, X, Y):
+    """A lower bound of the distance from a point outside to the CS, cheaper than sd_cs.
+
+    The CS material lies in {R >= rf2} and in {R >= ra2, angle from the nearest
+    space axis >= the smallest space half-angle}, the one at the flank's root end.
+    """
+    R = math.sqrt(X * X + Y * Y)
+    pitch = 2.0 * math.pi / p[Z2]
+    beta = math.atan2(X, Y)
+    off = abs(beta - pitch * math.floor(beta / pitch + 0.5))
+    to_root = max(p[RF2] - R, 0.0)
+    to_teeth = max(p[RA2] - R, 0.0)
+    gap = p[H_RF2E] - off
+    if gap > 0.0:
+        to_teeth = max(to_teeth, R * math.sin(min(gap, HALF_PI)))
+    return min(to_root, to_teeth)
+
+
+@nb.njit(cache=True, inline="always")
+def _fs_bound(p, cpsi, spsi, tx, ty, X, Y):
+    """A lower bound of the distance from a point outside to the FS tooth, cheaper than sd_fs.
+
+    The tooth lies in the disk R <= rf1 and in the sector R <= ra1, |beta| <= the
+    flank's largest half-angle (at its foot).
+    """
+    dx = X - tx
+    dy = Y - ty
+    x = abs(cpsi * dx - spsi * dy)
+    y = spsi * dx + cpsi * dy
+    R = math.sqrt(x * x + y * y)
+    to_root = max(R - p[RF1], 0.0)
+    to_tooth = max(R - p[RA1], 0.0)
+    gap = math.atan2(x, y) - p[H_RF1E]
+    if gap > 0.0:
+        to_tooth = max(to_tooth, R * math.sin(min(gap, HALF_PI)))
+    return min(to_root, to_tooth)
 
 
 @nb.njit(cache=True)
@@ -422,23 +485,22 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
     junctions), the feet of the flank-flank common normals and the points of the
     tip and root arcs on the line of centres. Where the solids overlap the same
     candidates give the penetration depth at corners and common normals.
-    Candidates are taken nearest first, and a candidate whose distance is bounded
-    below by the best so far (outside the other part's tip circle) is skipped.
+    Candidates are taken nearest first, and one whose distance has a lower bound
+    (_cs_bound, _fs_bound) at or above the best so far is skipped: a skipped point
+    lies outside the other solid, so it cannot lower the minimum.
     """
     best = INF
     ra2 = p[RA2]
     ra1 = p[RA1]
 
-    # Tip corners first: they are the nearest points almost everywhere.
-    for mirror in (1.0, -1.0):
+    # Tip corners first, the closing (right, for theta > 0) side first: they are
+    # the nearest points almost everywhere, so the bounds below prune the rest.
+    first = 1.0 if psi >= 0.0 else -1.0
+    pitch = 2.0 * math.pi / p[Z2]
+    for mirror in (first, -first):
         X, Y = _to_cs(mirror * p[FS_HI_X], p[FS_HI_Y], cpsi, spsi, tx, ty)
         best = min(best, sd_cs(p, X, Y))
-    pitch = 2.0 * math.pi / p[Z2]
-    for side in (1.0, -1.0):
-        X = side * p[CS_LO_X]
-        Y = p[CS_LO_Y]
-        if _norm(X - tx, Y - ty) - ra1 < best:
-            best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
+        best = min(best, sd_fs(p, cpsi, spsi, tx, ty, mirror * p[CS_LO_X], p[CS_LO_Y]))
 
     # FS flank feet and base-circle junctions against the CS.
     for mirror in (1.0, -1.0):
@@ -452,15 +514,15 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
                 x = p[FS_RADIAL_X]
                 y = p[FS_RADIAL_Y]
             X, Y = _to_cs(mirror * x, y, cpsi, spsi, tx, ty)
-            if ra2 - _norm(X, Y) >= best:
-                continue  # inside the CS tip circle by more than the best so far
-            best = min(best, sd_cs(p, X, Y))
+            if _skip_not(_cs_bound(p, X, Y), best):
+                best = min(best, sd_cs(p, X, Y))
 
     # The other CS corners of the spaces -1, 0, 1 that face the FS tooth.
     for k in range(-1, 2):
-        ang = k * pitch
-        ca = math.cos(ang)
-        sa = math.sin(ang)
+        ca = p[COS_PITCH]
+        sa = k * p[SIN_PITCH]
+        if k == 0:
+            ca = 1.0
         for side in (1.0, -1.0):
             if (k == -1 and side < 0) or (k == 1 and side > 0):
                 continue  # corners beyond the neighbouring teeth
@@ -475,13 +537,11 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
                     y = p[CS_HI_Y]
                 X = x * ca + y * sa
                 Y = -x * sa + y * ca
-                if _norm(X - tx, Y - ty) - ra1 >= best:
-                    continue
-                best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
+                if _skip_not(_fs_bound(p, cpsi, spsi, tx, ty, X, Y), best):
+                    best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
 
     # Flank-flank common normals, right side and (mirrored) left side.
-    best = _common_normals(p, 1.0, psi, cpsi, spsi, tx, ty, best)
-    best = _common_normals(p, -1.0, psi, cpsi, spsi, tx, ty, best)
+    best = _common_normals(p, psi, cpsi, spsi, tx, ty, best)
 
     # Arcs on the line of centres (tip against root, radially): the common normal
     # of two circular arcs, kept where its foot lies on the arc.
@@ -513,7 +573,7 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
                     radius = p[RF1]
                 X = tx + sign * radius * ux
                 Y = ty + sign * radius * uy
-                if ra2 - _norm(X, Y) >= best:
+                if not _skip_not(_cs_bound(p, X, Y), best):
                     continue
                 d = sd_cs(p, X, Y)
                 if d < best:
@@ -531,7 +591,7 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
                     radius = p[RF2]
                 X = sign * radius * ux
                 Y = sign * radius * uy
-                if _norm(X - tx, Y - ty) - ra1 >= best:
+                if not _skip_not(_fs_bound(p, cpsi, spsi, tx, ty, X, Y), best):
                     continue
                 d = sd_fs(p, cpsi, spsi, tx, ty, X, Y)
                 if d < best:

@@ -89,6 +89,8 @@ def pack(gear: Gear, geometry: Geometry) -> np.ndarray:
     polar(cs_lo, cs_half(cs_lo), kern.CS_LO_X, kern.CS_LO_Y)
     polar(g.rf2_eff, p[:, kern.H_RF2E], kern.CS_HI_X, kern.CS_HI_Y)
     polar(g.ra2, np.pi / gear.z2, kern.CS_TIP_END_X, kern.CS_TIP_END_Y)
+    p[:, kern.COS_PITCH] = np.cos(2 * np.pi / gear.z2)
+    p[:, kern.SIN_PITCH] = np.sin(2 * np.pi / gear.z2)
     return p
 
 
