@@ -302,3 +302,20 @@ def test_parts_work_in_builder_and_algebra_mode(design):
     pair = cam + Pos(100, 0, 0) * WaveGenerator(design)  # algebra mode
     assert pair.volume == pytest.approx(2 * cam.volume, rel=1e-9)
     assert cam.a > cam.b and cam.label == "wave_generator"
+
+
+def test_wave_generator_with_bearing_rings(design):
+    geo = derive(design.gear, [design.mesh.vector()])
+    with_bearing = Design(design.name, design.gear, design.mesh, extra={"cad": {"bearing": True}})
+    wg = WaveGenerator(with_bearing)
+    solids = wg.solids()
+    assert len(solids) == 3 and all(s.is_valid for s in solids)
+    box = wg.bounding_box()
+    Sb = design.gear.bearing_thickness
+    # the outer ring carries the flexspline bore: a + Sb on the major axis, b + Sb on the minor
+    assert box.max.Y == pytest.approx(geo.a[0] + Sb, abs=1e-6)
+    assert box.max.X == pytest.approx(geo.b[0] + Sb, abs=1e-6)
+    cam_only = WaveGenerator(design)
+    assert solids[0].volume == pytest.approx(cam_only.volume, rel=1e-9) or any(
+        s.volume == pytest.approx(cam_only.volume, rel=1e-9) for s in solids
+    )

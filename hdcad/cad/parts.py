@@ -65,12 +65,13 @@ class CadSizes:
     keyway_width: float
     keyway_depth: float
     root_fillet: float  # modules
+    bearing: bool  # add the flexible bearing to the wave generator as a ring pair
 
     KEYS = (
         "face_width", "cup_length", "wall_thickness", "diaphragm_thickness", "hub_diameter",
         "hub_thickness", "hub_bore", "hub_bolt_circle", "hub_bolt_count", "hub_bolt_diameter",
         "cs_outer_diameter", "cs_bolt_circle", "cs_bolt_count", "cs_bolt_diameter", "cam_width",
-        "cam_bore", "keyway_width", "keyway_depth", "root_fillet",
+        "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing",
     )  # fmt: skip
 
 
@@ -107,9 +108,14 @@ def cad_sizes(design: Design) -> CadSizes:
         keyway_width=round(cam_bore / 3.0, 2),
         keyway_depth=round(cam_bore / 6.0, 2),
         root_fillet=0.25,
+        bearing=False,
     )
     values = {**defaults, **table}
     for key, value in values.items():
+        if key == "bearing":
+            if not isinstance(value, bool):
+                raise DesignError(f"cad.bearing = {value!r}: expected true or false")
+            continue
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
             if not (key == "root_fillet" and value == 0):
                 raise DesignError(f"cad.{key} = {value!r}: expected a positive number")
@@ -388,6 +394,11 @@ class CircularSpline(BasePartObject):
 class WaveGenerator(BasePartObject):
     """Elliptical cam plug with semi-axes a (along Y, the major axis) and b, a bore and a keyway.
 
+    With ``[cad] bearing = true`` the flexible bearing is added, simplified to a
+    pair of rings between the cam and the flexspline bore: an inner ring from the
+    cam to 0.4 Sb and an outer ring from 0.6 Sb to Sb, both bounded by offset
+    curves of the cam (the outer ring's outside is the deformed flexspline bore).
+
     Attributes: a, b (mm), sizes.
     """
 
@@ -398,8 +409,16 @@ class WaveGenerator(BasePartObject):
         self.a, self.b = float(geo.a[0]), float(geo.b[0])
         try:
             # x radius b, y radius a: the major axis along +Y as in MODEL.md 3
-            cam = Face(Wire([Edge.make_ellipse(self.b, self.a, Plane.XY)]), [_keyed_bore(s)])
+            ellipse = Wire([Edge.make_ellipse(self.b, self.a, Plane.XY)])
+            cam = Face(ellipse, [_keyed_bore(s)])
             solid = _extrude(cam, s.cam_width)
+            if s.bearing:
+                Sb = design.gear.bearing_thickness
+                rings = []
+                for inner, outer in ((0.0, 0.4 * Sb), (0.6 * Sb, Sb)):
+                    inside = ellipse if inner == 0.0 else ellipse.offset_2d(inner)
+                    rings.append(_extrude(Face(ellipse.offset_2d(outer), [inside]), s.cam_width))
+                solid = Compound([solid, *rings])
         except Exception as err:
             _wrap_kernel(err, "wave generator")
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
