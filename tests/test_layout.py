@@ -26,5 +26,5 @@ def test_top_level_holds_exactly_the_project_files():
     if not tracked:  # not a checkout (e.g. an sdist): nothing to check
         return
     top = {path.split("/")[0] for path in tracked}
-    assert top <= {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md", "Makefile", ".ci", ".gitignore"}
+    assert top <= {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md", "Makefile", ".ci"}
     assert {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md"} <= top
