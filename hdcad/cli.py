@@ -236,12 +236,6 @@ def _plot_pareto(design, args, front, cases, seed_cases, seed_initial):
 
 def cmd_build(args) -> int:
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
-    from .cad.build import FORMATS
-
-    for fmt in formats:
-        if fmt not in FORMATS:
-            raise UsageError(f"--format = {args.format}: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
-    _check_output(args.output, "-o") if args.output is not None and args.output.is_file() else None
     if args.output is not None and args.output.exists() and not args.output.is_dir():
         raise UsageError(f"-o = {args.output}: is a file, expected a folder")
     design = _load(args.file)
@@ -249,7 +243,11 @@ def cmd_build(args) -> int:
 
     flexspline_outline(design)  # buildable? (pointed, fused: a clear error before any CAD call)
     circular_spline_outline(design)
-    from .cad.build import build_set, export_set
+    from .cad.build import FORMATS, build_set, export_set
+
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise UsageError(f"--format = {args.format}: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
     from .cad.parts import cad_sizes
 
     cad_sizes(design)
