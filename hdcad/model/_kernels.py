@@ -272,7 +272,12 @@ def _line_involute_root(px, py, nx, ny, rb, lam, ua, ub):
     elif (fa < 0.0) == (fb < 0.0):
         return NAN
     else:
-        u = ua - fa * (ub - ua) / (fb - fa)
+        # start at the roll of the flank point at |P|: the crossing lies within
+        # micrometres of it wherever c matters, so Newton needs two or three steps
+        r2 = px * px + py * py
+        u = math.sqrt(max(r2 / (rb * rb) - 1.0, 0.0))
+        if not (ua < u < ub):
+            u = ua - fa * (ub - ua) / (fb - fa)
         for _ in range(60):
             f = _f_line(px, py, nx, ny, rb, lam, u)
             if f == 0.0:
@@ -750,10 +755,14 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
     for k in range(1, n):
         if g_row[k] < g_row[kmin]:
             kmin = k
-    best_g, best_t = _refine_g_min(p, thetas, g_row, kmin)
+    # Screen every candidate with a few golden steps, then finish the ones that
+    # can still hold the minimum (a screened value is an upper bound of its dip).
+    cand_lo = np.empty(n)
+    cand_hi = np.empty(n)
+    cand_g = np.empty(n)
+    cand_t = np.empty(n)
+    m = 0
     for k in range(n):
-        if k == kmin:
-            continue
         left = g_row[k - 1] if k > 0 else INF
         right = g_row[k + 1] if k < n - 1 else INF
         if not (g_row[k] <= left and g_row[k] <= right):
@@ -763,8 +772,17 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
             jump = max(jump, abs(g_row[k] - left))
         if k < n - 1:
             jump = max(jump, abs(right - g_row[k]))
-        if g_row[k] - 2.0 * jump < best_g:
-            g_k, t_k = _refine_g_min(p, thetas, g_row, k)
+        if k == kmin or g_row[k] - 2.0 * jump < g_row[kmin]:
+            lo, hi, g_k, t_k = _golden(p, thetas[max(k - 1, 0)], thetas[min(k + 1, n - 1)], g_row[k], thetas[k],
+                                       SCREEN_WIDTH)  # fmt: skip
+            cand_lo[m], cand_hi[m], cand_g[m], cand_t[m] = lo, hi, g_k, t_k
+            m += 1
+    best_g = INF
+    best_t = thetas[kmin]
+    screened_best = cand_g[:m].min()
+    for i in range(m):
+        if cand_g[i] <= screened_best + SCREEN_MARGIN:
+            _, _, g_k, t_k = _golden(p, cand_lo[i], cand_hi[i], cand_g[i], cand_t[i], 2e-6)
             if g_k < best_g:
                 best_g = g_k
                 best_t = t_k
@@ -772,20 +790,24 @@ def evaluate_design(p, thetas, jm, c_row, g_row, out):
     out[OUT_THETA_G_MIN] = best_t
 
 
+#: Bracket width (rad) after the screening steps, and how far above the best
+#: screened value (mm) a candidate is still finished.
+SCREEN_WIDTH = 5e-4
+SCREEN_MARGIN = 5e-4
+
+
 @nb.njit(cache=True)
-def _refine_g_min(p, thetas, g_row, k):
-    """Golden-section search for the minimum of g on [theta_{k-1}, theta_{k+1}]."""
-    n = thetas.size
-    lo = thetas[max(k - 1, 0)]
-    hi = thetas[min(k + 1, n - 1)]
-    best_t = thetas[k]
-    best_g = g_row[k]
+def _golden(p, lo, hi, best_g, best_t, width):
+    """Golden-section search for the minimum of g on [lo, hi] down to the given width (rad, 2e-6 = 1e-4 deg).
+
+    Returns the final bracket and the best (g, theta) seen, starting from (best_g, best_t).
+    """
     x1 = hi - GOLDEN * (hi - lo)
     x2 = lo + GOLDEN * (hi - lo)
     f1 = clearance(p, x1)
     f2 = clearance(p, x2)
-    for _ in range(60):
-        if hi - lo < 2e-6:  # 1e-4 deg: g moves by about 0.001 um
+    for _ in range(80):
+        if hi - lo < width:
             break
         if f1 < f2:
             hi = x2
@@ -803,7 +825,7 @@ def _refine_g_min(p, thetas, g_row, k):
         if f < best_g:
             best_g = f
             best_t = t
-    return best_g, best_t
+    return lo, hi, best_g, best_t
 
 
 @nb.njit(cache=True, parallel=True)

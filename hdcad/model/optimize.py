@@ -21,6 +21,7 @@ import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.callback import Callback
+from pymoo.core.duplicate import HashDuplicateElimination
 from pymoo.core.problem import Problem
 from pymoo.operators.crossover.sbx import SBX
 from pymoo.operators.mutation.pm import PM
@@ -107,7 +108,9 @@ def _algorithm(design: Design, population: int, multi: bool):
         # the seed's mutation probability is per variable (classical GA usage):
         # every offspring is offered to mutation, each variable mutates with it
         mutation=PM(prob=1.0, prob_var=opt.mutation, eta=20),
-        eliminate_duplicates=True,
+        # exact duplicates only (the model is deterministic); pymoo's default
+        # distance-based check costs as much per generation as the rest of the GA
+        eliminate_duplicates=HashDuplicateElimination(),
     )
     return NSGA2(**kwargs) if multi else GA(**kwargs)
 
