@@ -34,13 +34,21 @@ def main() -> None:
     X = low + (high - low) * rng.random((400, 6))
     evaluate(design.gear, X[:4], design.criteria, 0.25)  # compile or load the kernel cache
 
-    rates = []
+    # a population around a feasible optimum, like a late generation: every outline valid
+    X_near = np.array([2.4265, 2.3596, 1.9288, 1.8323, 0.9053, 0.8899]) + rng.normal(0.0, 0.01, (400, 6))
+    rates, valid_rates = [], []
     for _ in range(5):
         start = time.perf_counter()
-        evaluate(design.gear, X, design.criteria, 0.25, keep_curves=False)
+        ev = evaluate(design.gear, X, design.criteria, 0.25, keep_curves=False)
         rates.append(len(X) / (time.perf_counter() - start))
+        start = time.perf_counter()
+        evaluate(design.gear, X_near, design.criteria, 0.25, keep_curves=False)
+        valid_rates.append(len(X_near) / (time.perf_counter() - start))
     rate = float(np.median(rates))
-    print(f"model: {rate:,.0f} design evaluations/s (population of 400, 0.25 deg grid, median of 5)")
+    print(f"model: {rate:,.0f} design evaluations/s (400 random designs in the bounds, {int(ev.valid.sum())} with valid"
+          f" outlines, 0.25 deg grid, median of 5)")  # fmt: skip
+    print(f"model: {float(np.median(valid_rates)):,.0f} design evaluations/s (400 designs around a feasible optimum,"
+          f" all valid)")  # fmt: skip
 
     warnings.simplefilter("ignore")
     ref = Reference(design.gear, design.mesh.vector())
