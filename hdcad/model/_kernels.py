@@ -44,7 +44,10 @@ FS_LO_X, FS_LO_Y, FS_HI_X, FS_HI_Y, FS_ROOT_END_X, FS_ROOT_END_Y = range(28, 34)
 CS_LO_X, CS_LO_Y, CS_HI_X, CS_HI_Y, CS_TIP_END_X, CS_TIP_END_Y = range(34, 40)
 FS_RADIAL_X, FS_RADIAL_Y = 40, 41  # FS flank foot when it lies below the base circle
 COS_PITCH, SIN_PITCH = 42, 43  # of the CS pitch angle 2 pi/z2
-NPARAM = 44
+# Outward normal of the FS right flank at the tip point (local frame), and the
+# roll-angle range of the CS space flank, for c.
+TIP_NORMAL_X, TIP_NORMAL_Y, CS_ROLL_LO, CS_ROLL_HI = 44, 45, 46, 47
+NPARAM = 48
 
 HALF_PI = 0.5 * math.pi
 INF = np.inf
@@ -54,34 +57,52 @@ NAN = np.nan
 # --------------------------------------------------------------------------- kinematics
 
 
-@nb.njit(cache=True, fastmath=False)
+@nb.njit(cache=True)
 def placement(p, theta):
     """MODEL.md 3: (psi, tx, ty) placing the FS tooth of cam angle theta in the CS frame.
 
     A local FS point (x', y') lies at (x' cos psi + y' sin psi + tx,
     -x' sin psi + y' cos psi + ty).
     """
+    psi, _, _, tx, ty = placement_sc(p, math.sin(theta), math.cos(theta))
+    return psi, tx, ty
+
+
+@nb.njit(cache=True)
+def placement_sc(p, st, ct):
+    """placement from sin and cos of theta; also returns cos psi and sin psi.
+
+    The directions of the cam normal (mu) and of the neutral point (theta_N) are
+    used through their unit vectors, and psi - theta_d = theta_N - phi, so only
+    mu (for the arc length), the parametric angle and phi need trigonometry.
+    """
     a = p[A]
     b = p[B]
-    st = math.sin(theta)
-    ct = math.cos(theta)
+    H_ = p[H]
     rho_e = a * b / math.sqrt(a * a * st * st + b * b * ct * ct)
     px = rho_e * st
     py = rho_e * ct
-    mu = math.atan2(px / (b * b), py / (a * a))
-    nx = px + p[H] * math.sin(mu)
-    ny = py + p[H] * math.cos(mu)
+    gx = px / (b * b)
+    gy = py / (a * a)
+    mu = math.atan2(gx, gy)
+    g = math.sqrt(gx * gx + gy * gy)
+    smu = gx / g
+    cmu = gy / g
+    nx = px + H_ * smu
+    ny = py + H_ * cmu
     rho = math.sqrt(nx * nx + ny * ny)
-    theta_d = mu - math.atan2(nx, ny)
     t = math.atan2(a * st, b * ct)
     cam_arc = a * (p[E_ELL] - _ellipeinc(HALF_PI - t, p[M_ELL]))
-    neutral_arc = cam_arc + p[H] * mu
-    phi = p[Z1] * neutral_arc / (p[Z2] * p[R_NEUTRAL])
-    psi = mu - phi
     r = p[R_NEUTRAL]
-    tx = rho * math.sin(psi - theta_d) - r * math.sin(psi)
-    ty = rho * math.cos(psi - theta_d) - r * math.cos(psi)
-    return psi, tx, ty
+    phi = p[Z1] * (cam_arc + H_ * mu) / (p[Z2] * r)
+    sphi = math.sin(phi)
+    cphi = math.cos(phi)
+    spsi = smu * cphi - cmu * sphi  # psi = mu - phi
+    cpsi = cmu * cphi + smu * sphi
+    # rho (sin, cos)(theta_N - phi) with (sin, cos)(theta_N) = (nx, ny)/rho
+    tx = nx * cphi - ny * sphi - r * spsi
+    ty = ny * cphi + nx * sphi - r * cpsi
+    return mu - phi, cpsi, spsi, tx, ty
 
 
 @nb.njit(cache=True)
@@ -333,29 +354,22 @@ def _f_line(px, py, nx, ny, rb, lam, u):
 @nb.njit(cache=True)
 def backlash(p, theta):
     """Tip-normal backlash c(theta) in mm (MODEL.md 4); NaN where the normal misses the flank."""
-    psi, tx, ty = placement(p, theta)
-    return backlash_placed(p, math.cos(psi), math.sin(psi), tx, ty)
+    _, cpsi, spsi, tx, ty = placement_sc(p, math.sin(theta), math.cos(theta))
+    return backlash_placed(p, cpsi, spsi, tx, ty)
 
 
 @nb.njit(cache=True)
 def backlash_placed(p, cpsi, spsi, tx, ty):
     """c in mm for the FS tooth placed by (psi, tx, ty)."""
-    rb1 = p[RB1]
-    R = p[RA1E]
     lx = p[FS_HI_X]
     ly = p[FS_HI_Y]
-    roll = math.sqrt(max(R * R - rb1 * rb1, 0.0)) / rb1
-    nlx = math.cos(p[K1] - roll)
-    nly = -math.sin(p[K1] - roll)
+    nlx = p[TIP_NORMAL_X]
+    nly = p[TIP_NORMAL_Y]
     px = lx * cpsi + ly * spsi + tx
     py = -lx * spsi + ly * cpsi + ty
     nx = nlx * cpsi + nly * spsi
     ny = -nlx * spsi + nly * cpsi
-    rb2 = p[RB2]
-    lo = max(p[RA2E], rb2)
-    u_lo = math.sqrt(lo * lo / (rb2 * rb2) - 1.0)
-    u_hi = math.sqrt(p[RF2E] * p[RF2E] / (rb2 * rb2) - 1.0)
-    return _line_involute_t(px, py, nx, ny, rb2, p[K2], u_lo, u_hi)
+    return _line_involute_t(px, py, nx, ny, p[RB2], p[K2], p[CS_ROLL_LO], p[CS_ROLL_HI])
 
 
 @nb.njit(cache=True, inline="always")
@@ -476,8 +490,8 @@ def _fs_bound(p, cpsi, spsi, tx, ty, X, Y):
 @nb.njit(cache=True)
 def clearance(p, theta):
     """Profile clearance g(theta) in mm (MODEL.md 4); see clearance_placed."""
-    psi, tx, ty = placement(p, theta)
-    return clearance_placed(p, psi, math.cos(psi), math.sin(psi), tx, ty)
+    psi, cpsi, spsi, tx, ty = placement_sc(p, math.sin(theta), math.cos(theta))
+    return clearance_placed(p, psi, cpsi, spsi, tx, ty)
 
 
 @nb.njit(cache=True)
@@ -644,14 +658,15 @@ GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
 @nb.njit(cache=True)
-def evaluate_design(p, thetas, jm, c_row, g_row, out):
-    """Curves and scalar results of one design on the cam-angle grid ``thetas`` (rad)."""
+def evaluate_design(p, thetas, sin_t, cos_t, jm, c_row, g_row, out):
+    """Curves and scalar results of one design on the cam-angle grid ``thetas`` (rad).
+
+    sin_t and cos_t are the grid's sines and cosines, shared by all designs.
+    """
     n = thetas.size
     tip_radius = np.empty(n)  # CS-frame radius of the FS tip's axis point
     for k in range(n):
-        psi, tx, ty = placement(p, thetas[k])
-        cpsi = math.cos(psi)
-        spsi = math.sin(psi)
+        psi, cpsi, spsi, tx, ty = placement_sc(p, sin_t[k], cos_t[k])
         c_row[k] = backlash_placed(p, cpsi, spsi, tx, ty)
         g_row[k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)
         tip_radius[k] = _norm(p[RA1E] * spsi + tx, p[RA1E] * cpsi + ty)
@@ -831,8 +846,10 @@ def _golden(p, lo, hi, best_g, best_t, width):
 @nb.njit(cache=True, parallel=True)
 def evaluate_population(params, thetas, jm, c_curves, g_curves, out):
     """evaluate_design for every row of params, in parallel over designs."""
+    sin_t = np.sin(thetas)
+    cos_t = np.cos(thetas)
     for i in nb.prange(params.shape[0]):
-        evaluate_design(params[i], thetas, jm, c_curves[i], g_curves[i], out[i])
+        evaluate_design(params[i], thetas, sin_t, cos_t, jm, c_curves[i], g_curves[i], out[i])
 
 
 @nb.njit(cache=True, parallel=True)
@@ -841,8 +858,6 @@ def curves_at(params, thetas, c_out, g_out):
     for i in nb.prange(params.shape[0]):
         p = params[i]
         for k in range(thetas.size):
-            psi, tx, ty = placement(p, thetas[k])
-            cpsi = math.cos(psi)
-            spsi = math.sin(psi)
+            psi, cpsi, spsi, tx, ty = placement_sc(p, math.sin(thetas[k]), math.cos(thetas[k]))
             c_out[i, k] = backlash_placed(p, cpsi, spsi, tx, ty)
             g_out[i, k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)

@@ -89,6 +89,12 @@ def pack(gear: Gear, geometry: Geometry) -> np.ndarray:
     polar(cs_lo, cs_half(cs_lo), kern.CS_LO_X, kern.CS_LO_Y)
     polar(g.rf2_eff, p[:, kern.H_RF2E], kern.CS_HI_X, kern.CS_HI_Y)
     polar(g.ra2, np.pi / gear.z2, kern.CS_TIP_END_X, kern.CS_TIP_END_Y)
+    # the involute's generating line at the tip, pointing out of the tooth
+    roll = np.sqrt(np.maximum(g.ra1_eff**2 - g.rb1**2, 0.0)) / g.rb1
+    p[:, kern.TIP_NORMAL_X] = np.cos(g.K1 - roll)
+    p[:, kern.TIP_NORMAL_Y] = -np.sin(g.K1 - roll)
+    p[:, kern.CS_ROLL_LO] = np.sqrt(np.maximum(cs_lo**2 / g.rb2**2 - 1.0, 0.0))
+    p[:, kern.CS_ROLL_HI] = np.sqrt(np.maximum(g.rf2_eff**2 / g.rb2**2 - 1.0, 0.0))
     p[:, kern.COS_PITCH] = np.cos(2 * np.pi / gear.z2)
     p[:, kern.SIN_PITCH] = np.sin(2 * np.pi / gear.z2)
     return p
