@@ -138,6 +138,12 @@ def test_radii_tooth_counts_and_cam_axes(design, drive):
     for e in bolts:
         assert math.hypot(e.arc_center.X, e.arc_center.Y) == pytest.approx(s.cs_bolt_circle / 2, abs=1e-7)
 
+    hub_section = _section_edges(drive.flexspline, s.cup_length - s.hub_thickness / 2)
+    hub_bolts = [e for e in hub_section if e.geom_type == GeomType.CIRCLE and abs(e.radius - s.hub_bolt_diameter / 2) < 1e-7]
+    assert len(hub_bolts) == s.hub_bolt_count
+    for e in hub_bolts:
+        assert math.hypot(e.arc_center.X, e.arc_center.Y) == pytest.approx(s.hub_bolt_circle / 2, abs=1e-7)
+
     box = drive.wave_generator.bounding_box()
     assert box.max.Y == pytest.approx(geo.a[0], abs=1e-6) and box.min.Y == pytest.approx(-geo.a[0], abs=1e-6)
     assert box.max.X == pytest.approx(geo.b[0], abs=1e-6) and box.min.X == pytest.approx(-geo.b[0], abs=1e-6)
