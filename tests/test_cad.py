@@ -4,7 +4,6 @@ import math
 import shutil
 import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest

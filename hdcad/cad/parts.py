@@ -23,8 +23,6 @@ from build123d import (
     Location,
     Mode,
     Plane,
-    Pos,
-    Rot,
     Solid,
     Vector,
     Wire,
@@ -195,8 +193,8 @@ def involute_edge(seg: Involute, tolerance: float = FLANK_TOLERANCE) -> tuple[li
     if deviation > tolerance:
         raise DesignError(f"flank spline deviates {deviation * 1e3:.3f} um from the involute (rb = {seg.rb:.4f} mm)")
     if seg.r0 > seg.r1:  # traverse from r0 to r1
-        spline = spline.reversed() if hasattr(spline, "reversed") else Edge(spline.wrapped.Reversed())
-        edges = [Edge(e.wrapped.Reversed()) for e in reversed(edges)]
+        spline = spline.reversed()
+        edges = [e.reversed() for e in reversed(edges)]
         return [spline] + edges, deviation
     return edges + [spline], deviation
 
@@ -220,14 +218,11 @@ def arc_edge(seg: Arc) -> Edge:
 def sector_edges(outline: RingOutline) -> tuple[list[Edge], float]:
     """Edges of one pitch sector and the largest flank deviation (mm)."""
     edges, worst = [], 0.0
-    cache = {}
     for seg in outline.segments:
         if isinstance(seg, Involute):
-            key = (seg.rb, seg.K, abs(seg.r0 - seg.r1))
             flank, dev = involute_edge(seg)
             worst = max(worst, dev)
             edges += flank
-            cache[key] = dev
         elif isinstance(seg, Arc):
             edges.append(arc_edge(seg))
         elif isinstance(seg, Line):

@@ -90,7 +90,6 @@ def placement_sc(p, st, ct):
     cmu = gy / g
     nx = px + H_ * smu
     ny = py + H_ * cmu
-    rho = math.sqrt(nx * nx + ny * ny)
     t = math.atan2(a * st, b * ct)
     cam_arc = a * (p[E_ELL] - _ellipeinc(HALF_PI - t, p[M_ELL]))
     r = p[R_NEUTRAL]
@@ -99,7 +98,7 @@ def placement_sc(p, st, ct):
     cphi = math.cos(phi)
     spsi = smu * cphi - cmu * sphi  # psi = mu - phi
     cpsi = cmu * cphi + smu * sphi
-    # rho (sin, cos)(theta_N - phi) with (sin, cos)(theta_N) = (nx, ny)/rho
+    # rho (sin, cos)(theta_N - phi), the neutral point (nx, ny) turned back by phi
     tx = nx * cphi - ny * sphi - r * spsi
     ty = ny * cphi + nx * sphi - r * cpsi
     return mu - phi, cpsi, spsi, tx, ty

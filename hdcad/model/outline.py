@@ -137,7 +137,6 @@ def _fillet(rb, K, root, rho, sign, inside_sign):
     Rc = root + sign * rho
 
     def signed(beta_c):
-        x, y = Rc * math.sin(beta_c), Rc * math.cos(beta_c)
         if Rc <= rb:
             return inside_sign * Rc * math.sin(inside_sign * (beta_c - K))  # radial flank
         L = math.sqrt(Rc * Rc - rb * rb)
