@@ -30,7 +30,7 @@ from build123d import (
 
 from ..model.design import Design, DesignError
 from ..model.geometry import derive_one
-from ..model.outline import Arc, Involute, Line, RingOutline, circular_spline_outline, flexspline_outline
+from ..model.outline import ROOT_FILLET, Arc, Involute, RingOutline, circular_spline_outline, flexspline_outline
 
 #: Largest allowed deviation of a flank edge from the analytic involute, mm (0.1 um,
 #: with a margin for the kernel's own tolerances).
@@ -105,7 +105,7 @@ def cad_sizes(design: Design) -> CadSizes:
         cam_bore=cam_bore,
         keyway_width=round(cam_bore / 3.0, 2),
         keyway_depth=round(cam_bore / 6.0, 2),
-        root_fillet=0.25,
+        root_fillet=ROOT_FILLET,
         bearing=False,
     )
     values = {**defaults, **table}
@@ -223,10 +223,8 @@ def sector_edges(outline: RingOutline) -> tuple[list[Edge], float]:
             flank, dev = involute_edge(seg)
             worst = max(worst, dev)
             edges += flank
-        elif isinstance(seg, Arc):
+        else:
             edges.append(arc_edge(seg))
-        elif isinstance(seg, Line):
-            edges.append(Edge.make_line(_point(seg.x0, seg.y0), _point(seg.x1, seg.y1)))
     return edges, worst
 
 

@@ -69,22 +69,11 @@ class Arc(NamedTuple):
         return np.stack([self.cx + self.radius * np.sin(beta), self.cy + self.radius * np.cos(beta)], axis=-1)
 
 
-class Line(NamedTuple):
-    x0: float
-    y0: float
-    x1: float
-    y1: float
-
-    def points(self, n: int):
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        return np.array([self.x0, self.y0]) * (1 - t) + np.array([self.x1, self.y1]) * t
-
-
 class RingOutline(NamedTuple):
     """One pitch sector of a toothed ring; the ring is ``teeth`` copies rotated by 2 pi/teeth."""
 
     teeth: int
-    segments: tuple  # of Involute | Arc | Line
+    segments: tuple  # of Involute | Arc
     fillet_radius: float
 
     def sector_points(self, n_per_segment: int = 40) -> np.ndarray:
@@ -121,8 +110,6 @@ def _sector_area(seg) -> float:
         b0, b1, rho = seg.beta0, seg.beta1, seg.radius
         integral = rho * rho * (b1 - b0) + rho * (seg.cx * (math.cos(b0) - math.cos(b1)) + seg.cy * (math.sin(b1) - math.sin(b0)))
         return 0.5 * integral
-    if isinstance(seg, Line):
-        return -0.5 * (seg.x0 * seg.y1 - seg.y0 * seg.x1)
     raise TypeError(seg)
 
 
@@ -171,7 +158,7 @@ def _check_buildable(design: Design, g: Geometry) -> None:
         raise DesignError(f"{where}: CS root is fused (root space {g.root_space_cs[0]:.4f} mm), cannot build")
 
 
-def _fillet_radius(design, root_space, requested):
+def _fillet_radius(root_space, requested):
     # the fillet must fit in half the root space with room to spare
     return max(min(requested, 0.45 * root_space), 0.0)
 
@@ -183,7 +170,7 @@ def flexspline_outline(design: Design, fillet: float | None = None) -> RingOutli
     z = design.gear.z1
     m = design.gear.module
     rb, K, rf, ra = g.rb1, float(g.K1[0]), g.rf1, float(g.ra1[0])
-    rho = _fillet_radius(design, float(g.root_space_fs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
+    rho = _fillet_radius(float(g.root_space_fs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)
     half_pitch = math.pi / z
     segs = []
@@ -221,7 +208,7 @@ def circular_spline_outline(design: Design, fillet: float | None = None) -> Ring
     z = design.gear.z2
     m = design.gear.module
     rb, K, ra, rf = g.rb2, float(g.K2[0]), float(g.ra2[0]), float(g.rf2[0])
-    rho = _fillet_radius(design, float(g.root_space_cs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
+    rho = _fillet_radius(float(g.root_space_cs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)  # space half-angle at the tip
     half_pitch = math.pi / z
     if rho > 0:
