@@ -46,6 +46,19 @@ def test_cam_arc_length_is_exact(x):
         assert cam_arc == pytest.approx(direct, abs=1e-11)
 
 
+@pytest.mark.parametrize("step_deg", [0.05, 0.25, 2.0])
+@pytest.mark.parametrize("x", DESIGNS)
+def test_grid_arc_length_equals_the_elliptic_integral(x, step_deg):
+    # the optimizer's grid sums Gauss-Legendre increments instead of one
+    # elliptic integral per angle; both must give the same arc to 1e-12 mm
+    p = params(XB60, x)
+    thetas = np.radians(np.arange(0.0, 90.0 + step_deg / 2, step_deg))
+    arc = np.empty(thetas.size)
+    kern.grid_cam_arc(p, math.sin(thetas[0]), math.cos(thetas[0]), kern.grid_arc_nodes(thetas), arc)
+    exact = [kern.kinematics(p, t)[4] for t in thetas]
+    np.testing.assert_allclose(arc, exact, rtol=0.0, atol=1e-12)
+
+
 @pytest.mark.parametrize("x", DESIGNS)
 def test_kinematic_invariants(x):
     p = params(XB60, x)

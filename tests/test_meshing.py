@@ -86,6 +86,39 @@ def test_g3_is_the_minimum_of_g_on_a_dense_grid():
         assert ev.constraints[0, 2] == pytest.approx(ev.g_min[0] * 1e3 - Criteria().J0_um)
 
 
+@pytest.mark.parametrize("case", list(OUTLINE_CASES))
+def test_radial_gap_is_a_lower_bound_of_g(case):
+    x = OUTLINE_CASES[case][1]
+    p = pack(XB60, derive(XB60, [x]))[0]
+    theta = np.radians(np.arange(0.0, 90.0 + 1e-9, 0.1))
+    _, g = curves(XB60, x, theta)
+    gap = []
+    for t in theta:
+        _, cpsi, spsi, tx, ty = kern.placement_sc(p, math.sin(t), math.cos(t))
+        gap.append(kern.radial_gap(p, cpsi, spsi, tx, ty))
+    assert np.all(np.asarray(gap) <= g[0] + 1e-12)
+    # and a useful one: far from the mesh the teeth are radially apart
+    assert np.mean(np.asarray(gap) > 0.02) > 0.1
+
+
+def test_optimizer_evaluation_skips_only_what_cannot_decide_g3():
+    rng = np.random.default_rng(5)
+    low = np.array([2.0, 2.0, 1.2, 1.2, 0.7, 0.1])
+    high = np.array([5.0, 5.0, 2.2, 2.2, 1.3, 0.9])
+    X = np.vstack([FEASIBLE + rng.normal(0.0, 0.05, (100, 6)), low + (high - low) * rng.random((300, 6))])
+    full = evaluate(XB60, X, theta_step_deg=0.25)
+    lean = evaluate(XB60, X, theta_step_deg=0.25, keep_curves=False)
+    limit = Criteria().J0_um * 1e-3 + 0.05
+    v = full.valid
+    near = v & (full.g_min <= limit)
+    assert near.sum() > 20 and (v & ~near).sum() > 5
+    np.testing.assert_array_equal(lean.g_min[near], full.g_min[near])
+    assert np.all(lean.g_min[v & ~near] > limit - 1e-12)
+    np.testing.assert_array_equal(lean.feasible, full.feasible)
+    np.testing.assert_array_equal(lean.phi_a[v], full.phi_a[v])
+    np.testing.assert_array_equal(lean.violation(Criteria(), XB60.module), full.violation(Criteria(), XB60.module))
+
+
 def test_constraints_follow_the_geometry():
     crit = Criteria()
     ev = evaluate(XB60, np.vstack([SEED_INITIAL, FEASIBLE]), crit)

@@ -68,13 +68,26 @@ def placement(p, theta):
     return psi, tx, ty
 
 
+@nb.njit(cache=True, inline="always")
+def cam_arc_length(p, st, ct):
+    """MODEL.md 3.4: exact cam arc length from the major axis to polar angle theta."""
+    t = math.atan2(p[A] * st, p[B] * ct)
+    return p[A] * (p[E_ELL] - _ellipeinc(HALF_PI - t, p[M_ELL]))
+
+
 @nb.njit(cache=True)
 def placement_sc(p, st, ct):
-    """placement from sin and cos of theta; also returns cos psi and sin psi.
+    """placement from sin and cos of theta; also returns cos psi and sin psi."""
+    return placement_arc(p, st, ct, cam_arc_length(p, st, ct))
+
+
+@nb.njit(cache=True, inline="always")
+def placement_arc(p, st, ct, cam_arc):
+    """placement from sin and cos of theta and the cam arc length up to theta.
 
     The directions of the cam normal (mu) and of the neutral point (theta_N) are
     used through their unit vectors, and psi - theta_d = theta_N - phi, so only
-    mu (for the arc length), the parametric angle and phi need trigonometry.
+    mu and phi need trigonometry.
     """
     a = p[A]
     b = p[B]
@@ -90,8 +103,6 @@ def placement_sc(p, st, ct):
     cmu = gy / g
     nx = px + H_ * smu
     ny = py + H_ * cmu
-    t = math.atan2(a * st, b * ct)
-    cam_arc = a * (p[E_ELL] - _ellipeinc(HALF_PI - t, p[M_ELL]))
     r = p[R_NEUTRAL]
     phi = p[Z1] * (cam_arc + H_ * mu) / (p[Z2] * r)
     sphi = math.sin(phi)
@@ -102,6 +113,41 @@ def placement_sc(p, st, ct):
     tx = nx * cphi - ny * sphi - r * spsi
     ty = ny * cphi + nx * sphi - r * cpsi
     return mu - phi, cpsi, spsi, tx, ty
+
+
+#: Gauss-Legendre nodes and weights on [-1, 1] for the arc-length increments of a grid.
+GAUSS_X = np.array([-math.sqrt(0.6), 0.0, math.sqrt(0.6)])
+GAUSS_W = np.array([5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0])
+
+
+def grid_arc_nodes(thetas):
+    """(sin^2, cos^2, sin cos, weight) of the Gauss nodes of every grid step, shared by all designs."""
+    lo = thetas[:-1, None]
+    half = 0.5 * np.diff(thetas)[:, None]
+    nodes = lo + half * (1.0 + GAUSS_X[None, :])
+    s = np.sin(nodes)
+    c = np.cos(nodes)
+    return np.ascontiguousarray(np.stack([s * s, c * c, s * c, half * GAUSS_W[None, :]]))
+
+
+@nb.njit(cache=True)
+def grid_cam_arc(p, sin0, cos0, nodes, arc):
+    """Cam arc length at every grid angle: the exact value at the first angle plus
+    Gauss-Legendre increments of ds/dtheta = sqrt(rho^2 + rho'^2), whose rounding
+    is below 1e-13 mm for steps up to 2 deg (the integrand is analytic and nearly
+    constant), at a tenth of the cost of one elliptic integral per angle."""
+    a2 = p[A] * p[A]
+    b2 = p[B] * p[B]
+    ab = p[A] * p[B]
+    d2 = a2 - b2
+    arc[0] = cam_arc_length(p, sin0, cos0)
+    for k in range(nodes.shape[1]):
+        inc = 0.0
+        for j in range(nodes.shape[2]):
+            D = a2 * nodes[0, k, j] + b2 * nodes[1, k, j]
+            q = d2 * nodes[2, k, j] / D
+            inc += nodes[3, k, j] * ab / math.sqrt(D) * math.sqrt(1.0 + q * q)
+        arc[k + 1] = arc[k] + inc
 
 
 @nb.njit(cache=True)
@@ -119,8 +165,7 @@ def kinematics(p, theta):
     ny = py + p[H] * math.cos(mu)
     rho = math.sqrt(nx * nx + ny * ny)
     theta_d = mu - math.atan2(nx, ny)
-    t = math.atan2(a * st, b * ct)
-    cam_arc = a * (p[E_ELL] - _ellipeinc(HALF_PI - t, p[M_ELL]))
+    cam_arc = cam_arc_length(p, st, ct)
     neutral_arc = cam_arc + p[H] * mu
     phi = p[Z1] * neutral_arc / (p[Z2] * p[R_NEUTRAL])
     return rho_e, mu, rho, theta_d, cam_arc, neutral_arc, phi, mu - phi
@@ -617,6 +662,21 @@ def clearance_placed(p, psi, cpsi, spsi, tx, ty):
     return best
 
 
+@nb.njit(cache=True, inline="always")
+def radial_gap(p, cpsi, spsi, tx, ty):
+    """A lower bound of g: the CS material lies outside radius min(ra2, ra2e), and
+    the FS tooth inside the pitch sector |beta| <= pi/z1 of its tip circle ra1.
+
+    A sector point T + r e(beta) has |.|^2 = |T|^2 + r^2 + 2 r T.e(beta), and
+    T.e(beta) <= T.e(psi) + |T| |beta - psi| because e is a unit-speed curve.
+    """
+    ra1 = p[RA1]
+    T2 = tx * tx + ty * ty
+    te = tx * spsi + ty * cpsi
+    outer = math.sqrt(max(T2 + ra1 * ra1 + 2.0 * ra1 * (te + math.sqrt(T2) * math.pi / p[Z1]), 0.0))
+    return min(p[RA2], p[RA2E]) - outer
+
+
 @nb.njit(cache=True)
 def exit_radius(p, theta):
     """CS-frame radius of the FS tooth's axis point at the effective tip radius."""
@@ -657,17 +717,23 @@ GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
 @nb.njit(cache=True)
-def evaluate_design(p, thetas, sin_t, cos_t, jm, c_row, g_row, out):
+def evaluate_design(p, thetas, sin_t, cos_t, arc_nodes, jm, g_skip, c_row, g_row, out):
     """Curves and scalar results of one design on the cam-angle grid ``thetas`` (rad).
 
-    sin_t and cos_t are the grid's sines and cosines, shared by all designs.
+    sin_t, cos_t and arc_nodes (grid_arc_nodes) depend on the grid only and are
+    shared by all designs. Where the radial gap bound of g exceeds g_skip (mm),
+    g_row holds that bound instead of g (INF: g everywhere); the minimum of g is
+    then exact wherever it is at most g_skip.
     """
     n = thetas.size
     tip_radius = np.empty(n)  # CS-frame radius of the FS tip's axis point
+    cam_arc = np.empty(n)
+    grid_cam_arc(p, sin_t[0], cos_t[0], arc_nodes, cam_arc)
     for k in range(n):
-        psi, cpsi, spsi, tx, ty = placement_sc(p, sin_t[k], cos_t[k])
+        psi, cpsi, spsi, tx, ty = placement_arc(p, sin_t[k], cos_t[k], cam_arc[k])
         c_row[k] = backlash_placed(p, cpsi, spsi, tx, ty)
-        g_row[k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)
+        gap = radial_gap(p, cpsi, spsi, tx, ty)
+        g_row[k] = gap if gap > g_skip else clearance_placed(p, psi, cpsi, spsi, tx, ty)
         tip_radius[k] = _norm(p[RA1E] * spsi + tx, p[RA1E] * cpsi + ty)
 
     # theta_peak: first interior local maximum of c where c is defined.
@@ -842,13 +908,20 @@ def _golden(p, lo, hi, best_g, best_t, width):
     return lo, hi, best_g, best_t
 
 
+#: Designs per chunk of the parallel loops (set by the callers through
+#: numba.parallel_chunksize; it cannot be set inside a cached kernel). The cost of
+#: a design varies with its refinements, and small chunks handed out as threads
+#: free up keep both cores busy where equal up-front halves leave one idle.
+PARALLEL_CHUNK = 4
+
+
 @nb.njit(cache=True, parallel=True)
-def evaluate_population(params, thetas, jm, c_curves, g_curves, out):
+def evaluate_population(params, thetas, arc_nodes, jm, g_skip, c_curves, g_curves, out):
     """evaluate_design for every row of params, in parallel over designs."""
     sin_t = np.sin(thetas)
     cos_t = np.cos(thetas)
     for i in nb.prange(params.shape[0]):
-        evaluate_design(params[i], thetas, sin_t, cos_t, jm, c_curves[i], g_curves[i], out[i])
+        evaluate_design(params[i], thetas, sin_t, cos_t, arc_nodes, jm, g_skip, c_curves[i], g_curves[i], out[i])
 
 
 @nb.njit(cache=True, parallel=True)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numba
 import numpy as np
 from scipy.special import ellipe
 
@@ -24,6 +25,9 @@ ANALYSIS_STEP_DEG = 0.05
 #: still refined by root finding and bracketing, so only features narrower than
 #: the step can be missed. The chosen design is re-analysed on the 0.05 deg grid.
 OPTIMIZER_STEP_DEG = 0.25
+#: Without curves, g is computed exactly only where its radial gap bound is
+#: below J0 + this margin (mm), so g_min is exact wherever it can decide g3.
+G_SKIP_MARGIN_MM = 0.05
 
 CONSTRAINTS = ("g1", "g2", "g3", "g4", "g5", "g6", "g7")
 #: Unit of each constraint value as reported.
@@ -115,7 +119,7 @@ class Evaluation(NamedTuple):
     theta_peak: np.ndarray  # rad
     theta_exit: np.ndarray  # rad, NaN if the FS tip never clears the CS tip
     exit_clearance: np.ndarray  # g(theta_x), mm (-inf if no exit point)
-    g_min: np.ndarray  # min of g over [0, 90 deg], mm
+    g_min: np.ndarray  # min of g over [0, 90 deg], mm; without curves a lower bound where above J0 + G_SKIP_MARGIN_MM
     theta_g_min: np.ndarray  # rad
     constraints: np.ndarray  # (n, 7) g1..g7 in CONSTRAINT_UNITS (NaN for invalid designs)
     valid: np.ndarray  # bool: the tooth outlines exist
@@ -155,6 +159,10 @@ def evaluate(
     thetas = theta_grid(theta_step_deg)
     params = pack(gear, geometry)
     jm = criteria.Jm_um * 1e-3
+    # Without curves only the minimum of g matters, and only where it can decide
+    # g3: angles whose radial gap bound already exceeds J0 by G_SKIP_MARGIN_MM
+    # skip the exact clearance (about 40 % of the grid).
+    g_skip = np.inf if keep_curves else criteria.J0_um * 1e-3 + G_SKIP_MARGIN_MM
 
     out = np.full((n, kern.NOUT), np.nan)
     c_curves = np.full((n, thetas.size), np.nan)
@@ -164,7 +172,11 @@ def evaluate(
         sub_out = np.empty((rows.size, kern.NOUT))
         sub_c = np.empty((rows.size, thetas.size))
         sub_g = np.empty((rows.size, thetas.size))
-        kern.evaluate_population(np.ascontiguousarray(params[rows]), thetas, jm, sub_c, sub_g, sub_out)
+        with numba.parallel_chunksize(kern.PARALLEL_CHUNK):
+            kern.evaluate_population(
+                np.ascontiguousarray(params[rows]), thetas, kern.grid_arc_nodes(thetas), jm, g_skip, sub_c, sub_g,
+                sub_out,
+            )
         out[rows] = sub_out
         c_curves[rows] = sub_c
         g_curves[rows] = sub_g
@@ -212,5 +224,6 @@ def curves(gear: Gear, X, theta_rad) -> tuple[np.ndarray, np.ndarray]:
     theta_rad = np.ascontiguousarray(np.atleast_1d(np.asarray(theta_rad, dtype=float)))
     c_out = np.empty((X.shape[0], theta_rad.size))
     g_out = np.empty_like(c_out)
-    kern.curves_at(params, theta_rad, c_out, g_out)
+    with numba.parallel_chunksize(kern.PARALLEL_CHUNK):
+        kern.curves_at(params, theta_rad, c_out, g_out)
     return c_out, g_out
