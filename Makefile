@@ -33,7 +33,9 @@ run: $(STAMP)
 	$(BIN)/hdcad optimize templates/xb60-initial.toml --cases --no-root-constraints \
 		--pareto $(OUT)/pareto-seed-constraints.png > $(OUT)/cases-seed-constraints.txt
 	$(BIN)/hdcad build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
-	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt $(OUT)/build.txt
+	$(BIN)/hdcad check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
+	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt \
+		$(OUT)/build.txt $(OUT)/check.txt
 	@echo "results in $(OUT)/"
 
 test: $(STAMP) system

@@ -84,7 +84,31 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--stl-tolerance", type=_positive("--stl-tolerance"), default=1e-3, metavar="MM",
                    help="STL chordal deflection (default 0.001)")  # fmt: skip
     p.add_argument("--json", action="store_true")
+
+    p = sub.add_parser("check", help="interference check on the tessellated solids against the analytic clearance")
+    p.add_argument("file", type=Path)
+    p.add_argument("--thetas", type=_angle_list, metavar="DEG,DEG,...",
+                   help="cam angles to compare (default: every FS tooth of one lobe)")  # fmt: skip
+    p.add_argument("--wg-angle", type=_number("--wg-angle"), default=0.0, metavar="DEG",
+                   help="wave-generator angle of the tooth placement and whole-ring check (default 0)")  # fmt: skip
+    p.add_argument("--deflection", type=_positive("--deflection", upper=100.0), default=0.1, metavar="UM",
+                   help="linear deflection of the tessellation, um (default 0.1)")  # fmt: skip
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--plot", type=Path, metavar="PNG", help="analytic curves with the mesh points")
     return parser
+
+
+def _angle_list(text):
+    values = []
+    for item in text.split(","):
+        try:
+            value = float(item)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--thetas = {text!r}: {item!r} is not a number") from None
+        if not (0.0 <= value <= 90.0):
+            raise argparse.ArgumentTypeError(f"--thetas = {text!r}: {item} is outside 0..90 deg")
+        values.append(value)
+    return values
 
 
 def _load(path: Path):
@@ -277,7 +301,36 @@ def cmd_build(args) -> int:
     return 0
 
 
-COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build}
+# --------------------------------------------------------------------------- check
+
+
+def cmd_check(args) -> int:
+    """Exit status 0 when the solids do not overlap anywhere in the whole-ring check, 1 when they do."""
+    _check_output(args.plot, "--plot")
+    design = _load(args.file)
+    from .model.outline import circular_spline_outline, flexspline_outline
+
+    flexspline_outline(design)  # buildable? a clear error before any CAD call
+    circular_spline_outline(design)
+    from .cad.check import check, summary_text
+
+    result = check(design, args.thetas, args.wg_angle, args.deflection * 1e-3)
+    if args.plot is not None:
+        from .model.analysis import analyze
+        from .plots import check_figure, save_atomic
+
+        title = f"{design.name}: mesh check (deflection {args.deflection:g} um)"
+        fig = check_figure(analyze(design), design.criteria, result.theta_deg, result.mesh_um, title)
+        save_atomic(fig, args.plot)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        print(f"hdcad check {design.name}")
+        print(summary_text(result, design))
+    return 1 if result.overlapping else 0
+
+
+COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build, "check": cmd_check}
 
 
 def main(argv=None) -> int:

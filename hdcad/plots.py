@@ -100,3 +100,17 @@ def pareto_figure(front, cases, seed_points, title: str = ""):
     ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def check_figure(report, criteria, theta_deg, mesh_um, title: str = ""):
+    """Analytic c(theta) and g(theta) with the clearance measured on the meshes as points.
+
+    Args:
+        report: analysis report dict of the design (model.analysis.analyze).
+        theta_deg, mesh_um: the mesh check's cam angles and clearances.
+    """
+    fig = backlash_figure([("analytic", report)], criteria, title or "Mesh check against the analytic clearance")
+    ax = fig.axes[0]
+    ax.plot(theta_deg, mesh_um, "o", ms=4, mfc="none", color="C1", label="g measured on the meshes (trimesh)")
+    ax.legend(fontsize=8, loc="upper left")
+    return fig

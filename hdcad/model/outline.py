@@ -249,16 +249,12 @@ def _mirror_arc(arc: Arc) -> Arc:
     return Arc(-arc.cx, arc.cy, arc.radius, -arc.beta1, -arc.beta0)
 
 
-def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
-    """Global placement of every FS tooth on the cam at a wave-generator angle (rad).
+def tooth_cam_angles(design: Design, wg_angle: float = 0.0) -> np.ndarray:
+    """Cam angle theta (rad, in (-pi, pi]) of every FS tooth at a wave-generator angle (rad).
 
-    Rigid teeth on the neutral curve (MODEL.md 3): tooth k, whose undeformed
-    angle relative to the cam is 2 pi k/z1 - (1 + 2/z1) wg_angle (the flexspline
-    turns by -2/z1 of the cam with the circular spline fixed), sits at the cam
-    angle theta with s(theta)/r equal to it. Returns rows (x, y, axis angle)
-    in the fixed frame: the tooth's local point (0, r) goes to (x, y) and its axis
-    to the polar angle (beta convention) given, so a local point (x', y') lands at
-    (x, y) + rot(axis) (x', y' - r). The circular spline's space k stays at 2 pi k/z2.
+    Tooth k, whose undeformed angle relative to the cam is 2 pi k/z1 - (1 + 2/z1)
+    wg_angle (the flexspline turns by -2/z1 of the cam with the circular spline
+    fixed), sits at the cam angle theta with s(theta)/r equal to it (MODEL.md 3).
     """
     from . import _kernels as kern
     from .meshing import pack
@@ -267,7 +263,7 @@ def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
     p = pack(design.gear, g)[0]
     z1 = design.gear.z1
     r = g.r
-    rows = np.empty((z1, 3))
+    thetas = np.empty(z1)
     for k in range(z1):
         rel = 2 * math.pi * k / z1 - (1.0 + 2.0 / z1) * wg_angle
         rel = (rel + math.pi) % (2 * math.pi) - math.pi  # (-pi, pi]
@@ -277,11 +273,30 @@ def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
             return kern.kinematics(p, theta)[5] - target
 
         if abs(abs(rel) - math.pi) < 1e-12:
-            theta = math.pi  # the tooth opposite tooth 0, on the other end of the major axis
+            thetas[k] = math.pi  # the tooth opposite tooth 0, on the other end of the major axis
         elif rel == 0.0:
-            theta = 0.0
+            thetas[k] = 0.0
         else:  # s(theta) is odd and increasing on [-pi, pi]
-            theta = brentq(arc, -math.pi, math.pi, xtol=1e-14)
+            thetas[k] = brentq(arc, -math.pi, math.pi, xtol=1e-14)
+    return thetas
+
+
+def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
+    """Global placement of every FS tooth on the cam at a wave-generator angle (rad).
+
+    Rigid teeth on the neutral curve (MODEL.md 3), at the cam angles of
+    tooth_cam_angles. Returns rows (x, y, axis angle) in the fixed frame: the
+    tooth's local point (0, r) goes to (x, y) and its axis to the polar angle
+    (beta convention) given, so a local point (x', y') lands at
+    (x, y) + rot(axis) (x', y' - r). The circular spline's space k stays at 2 pi k/z2.
+    """
+    from . import _kernels as kern
+    from .meshing import pack
+
+    p = pack(design.gear, derive_one(design))[0]
+    thetas = tooth_cam_angles(design, wg_angle)
+    rows = np.empty((thetas.size, 3))
+    for k, theta in enumerate(thetas):
         rho_e, mu, rho, theta_d, *_ = kern.kinematics(p, theta)
         theta_n = mu - theta_d
         rows[k] = (rho * math.sin(theta_n + wg_angle), rho * math.cos(theta_n + wg_angle), mu + wg_angle)

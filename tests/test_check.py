@@ -1,0 +1,144 @@
+"""The mesh interference check against the analytic clearance g(theta) (MODEL.md 4)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("build123d")
+
+from hdcad.cad.check import AGREEMENT_UM, ToothPair, check, ring_check  # noqa: E402
+from hdcad.model import Mesh, evaluate, load_design  # noqa: E402
+from hdcad.model.geometry import derive_one  # noqa: E402
+from hdcad.model.meshing import pack  # noqa: E402
+from hdcad.model.outline import tooth_cam_angles  # noqa: E402
+
+FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
+#: The feasible design with 0.05 less radial deformation: its tips collide near the exit.
+INTERFERING = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9358, 0.799)
+
+
+@pytest.fixture(scope="module")
+def base():
+    return load_design(ROOT / "templates" / "xb60-initial.toml")
+
+
+@pytest.fixture(scope="module")
+def feasible(base):
+    return base.with_mesh(FEASIBLE)
+
+
+@pytest.fixture(scope="module")
+def interfering(base):
+    return base.with_mesh(INTERFERING)
+
+
+@pytest.fixture(scope="module")
+def feasible_result(feasible):
+    return check(feasible, ring_angles_deg=[0.0, 1.2])
+
+
+def test_mesh_clearance_agrees_with_the_analytic_one_on_a_lobe(feasible, feasible_result):
+    r = feasible_result
+    z1 = feasible.gear.z1
+    # every FS tooth of one lobe (cam angle 0..90 deg) at wave-generator angle 0
+    assert len(r.theta_deg) == len([t for t in np.degrees(tooth_cam_angles(feasible)) if 0 <= t <= 90])
+    assert r.theta_deg[0] == 0.0 and r.theta_deg[-1] > 85.0
+    assert r.passed and r.max_abs_diff_um <= AGREEMENT_UM
+    close = r.analytic_um < 50
+    assert close.sum() > 15
+    np.testing.assert_allclose(r.mesh_um[close], r.analytic_um[close], atol=AGREEMENT_UM)
+    assert not r.overlapping
+    # contact count over the whole ring at wave-generator angle 0
+    ring = r.rings[0]
+    assert len(ring.clearance_um) == z1
+    assert r.teeth_in_contact == int(np.sum(ring.clearance_um <= feasible.criteria.Jm_um)) > 0
+    assert r.contact_ratio == pytest.approx(r.teeth_in_contact / z1)
+    # the design's own minimum clearance (about 2.5 um) is seen on the solids
+    ev = evaluate(feasible.gear, FEASIBLE.vector(), feasible.criteria)
+    assert min(ring.clearance_um.min(), r.rings[1].clearance_um.min()) >= ev.g_min[0] * 1e3 - AGREEMENT_UM
+
+
+def test_ring_placement_equals_the_kinematic_placement(feasible):
+    # a tooth of the whole ring (its place from the deformed rim) and the same
+    # cam angle placed by the kinematics of MODEL.md 3 give the same clearance
+    pair = ToothPair(feasible)
+    ring = ring_check(pair, 0.6)
+    p = pack(feasible.gear, derive_one(feasible))[0]
+    for k in (1, 5, 9, 140):
+        value, _ = pair.at_theta(p, math.radians(ring.cam_angle_deg[k]))
+        assert value * 1e3 == pytest.approx(ring.clearance_um[k], abs=1e-6)
+
+
+def test_deliberate_interference_is_reported_as_overlap(interfering):
+    ev = evaluate(interfering.gear, INTERFERING.vector(), interfering.criteria)
+    worst = math.degrees(ev.theta_g_min[0])
+    assert ev.g_min[0] < -5e-3  # about -10 um
+    thetas = [10.0, worst - 1.0, worst, worst + 0.5]
+    r = check(interfering, thetas, ring_angles_deg=[0.0])
+    assert r.passed, (r.analytic_um, r.mesh_um)
+    negative = r.analytic_um < 0
+    assert negative.sum() >= 2
+    assert np.all(r.mesh_um[negative] < 0)  # overlap where the analytic clearance is negative
+    assert r.mesh_um[2] == pytest.approx(ev.g_min[0] * 1e3, abs=AGREEMENT_UM)
+    # the whole ring lists the overlapping pairs (both lobes, symmetric teeth)
+    assert r.overlapping
+    pairs = r.rings[0].overlapping
+    assert len(pairs) >= 2
+    for fs, _ in pairs:
+        assert r.rings[0].clearance_um[fs] < 0
+
+
+def test_coarse_tessellation_fails_the_comparison(feasible):
+    r = check(feasible, [0.0, 5.0, 10.0, 15.0, 20.0], deflection_mm=5e-3, ring_angles_deg=[0.0])
+    assert not r.passed
+    assert r.max_abs_diff_um > AGREEMENT_UM
+
+
+def hdcad(*args):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_check_command_json_plot_and_exit_status(base, tmp_path):
+    design_file = tmp_path / "bad.toml"
+    from hdcad.model.design import write_design
+
+    write_design(base.with_mesh(INTERFERING), design_file)
+    png = tmp_path / "check.png"
+    out = hdcad("check", design_file, "--thetas", "10,57.5", "--json", "--plot", png)
+    assert out.returncode == 1, out.stderr  # the whole-ring check finds overlapping solids
+    data = json.loads(out.stdout)
+    assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio"}
+    assert [p["theta_deg"] for p in data["points"]] == [10.0, 57.5]
+    assert set(data["points"][0]) == {"theta_deg", "analytic_um", "mesh_um"}
+    assert data["points"][1]["mesh_um"] < 0 and data["passed"] is True
+    assert png.stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "args, key",
+    [
+        (["--thetas", "10,abc"], "--thetas"),
+        (["--thetas", "95"], "--thetas"),
+        (["--wg-angle", "nan"], "--wg-angle"),
+        (["--deflection", "0"], "--deflection"),
+    ],
+)
+def test_check_bad_input(args, key, tmp_path):
+    png = tmp_path / "x.png"
+    out = hdcad("check", ROOT / "templates" / "xb60-initial.toml", *args, "--plot", png)
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and key in out.stderr
+    assert not png.exists()
+
+
+def test_check_of_an_unbuildable_design_is_one_line(tmp_path):
+    png = tmp_path / "x.png"
+    out = hdcad("check", ROOT / "templates" / "xb60-initial.toml", "--plot", png)
+    assert out.returncode == 2
+    assert "fused" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not png.exists()
