@@ -77,6 +77,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
     p.add_argument("--pareto", type=Path, metavar="PNG", help="add a two-objective run and plot its front")
     p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
+    p.add_argument("--results", type=Path, metavar="CASES.json",
+                   help="with --cases: write the cases and the Pareto front as JSON (for hdcad report)")  # fmt: skip
     p = sub.add_parser("build", help="solids of the design: STEP, STL and DXF")
     p.add_argument("file", type=Path)
     p.add_argument("-o", "--output", type=Path, metavar="DIR", help="output folder (default exports/<design name>/)")
@@ -95,6 +97,16 @@ def _parser() -> argparse.ArgumentParser:
                    help="linear deflection of the tessellation, um (default 0.1)")  # fmt: skip
     p.add_argument("--json", action="store_true")
     p.add_argument("--plot", type=Path, metavar="PNG", help="analytic curves with the mesh points")
+
+    p = sub.add_parser("report", help="self-contained HTML design review of one design")
+    p.add_argument("file", type=Path)
+    p.add_argument("-o", "--output", type=Path, metavar="report.html",
+                   help="output file (default exports/<design name>/report.html)")  # fmt: skip
+    p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="a second design drawn against this one")
+    p.add_argument("--optimization", type=Path, metavar="CASES.json",
+                   help="weight cases and Pareto front from hdcad optimize --cases --results")  # fmt: skip
+    p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
+    p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     return parser
 
 
@@ -166,6 +178,9 @@ def cmd_optimize(args) -> int:
 
     _check_output(args.output, "-o")
     _check_output(args.pareto, "--pareto")
+    _check_output(args.results, "--results")
+    if args.results is not None and not args.cases:
+        raise UsageError(f"--results = {args.results}: needs --cases")
     design = _load(args.file)
     if args.no_root_constraints:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
@@ -205,16 +220,27 @@ def cmd_optimize(args) -> int:
         if on_front is not None:
             front_report = analyze(design.with_mesh(Mesh.from_vector(on_front[:6])))
         rows.append((label, alpha, beta, result, report, front_report, seed_phi, seed_w0, seed_stress))
+    cases_json = [
+        {"case": label, "alpha": alpha, "beta": beta, **_best_json(result, report),
+         "stress_ring_mpa": report["stress_ring_mpa"],
+         "front": None if fr is None else {
+             "phi_a_deg": fr["phi_a_deg"], "w0_mm": fr["w0_mm"], "feasible": fr["feasible"],
+             "F": alpha * fr["phi_a_deg"] - beta * fr["w0_mm"]},
+         "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss}}
+        for label, alpha, beta, result, report, fr, sp, sw, ss in rows
+    ]  # fmt: skip
+    if args.results is not None:
+        from .model.design import write_text_atomic
+
+        write_text_atomic(args.results, json.dumps({
+            "design": design.name,
+            "constraints": "g1..g7" if design.criteria.root_constraints else "g1..g5",
+            "cases": cases_json,
+            "front": [{"phi_a_deg": float(row[6]), "w0_mm": float(row[7])} for row in front],
+            "seed_initial": {"phi_a_deg": SEED_INITIAL[3], "w0_mm": SEED_INITIAL[4], "fem_stress_mpa": SEED_INITIAL[5]},
+        }, indent=1))  # fmt: skip
     if args.json:
-        print(json.dumps([
-            {"case": label, "alpha": alpha, "beta": beta, **_best_json(result, report),
-             "stress_ring_mpa": report["stress_ring_mpa"],
-             "front": None if fr is None else {
-                 "phi_a_deg": fr["phi_a_deg"], "w0_mm": fr["w0_mm"], "feasible": fr["feasible"],
-                 "F": alpha * fr["phi_a_deg"] - beta * fr["w0_mm"]},
-             "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss}}
-            for label, alpha, beta, result, report, fr, sp, sw, ss in rows
-        ]))  # fmt: skip
+        print(json.dumps(cases_json))
     else:
         constraint_set = "g1..g7" if design.criteria.root_constraints else "g1..g5 (the seed's)"
         print(f"Weight cases of the seed, this model under {constraint_set}; seed's figures from its own model")
@@ -330,7 +356,29 @@ def cmd_check(args) -> int:
     return 1 if result.overlapping else 0
 
 
-COMMANDS = {"analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build, "check": cmd_check}
+# --------------------------------------------------------------------------- report
+
+
+def cmd_report(args) -> int:
+    from .model.design import write_text_atomic
+
+    if args.output is not None and (args.output.is_dir() or args.output.suffix.lower() not in (".html", ".htm")):
+        raise UsageError(f"-o = {args.output}: expected an .html file")
+    design = _load(args.file)
+    compare = _load(args.compare) if args.compare is not None else None
+    from .report import build_report, load_optimization
+
+    optimization = load_optimization(args.optimization) if args.optimization is not None else None
+    out = args.output if args.output is not None else Path("exports") / design.name / "report.html"
+    html = build_report(design, compare, optimization, check=not args.no_check, solids=not args.no_solids)
+    write_text_atomic(out, html)
+    print(f"report written to {out}")
+    return 0
+
+
+COMMANDS = {
+    "analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build, "check": cmd_check, "report": cmd_report,
+}  # fmt: skip
 
 
 def main(argv=None) -> int:

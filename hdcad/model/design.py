@@ -321,18 +321,25 @@ def design_to_dict(design: Design) -> dict:
 
 def write_design(design: Design, path: str | Path) -> None:
     """Write a complete design file atomically (temporary name, then rename)."""
+    import tomli_w
+
+    write_text_atomic(path, tomli_w.dumps(design_to_dict(design)))
+
+
+def write_text_atomic(path: str | Path, text: str) -> None:
+    """Write a text file whole or not at all: a temporary name in the target folder, then rename."""
     import os
     import tempfile
 
-    import tomli_w
-
     path = Path(path)
-    text = tomli_w.dumps(design_to_dict(design))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
-        with os.fdopen(fd, "w") as handle:
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
             handle.write(text)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # as an ordinary new file, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -353,4 +360,5 @@ __all__ = [
     "load_design",
     "design_to_dict",
     "write_design",
+    "write_text_atomic",
 ]

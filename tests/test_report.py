@@ -1,0 +1,152 @@
+"""The design review report: content, inline images, failed constraints first, and a real browser."""
+
+import base64
+import json
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("build123d")
+
+from hdcad.model import Mesh, load_design  # noqa: E402
+from hdcad.model.design import write_design  # noqa: E402
+from hdcad.report import build_report, constraint_rows  # noqa: E402
+from hdcad.model.analysis import analyze  # noqa: E402
+
+INITIAL = ROOT / "templates" / "xb60-initial.toml"
+FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
+
+
+def hdcad(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    feasible = out / "feasible.toml"
+    write_design(load_design(INITIAL).with_mesh(FEASIBLE), feasible)
+    cases = out / "cases.json"
+    run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--results", cases)
+    assert run.returncode == 0, run.stderr
+    return out, feasible, cases
+
+
+@pytest.fixture(scope="module")
+def feasible_html(files):
+    out, feasible, cases = files
+    page = out / "feasible.html"
+    run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, "-o", page)
+    assert run.returncode == 0, run.stderr
+    assert str(page) in run.stdout
+    return page
+
+
+def _inline_images(html):
+    return re.findall(r'<img src="([^"]+)"', html)
+
+
+def test_feasible_report_holds_everything_inline(feasible_html, files):
+    html = feasible_html.read_text()
+    # self-contained: no external references of any kind
+    assert not re.search(r'(src|href)="(?!data:)', html)
+    assert "<link" not in html and "<script" not in html and "url(" not in html
+    images = _inline_images(html)
+    # c/g against the initial design, close view, whole ring, mesh check, Pareto front
+    assert len(images) == 5
+    for src in images:
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert html.count('<svg class="solid-view"') == 3  # flexspline, circular spline, cam
+    assert 'id="verdict">feasible' in html
+    # the numbers are the model's
+    design = load_design(files[1])
+    report = analyze(design)
+    assert f"{report['phi_a_deg']:.3f}" in html and f"{report['w0_mm']:.4f}" in html
+    assert "xb60-initial" in html  # the compared design
+    cases = json.loads(files[2].read_text())["cases"]
+    assert len(cases) == 5
+    for case in cases:
+        assert f"{case['phi_a_deg']:.3f}" in html
+        assert f"{case['seed']['fem_stress_mpa']:.1f}" in html  # the seed's table beside ours
+    assert "mesh interference check" not in html  # no "not available" note for a buildable design
+    assert "0.5 µm" in html and "teeth within Jm" in html
+
+
+def test_infeasible_report_shows_failed_constraints_first(tmp_path):
+    design = load_design(INITIAL)
+    html = build_report(design, check=True, solids=True)
+    assert 'id="verdict">infeasible' in html
+    report = analyze(design)
+    failed = [name for name, value in report["constraints"].items() if value < 0]
+    assert failed  # fused FS roots, thin CS tips, interference
+    order = re.findall(r'data-constraint="(g\d)"', html)
+    assert order[: len(failed)] == failed
+    assert set(order[len(failed) :]) == set(report["constraints"]) - set(failed)
+    rows = constraint_rows(design, report)
+    assert [row["passed"] for row in rows] == sorted(row["passed"] for row in rows)
+    # an outline with fused roots has no solid: said, not drawn
+    assert "views of the solids: not available" in html and "fused" in html
+    assert html.count("<img ") == 1 and "<svg" not in html
+    path = tmp_path / "initial.html"
+    run = hdcad("report", INITIAL, "-o", path)
+    assert run.returncode == 0, run.stderr and path.exists()
+
+
+@pytest.mark.parametrize(
+    "args, key",
+    [(["-o", "out.txt"], "-o"), (["--optimization", "missing.json"], "--optimization"), (["--compare", "no.toml"], "no.toml")],
+)
+def test_report_bad_input_is_one_line_and_writes_nothing(args, key, tmp_path):
+    run = hdcad("report", INITIAL, "--no-check", "--no-solids", *args, cwd=tmp_path)
+    assert run.returncode == 2
+    assert len(run.stderr.strip().splitlines()) == 1 and key in run.stderr
+    assert not any(tmp_path.rglob("*.html"))
+
+
+CHROMIUM = shutil.which("chromium")
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
+@pytest.mark.parametrize("width", [1280, 820])
+def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path):
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    import matplotlib.image
+
+    flags = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+             "--disable-sync", "--no-first-run"]  # fmt: skip
+    shot = tmp_path / "report.png"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=flags)
+        page = browser.new_page(viewport={"width": width, "height": 900})
+        requests = []
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(feasible_html.as_uri())
+        layout = page.evaluate(
+            """() => ({
+                scroll: document.documentElement.scrollWidth,
+                inner: window.innerWidth,
+                images: Array.from(document.images).map(i => [i.complete && i.naturalWidth > 0,
+                    i.getBoundingClientRect().left, i.getBoundingClientRect().right, i.getBoundingClientRect().width]),
+                svgs: Array.from(document.querySelectorAll('svg.solid-view')).map(s => [
+                    s.getBoundingClientRect().left, s.getBoundingClientRect().right, s.getBoundingClientRect().height]),
+            })"""
+        )
+        page.screenshot(path=str(shot), full_page=True)
+        browser.close()
+    assert all(url.startswith(("file:", "data:")) for url in requests)
+    assert layout["scroll"] <= layout["inner"]  # nothing overflows the page sideways
+    assert len(layout["images"]) == 5 and len(layout["svgs"]) == 3
+    for loaded, left, right, w in layout["images"]:
+        assert loaded and left >= 0 and right <= width and w > 0.5 * min(width, 1100) - 60
+    for left, right, height in layout["svgs"]:
+        assert left >= 0 and right <= width and height > 100
+    picture = matplotlib.image.imread(shot)
+    assert picture.shape[1] == width and picture.shape[0] > 3000
+    assert np.std(picture[..., :3]) > 0.05  # drawn, not blank
