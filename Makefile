@@ -39,10 +39,12 @@ run: $(STAMP) system
 		--pareto $(OUT)/pareto-seed-constraints.png > $(OUT)/cases-seed-constraints.txt
 	$(BIN)/hdcad build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
 	$(BIN)/hdcad check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
+	$(BIN)/hdcad fem $(OUT)/optimum.toml -o $(OUT)/fem --convergence --compare templates/xb60-initial.toml \
+		> $(OUT)/fem.txt
 	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt \
-		$(OUT)/build.txt $(OUT)/check.txt
+		$(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt
 	$(BIN)/hdcad report $(OUT)/optimum.toml --compare templates/xb60-initial.toml --optimization $(OUT)/cases.json \
-		-o $(OUT)/report.html
+		--fem $(OUT)/fem/summary.json -o $(OUT)/report.html
 	@echo "results in $(OUT)/; design review: $(OUT)/report.html"
 
 test: $(STAMP) system

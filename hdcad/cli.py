@@ -105,8 +105,22 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="a second design drawn against this one")
     p.add_argument("--optimization", type=Path, metavar="CASES.json",
                    help="weight cases and Pareto front from hdcad optimize --cases --results")  # fmt: skip
+    p.add_argument("--fem", type=Path, metavar="SUMMARY.json", help="FEM results from hdcad fem (its summary.json)")
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
+
+    p = sub.add_parser("fem", help="finite-element stress of the flexspline rim (gmsh and CalculiX)")
+    p.add_argument("file", type=Path)
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=1.0), default=0.025, metavar="MM",
+                   help="element size at the tooth roots (default 0.025)")  # fmt: skip
+    p.add_argument("--torque", type=_positive("--torque"), metavar="NM", help="output torque (not available yet)")
+    p.add_argument("-o", "--output", type=Path, metavar="DIR",
+                   help="folder for the CalculiX deck and results (default exports/<design name>/fem/)")  # fmt: skip
+    p.add_argument("--smooth", action="store_true", help="the rim without teeth (the ring-theory case)")
+    p.add_argument("--convergence", action="store_true", help="also at twice and half the mesh size")
+    p.add_argument("--compare", type=Path, metavar="OTHER.toml",
+                   help="the same FEM of a second design and the stress ratio next to the seed's")  # fmt: skip
     return parser
 
 
@@ -366,18 +380,107 @@ def cmd_report(args) -> int:
         raise UsageError(f"-o = {args.output}: expected an .html file")
     design = _load(args.file)
     compare = _load(args.compare) if args.compare is not None else None
-    from .report import build_report, load_optimization
+    from .report import build_report, load_fem, load_optimization
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
+    fem = load_fem(args.fem) if args.fem is not None else None
     out = args.output if args.output is not None else Path("exports") / design.name / "report.html"
-    html = build_report(design, compare, optimization, check=not args.no_check, solids=not args.no_solids)
+    html = build_report(design, compare, optimization, check=not args.no_check, solids=not args.no_solids, fem=fem)
     write_text_atomic(out, html)
     print(f"report written to {out}")
     return 0
 
 
+# --------------------------------------------------------------------------- fem
+
+#: The seed's FEM maximum flexspline stress, initial and optimized (MPa).
+SEED_FEM_STRESS = (457.7, 313.5)
+
+
+def cmd_fem(args) -> int:
+    if args.torque is not None:
+        raise UsageError(f"--torque = {args.torque}: the tooth contact with the circular spline is not modelled yet")
+    if args.output is not None and args.output.exists() and not args.output.is_dir():
+        raise UsageError(f"-o = {args.output}: is a file, expected a folder")
+    if args.json and (args.compare is not None or args.convergence):
+        raise UsageError("--json: prints one design's result; leave out --compare and --convergence")
+    design = _load(args.file)
+    other = _load(args.compare) if args.compare is not None else None
+    from .fem import ccx_command, run_fem_staged
+    from .model.design import DesignError
+    from .model.outline import flexspline_outline
+
+    ccx_command()
+    teeth = not args.smooth
+    if teeth:
+        flexspline_outline(design)  # a toothed rim needs an outline with open roots
+    out_dir = args.output if args.output is not None else Path("exports") / design.name / "fem"
+    result = run_fem_staged(design, out_dir, args.mesh_size, teeth)
+    summary = {"design": design.name, "model": "2D plane strain, bore displaced by the rigid cam, NLGEOM",
+               "result": {**result.to_json(), "teeth": teeth, "mesh_size_mm": args.mesh_size,
+                          "max_hoop_mpa": result.max_hoop_mpa}}  # fmt: skip
+    if args.json:
+        print(json.dumps(result.to_json()))
+        _write_summary(out_dir, summary)
+        return 0
+    print(f"hdcad fem {design.name}: {'toothed' if teeth else 'smooth'} rim, 2D plane strain, "
+          f"bore displaced by the rigid cam (neutral-curve kinematics), NLGEOM")  # fmt: skip
+    print(_fem_line(result))
+    print(f"  deck and results in {out_dir}/")
+    if args.convergence:
+        print("mesh convergence (max von Mises at three element sizes):")
+        runs = [result]
+        for size in (2 * args.mesh_size, args.mesh_size / 2):
+            runs.append(run_fem_staged(design, out_dir / f"h{size:g}", size, teeth))
+            print(_fem_line(runs[-1]))
+        summary["convergence"] = [
+            {"mesh_size_mm": r.mesh_size_mm, "elements": r.elements, "max_von_mises_mpa": r.max_von_mises_mpa}
+            for r in sorted(runs, key=lambda r: -r.mesh_size_mm)
+        ]
+    if other is not None:
+        both_teeth = teeth
+        try:
+            flexspline_outline(other)
+        except DesignError as err:
+            both_teeth = False
+            print(f"{other.name} has no toothed outline ({err}); both compared as smooth rims")
+        mine = result if both_teeth == teeth else run_fem_staged(design, out_dir / "smooth", args.mesh_size, False)
+        theirs = run_fem_staged(other, out_dir / other.name, args.mesh_size, both_teeth)
+        if mine is not result:
+            print(_fem_line(mine))
+        print(_fem_line(theirs))
+        ratio = mine.max_von_mises_mpa / theirs.max_von_mises_mpa
+        seed = SEED_FEM_STRESS[1] / SEED_FEM_STRESS[0]
+        print(f"stress ratio {design.name} / {other.name}: {ratio:.3f} ({'toothed' if both_teeth else 'smooth'} rims;"
+              f" ring theory {mine.ring_theory_mpa / theirs.ring_theory_mpa:.3f});"
+              f" the seed's FEM: {SEED_FEM_STRESS[1]} / {SEED_FEM_STRESS[0]} MPa = {seed:.3f}")  # fmt: skip
+        summary["compare"] = {
+            "design": other.name, "teeth": both_teeth, "max_von_mises_mpa": theirs.max_von_mises_mpa,
+            "ours_max_von_mises_mpa": mine.max_von_mises_mpa, "ratio": ratio,
+            "ring_theory_ratio": mine.ring_theory_mpa / theirs.ring_theory_mpa, "seed_ratio": seed,
+            "seed_mpa": list(SEED_FEM_STRESS),
+        }  # fmt: skip
+    _write_summary(out_dir, summary)
+    return 0
+
+
+def _write_summary(out_dir: Path, summary: dict) -> None:
+    from .model.design import write_text_atomic
+
+    write_text_atomic(out_dir / "summary.json", json.dumps(summary, indent=1))
+
+
+def _fem_line(r) -> str:
+    x, y = r.location_xy
+    where = f"{r.location} at ({x:.3f}, {y:.3f}) mm, {math.degrees(math.atan2(x, y)):.2f} deg from the major axis"
+    return (f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements: max von Mises {r.max_von_mises_mpa:.1f} MPa"
+            f" ({where}); max hoop {r.max_hoop_mpa:.1f} MPa; ring theory {r.ring_theory_mpa:.1f} MPa;"
+            f" {'toothed' if r.teeth else 'smooth'} rim; {r.seconds:.1f} s")  # fmt: skip
+
+
 COMMANDS = {
     "analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build, "check": cmd_check, "report": cmd_report,
+    "fem": cmd_fem,
 }  # fmt: skip
 
 

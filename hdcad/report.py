@@ -93,6 +93,7 @@ def build_report(
     optimization: dict | None = None,
     check: bool = True,
     solids: bool = True,
+    fem: dict | None = None,
 ) -> str:
     """The HTML text of the report of one design."""
     import jinja2
@@ -159,6 +160,7 @@ def build_report(
         cases=cases,
         optimization=optimization,
         check=check_result,
+        fem=fem,
         notes=notes,
         created=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
     )
@@ -183,6 +185,19 @@ def _num(value, digits=3):
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
     return f"{value:.{digits}f}"
+
+
+def load_fem(path: Path) -> dict:
+    """The summary.json that `hdcad fem` writes into its folder."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise DesignError(f"--fem = {path}: cannot be read as JSON ({err})") from None
+    if "result" not in data or "max_von_mises_mpa" not in data["result"]:
+        raise DesignError(f"--fem = {path}: no 'result' (write it with hdcad fem)")
+    data.setdefault("convergence", None)
+    data.setdefault("compare", None)
+    return data
 
 
 def load_optimization(path: Path) -> dict:

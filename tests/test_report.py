@@ -35,14 +35,20 @@ def files(tmp_path_factory):
     cases = out / "cases.json"
     run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--results", cases)
     assert run.returncode == 0, run.stderr
-    return out, feasible, cases
+    fem = None
+    if shutil.which("ccx"):
+        run = hdcad("fem", feasible, "--mesh-size", "0.1", "-o", out / "fem", "--compare", INITIAL)
+        assert run.returncode == 0, run.stderr
+        fem = out / "fem" / "summary.json"
+    return out, feasible, cases, fem
 
 
 @pytest.fixture(scope="module")
 def feasible_html(files):
-    out, feasible, cases = files
+    out, feasible, cases, fem = files
     page = out / "feasible.html"
-    run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, "-o", page)
+    extra = ["--fem", fem] if fem else []
+    run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, *extra, "-o", page)
     assert run.returncode == 0, run.stderr
     assert str(page) in run.stdout
     return page
@@ -77,6 +83,10 @@ def test_feasible_report_holds_everything_inline(feasible_html, files):
         assert f"{case['seed']['fem_stress_mpa']:.1f}" in html  # the seed's table beside ours
     assert "mesh interference check" not in html  # no "not available" note for a buildable design
     assert "0.5 µm" in html and "teeth within Jm" in html
+    if files[3] is not None:  # the FEM section, with the seed's ratio beside ours
+        fem = json.loads(files[3].read_text())
+        assert f"{fem['result']['max_von_mises_mpa']:.1f} MPa" in html
+        assert f"{fem['compare']['ratio']:.3f}" in html and "0.685" in html
 
 
 def test_infeasible_report_shows_failed_constraints_first(tmp_path):

@@ -1,0 +1,96 @@
+"""Finite elements with gmsh and CalculiX: ring theory on a smooth rim, monotony in w0, the toothed rim."""
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("gmsh")
+if shutil.which("ccx") is None:
+    pytest.skip("CalculiX (ccx) is not installed", allow_module_level=True)
+
+from hdcad.fem import _mesh, bore_displacement, read_frd, run_fem  # noqa: E402
+from hdcad.model import Mesh, load_design  # noqa: E402
+from hdcad.model.design import write_design  # noqa: E402
+from hdcad.model.geometry import derive_one  # noqa: E402
+
+INITIAL = ROOT / "templates" / "xb60-initial.toml"
+FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
+COARSE = 0.1  # mm
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design(INITIAL).with_mesh(FEASIBLE)
+
+
+def test_smooth_rim_matches_ring_theory(design, tmp_path):
+    r = run_fem(design, tmp_path, COARSE, teeth=False)
+    # ring theory is the bending (hoop) stress E' delta/2 |kappa_N - 1/r|
+    assert r.max_hoop_mpa == pytest.approx(r.ring_theory_mpa, rel=0.03)
+    # von Mises of a plane-strain hoop stress is sqrt(1 - nu + nu^2) of it
+    nu = design.material.nu
+    assert r.max_von_mises_mpa == pytest.approx(r.max_hoop_mpa * math.sqrt(1 - nu + nu * nu), rel=0.03)
+    x, y = r.location_xy
+    assert abs(x) < 0.5 or abs(y) < 0.5  # at the major or minor axis, where the curvature changes most
+    assert r.location == "wall"
+    # the solver honoured the imposed bore displacement
+    nodes, _, sets = _mesh(design, COARSE, False)
+    u, _ = read_frd(tmp_path / "flexspline.frd", len(nodes))
+    imposed = bore_displacement(design, nodes[sets["bore"]])
+    np.testing.assert_allclose(u[sets["bore"], :2], imposed, rtol=0, atol=2e-6)  # the .frd keeps 6 digits
+    assert np.abs(u[sets["major"], 0]).max() < 1e-9 and np.abs(u[sets["minor"], 1]).max() < 1e-9
+
+
+def test_larger_w0_gives_larger_stress(design, tmp_path):
+    stresses = []
+    for w in (0.8, 0.9858, 1.2):
+        d = design.with_mesh(Mesh(FEASIBLE.x1, FEASIBLE.x2, FEASIBLE.h1, FEASIBLE.h2, w, FEASIBLE.c))
+        r = run_fem(d, tmp_path / f"w{w}", COARSE, teeth=False)
+        stresses.append((derive_one(d).w0[0], r.max_von_mises_mpa, r.ring_theory_mpa))
+    w0, fem, ring = np.array(stresses).T
+    assert np.all(np.diff(w0) > 0) and np.all(np.diff(fem) > 0)
+    np.testing.assert_allclose(fem / ring, fem[0] / ring[0], rtol=0.03)  # proportional, as ring theory says
+
+
+def test_toothed_rim_concentrates_stress_at_the_tooth_root(design, tmp_path):
+    r = run_fem(design, tmp_path, COARSE, teeth=True)
+    assert r.location == "tooth root"
+    assert r.max_von_mises_mpa > 1.5 * r.ring_theory_mpa
+    x, y = r.location_xy
+    assert abs(math.degrees(math.atan2(x, y))) < 20 or abs(math.degrees(math.atan2(x, y)) - 90) < 20
+    assert (tmp_path / "flexspline.inp").stat().st_size > 100_000 and (tmp_path / "flexspline.frd").exists()
+
+
+def hdcad(*args):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_fem_command_json(design, tmp_path):
+    path = tmp_path / "feasible.toml"
+    write_design(design, path)
+    out = hdcad("fem", path, "--json", "--mesh-size", COARSE, "-o", tmp_path / "fem", "--smooth")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == {"max_von_mises_mpa", "location", "ring_theory_mpa", "torsional_stiffness_nm_per_rad",
+                         "teeth_in_contact", "elements", "seconds"}  # fmt: skip
+    assert data["torsional_stiffness_nm_per_rad"] is None and data["teeth_in_contact"] is None
+    assert data["elements"] > 1000 and data["max_von_mises_mpa"] > 0
+    assert sorted(p.suffix for p in (tmp_path / "fem").iterdir() if p.suffix in (".inp", ".frd")) == [".frd", ".inp"]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left behind
+
+
+@pytest.mark.parametrize(
+    "args, key",
+    [(["--torque", "10"], "--torque"), (["--mesh-size", "0"], "--mesh-size"), ([], "fused")],
+)
+def test_fem_bad_input(args, key, tmp_path):
+    out = hdcad("fem", INITIAL, *args, "-o", tmp_path / "fem")
+    assert out.returncode == 2
+    assert len(out.stderr.strip().splitlines()) == 1 and key in out.stderr
+    assert not (tmp_path / "fem").exists()
