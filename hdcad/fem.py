@@ -86,16 +86,16 @@ def ccx_command() -> str:
 def _mesh(design: Design, size: float, teeth: bool):
     """gmsh mesh of one quarter of the rim cross-section, 0 <= beta <= 90 deg (x, y >= 0).
 
-    The cam, the tooth ring (tooth 0 on the major axis, a root space on the minor
-    axis when z1 is even and z1/2 odd, as z1 = 150) and hence the load are
-    symmetric about both axes. Returns nodes (n, 2), CPE6 connectivity (m, 6) and
+    The cam, the tooth ring (tooth 0 on the major axis; on the minor axis a root
+    space when z1/2 is odd, as z1 = 150, a tooth when it is even; z1 must be even)
+    and hence the load are symmetric about both axes. Returns nodes (n, 2), CPE6 connectivity (m, 6) and
     the node indices on the bore, on the major axis (x = 0) and on the minor axis (y = 0).
     """
     import gmsh
 
     z1 = design.gear.z1
-    if z1 % 2 or (z1 // 2) % 2 == 0:
-        raise DesignError(f"[gear] z1 = {z1}: the quarter model needs z1/2 odd (a root space on the minor axis)")
+    if z1 % 2:
+        raise DesignError(f"[gear] z1 = {z1}: the quarter model needs an even z1 (teeth symmetric about both axes)")
     g = derive_one(design)
     r_bore = design.gear.bore_diameter / 2.0
     gmsh.initialize(interruptible=False)

@@ -8,14 +8,14 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import OUTLINE_CASES, ROOT
 
 pytest.importorskip("gmsh")
 if shutil.which("ccx") is None:
     pytest.skip("CalculiX (ccx) is not installed", allow_module_level=True)
 
 from hdcad.fem import _mesh, bore_displacement, read_frd, run_fem  # noqa: E402
-from hdcad.model import Mesh, load_design  # noqa: E402
+from hdcad.model import Design, Mesh, load_design  # noqa: E402
 from hdcad.model.design import write_design  # noqa: E402
 from hdcad.model.geometry import derive_one  # noqa: E402
 
@@ -65,6 +65,19 @@ def test_toothed_rim_concentrates_stress_at_the_tooth_root(design, tmp_path):
     x, y = r.location_xy
     assert abs(math.degrees(math.atan2(x, y))) < 20 or abs(math.degrees(math.atan2(x, y)) - 90) < 20
     assert (tmp_path / "flexspline.inp").stat().st_size > 100_000 and (tmp_path / "flexspline.frd").exists()
+
+
+def test_quarter_model_with_a_tooth_on_the_minor_axis(tmp_path):
+    # z1 = 100: z1/2 is even, so a tooth (not a root space) sits on the minor axis
+    gear, x = OUTLINE_CASES["FS flank starting at the base circle"]
+    design = Design("z100", gear, Mesh.from_vector(x))
+    smooth = run_fem(design, tmp_path / "smooth", COARSE, teeth=False)
+    assert smooth.max_hoop_mpa == pytest.approx(smooth.ring_theory_mpa, rel=0.03)
+    toothed = run_fem(design, tmp_path / "teeth", COARSE, teeth=True)
+    assert toothed.location == "tooth root" and toothed.max_von_mises_mpa > 1.5 * toothed.ring_theory_mpa
+    nodes, _, sets = _mesh(design, COARSE, True)
+    on_minor = nodes[sets["minor"]]
+    assert on_minor[:, 0].max() > float(derive_one(design).ra1[0]) - 1e-6  # the tooth's tip is on the cut
 
 
 def hdcad(*args):
