@@ -16,6 +16,7 @@ from dataclasses import replace
 from pathlib import Path
 
 EXIT_BAD_INPUT = 2
+EXIT_FAILURE = 1
 
 
 class UsageError(Exception):
@@ -493,6 +494,9 @@ def main(argv=None) -> int:
     except (UsageError, DesignError) as err:
         print(f"hdcad: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except RuntimeError as err:  # a CAD kernel, mesher or solver failure on valid input
+        print(f"hdcad: error: {err}", file=sys.stderr)
+        return EXIT_FAILURE
 
 
 if __name__ == "__main__":

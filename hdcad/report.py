@@ -85,6 +85,9 @@ def _attempt(what: str, make, notes: list):
     except DesignError as err:
         notes.append(f"{what}: not available for this design ({err})")
         return None
+    except RuntimeError as err:  # a kernel or solver failure: said on the page, not hidden
+        notes.append(f"{what}: failed ({err})")
+        return None
 
 
 def build_report(

@@ -80,8 +80,25 @@ def test_quarter_model_with_a_tooth_on_the_minor_axis(tmp_path):
     assert on_minor[:, 0].max() > float(derive_one(design).ra1[0]) - 1e-6  # the tooth's tip is on the cut
 
 
-def hdcad(*args):
-    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True)
+def hdcad(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True,
+                          env=env)  # fmt: skip
+
+
+def test_solver_failure_is_one_line_and_leaves_nothing(design, tmp_path):
+    import os
+
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "ccx").write_text("#!/bin/sh\necho ' *ERROR reading the deck'\nexit 1\n")
+    (fake / "ccx").chmod(0o755)
+    path = tmp_path / "feasible.toml"
+    write_design(design, path)
+    env = dict(os.environ, PATH=f"{fake}{os.pathsep}{os.environ['PATH']}")
+    out = hdcad("fem", path, "--smooth", "--mesh-size", COARSE, "-o", tmp_path / "fem", env=env)
+    assert out.returncode == 1
+    assert len(out.stderr.strip().splitlines()) == 1 and "CalculiX failed" in out.stderr
+    assert not (tmp_path / "fem").exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_fem_command_json(design, tmp_path):
