@@ -144,6 +144,14 @@ def _load(path: Path):
     return load_design(path)
 
 
+def _require_solids(design) -> None:
+    """A clear one-line error before any CAD call when an outline is pointed or fused."""
+    from .model.outline import circular_spline_outline, flexspline_outline
+
+    flexspline_outline(design)
+    circular_spline_outline(design)
+
+
 def _check_output(path: Path | None, what: str):
     if path is not None and path.exists() and path.is_dir():
         raise UsageError(f"{what} = {path}: is a folder")
@@ -304,10 +312,7 @@ def cmd_build(args) -> int:
     if args.output is not None and args.output.exists() and not args.output.is_dir():
         raise UsageError(f"-o = {args.output}: is a file, expected a folder")
     design = _load(args.file)
-    from .model.outline import circular_spline_outline, flexspline_outline
-
-    flexspline_outline(design)  # buildable? (pointed, fused: a clear error before any CAD call)
-    circular_spline_outline(design)
+    _require_solids(design)
     from .cad.build import FORMATS, build_set, export_set
 
     for fmt in formats:
@@ -349,10 +354,7 @@ def cmd_check(args) -> int:
     """Exit status 0 when the solids do not overlap anywhere in the whole-ring check, 1 when they do."""
     _check_output(args.plot, "--plot")
     design = _load(args.file)
-    from .model.outline import circular_spline_outline, flexspline_outline
-
-    flexspline_outline(design)  # buildable? a clear error before any CAD call
-    circular_spline_outline(design)
+    _require_solids(design)
     from .cad.check import check, summary_text
 
     result = check(design, args.thetas, args.wg_angle, args.deflection * 1e-3)
@@ -414,7 +416,7 @@ def cmd_fem(args) -> int:
     ccx_command()
     teeth = not args.smooth
     if teeth:
-        flexspline_outline(design)  # a toothed rim needs an outline with open roots
+        flexspline_outline(design)  # fused roots have no outline to mesh: say so before any folder is made
     out_dir = args.output if args.output is not None else Path("exports") / design.name / "fem"
     result = run_fem_staged(design, out_dir, args.mesh_size, teeth)
     summary = {"design": design.name, "model": "2D plane strain, bore displaced by the rigid cam, NLGEOM",

@@ -36,7 +36,7 @@ from .model import _kernels as kern
 from .model.design import Design, DesignError
 from .model.geometry import derive_one
 from .model.meshing import pack
-from .model.outline import Arc, Involute, flexspline_outline
+from .model.outline import Arc, Involute, flexspline_outline, rotate
 from .model.stress import ring_bending_stress
 
 #: Default element size at the tooth roots (mm; converged within about 1 % on the XB60,
@@ -173,10 +173,9 @@ def _toothed_loop(occ, outline):
     curves = []
     for k in range(z):
         a = 2 * math.pi * k / z
-        c, s = math.cos(a), math.sin(a)
 
         def turn(p):
-            return p[..., 0] * c + p[..., 1] * s, -p[..., 0] * s + p[..., 1] * c
+            return np.moveaxis(rotate(p, a), -1, 0)
 
         for seg in outline.segments:
             if isinstance(seg, Involute):
@@ -284,9 +283,7 @@ def run_fem(design: Design, out_dir: Path, mesh_size: float = MESH_SIZE_MM, teet
     """Mesh, write the deck into out_dir, run CalculiX there, and read the stresses back."""
     start = time.perf_counter()
     ccx = ccx_command()
-    if teeth:
-        flexspline_outline(design)  # buildable? (fused roots have no outline to mesh)
-    nodes, tri, sets = _mesh(design, mesh_size, teeth)
+    nodes, tri, sets = _mesh(design, mesh_size, teeth)  # fused roots: a DesignError before any meshing
     disp = bore_displacement(design, nodes[sets["bore"]])
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

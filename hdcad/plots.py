@@ -119,19 +119,6 @@ def check_figure(report, criteria, theta_deg, mesh_um, title: str = ""):
 # --------------------------------------------------------------------------- geometry pictures
 
 
-def _place(points, row, r):
-    """Local FS outline points placed by a tooth_placements row (x, y, axis)."""
-    x, y, axis = row
-    c, s = np.cos(axis), np.sin(axis)
-    px, py = points[:, 0], points[:, 1] - r
-    return np.column_stack([x + px * c + py * s, y - px * s + py * c])
-
-
-def _rotate(points, angle):
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack([points[:, 0] * c + points[:, 1] * s, -points[:, 0] * s + points[:, 1] * c])
-
-
 def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
     """Tooth pairs around the major axis at wave-generator angle 0, from the exact outlines.
 
@@ -144,14 +131,16 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
 
     from .model import curves
     from .model.geometry import derive_one
-    from .model.outline import circular_spline_outline, flexspline_outline, tooth_cam_angles, tooth_placements
+    from .model.outline import (
+        circular_spline_outline, flexspline_outline, place, rotate, tooth_cam_angles, tooth_placements,
+    )  # fmt: skip
 
     fs = flexspline_outline(design)
     cs = circular_spline_outline(design)
     z1, z2 = design.gear.z1, design.gear.z2
     r = derive_one(design).r
-    rows = tooth_placements(design, 0.0)
     cams = tooth_cam_angles(design, 0.0)
+    rows = tooth_placements(design, 0.0, cams)
     fig = _figure(figsize=(10, 7.2))[0]
     fig.clf()
     grid = fig.add_gridspec(2, len(teeth), height_ratios=[1.25, 1.0])
@@ -159,13 +148,13 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
     fs_coarse = fs.sector_points(60)
     m = design.gear.module
     # CS material: the teeth's outline closed by an arc outside the roots
-    cs_band = np.vstack([_rotate(cs.sector_points(60), 2 * np.pi * j / z2) for j in range(-3, 5)])
+    cs_band = np.vstack([rotate(cs.sector_points(60), 2 * np.pi * j / z2) for j in range(-3, 5)])
     rad = np.hypot(cs_band[:, 0], cs_band[:, 1]).max() + 2 * m
     cs_fill = np.vstack([cs_band, (cs_band / np.hypot(cs_band[:, :1], cs_band[:, 1:2]) * rad)[::-1]])
     ax.fill(cs_fill[:, 0], cs_fill[:, 1], color="0.85", lw=0)
     ax.plot(cs_band[:, 0], cs_band[:, 1], color="0.35", lw=0.8)
     for k in range(-2, 5):
-        pts = _place(fs_coarse, rows[k % z1], r)
+        pts = place(fs_coarse, rows[k % z1], r)
         inner = pts - 2 * m * pts / np.hypot(pts[:, :1], pts[:, 1:2])
         ax.fill(np.r_[pts[:, 0], inner[::-1, 0]], np.r_[pts[:, 1], inner[::-1, 1]], color="C0", alpha=0.25, lw=0)
         ax.plot(pts[:, 0], pts[:, 1], color="C0", lw=1.0)
@@ -180,11 +169,11 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
     ax.set_title(title or f"{design.name}: FS teeth (blue) in the CS (grey) around the major axis, true scale")
     _, g = curves(design.gear, design.mesh.vector(), cams[list(teeth)])
     fs_dense = fs.sector_points(3000)
-    cs_dense = np.vstack([_rotate(cs.sector_points(3000), 2 * np.pi * j / z2) for j in range(-3, 5)])
+    cs_dense = np.vstack([rotate(cs.sector_points(3000), 2 * np.pi * j / z2) for j in range(-3, 5)])
     cs_tree = cKDTree(cs_dense)
     for i, k in enumerate(teeth):
         axz = fig.add_subplot(grid[1, i])
-        pts = _place(fs_dense, rows[k % z1], r)
+        pts = place(fs_dense, rows[k % z1], r)
         dist, idx = cs_tree.query(pts)
         best = int(np.argmin(dist))
         p, q = pts[best], cs_dense[idx[best]]
@@ -215,7 +204,7 @@ def ring_figure(design, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, ti
     radius of tens) shows; angles are true.
     """
     from .model.geometry import derive_one
-    from .model.outline import circular_spline_outline, flexspline_outline, tooth_placements
+    from .model.outline import circular_spline_outline, flexspline_outline, place, tooth_placements
 
     g = derive_one(design)
     ref = float(g.ra2[0])
@@ -231,7 +220,7 @@ def ring_figure(design, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, ti
     fig, ax = _figure(figsize=(7, 7))
     cs_pts = squash(np.vstack([cs_ring, cs_ring[:1]]))
     ax.plot(cs_pts[:, 0], cs_pts[:, 1], color="0.35", lw=0.5, label="circular spline")
-    fs_ring = np.vstack([_place(fs, row, g.r) for row in rows])
+    fs_ring = np.vstack([place(fs, row, g.r) for row in rows])
     fs_pts = squash(np.vstack([fs_ring, fs_ring[:1]]))
     ax.plot(fs_pts[:, 0], fs_pts[:, 1], color="C0", lw=0.5, label="flexspline on the cam")
     ax.plot([0, 0], [-ref * 1.05, ref * 1.05], color="C3", lw=0.6, ls="--", label="cam major axis")

@@ -17,6 +17,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from .model.analysis import CONSTRAINT_MEANING, analyze, details
 from .model.design import Design, DesignError
 from .model.meshing import CONSTRAINT_UNITS
@@ -63,8 +65,7 @@ def constraint_rows(design: Design, report: dict) -> list[dict]:
     return sorted(rows, key=lambda row: row["passed"])  # stable: failed first, in order
 
 
-def _summary(design: Design, report: dict) -> dict:
-    extra = details(design, report)
+def _summary(design: Design, report: dict, extra: dict) -> dict:
     return {
         "name": design.name,
         "phi_a_deg": report["phi_a_deg"],
@@ -111,7 +112,7 @@ def build_report(
     if compare is not None:
         other_report = analyze(compare)
         curves.append((compare.name, other_report))
-        other = _summary(compare, other_report)
+        other = _summary(compare, other_report, details(compare, other_report))
     title = f"{design.name}" + (f" against {compare.name}" if compare is not None else "")
     figures = dict.fromkeys(("backlash", "pareto", "closeup", "ring", "check"))
     figures["backlash"] = _png(backlash_figure(curves, design.criteria, f"c(theta) and g(theta): {title}"))
@@ -121,8 +122,6 @@ def build_report(
         from .model.optimize import SEED_CASES, SEED_INITIAL
 
         cases = optimization["cases"]
-        import numpy as np
-
         front = np.array([[p["phi_a_deg"], p["w0_mm"]] for p in optimization["front"]]).reshape(-1, 2)
         ours = [(c["case"], c["phi_a_deg"], c["w0_mm"]) for c in cases]
         seed_points = [(label, phi, w0) for label, _, _, phi, w0, _ in SEED_CASES]
@@ -155,7 +154,7 @@ def build_report(
         design=design,
         report=report,
         extra=extra,
-        summary=_summary(design, report),
+        summary=_summary(design, report, extra),
         other=other,
         constraints=constraint_rows(design, report),
         figures=figures,

@@ -189,22 +189,23 @@ def ring_check(pair: ToothPair, wg_angle_deg: float) -> RingCheck:
     design = pair.design
     z2 = design.gear.z2
     wg = math.radians(wg_angle_deg)
-    rows = tooth_placements(design, wg)
+    cam_angles = tooth_cam_angles(design, wg)
+    rows = tooth_placements(design, wg, cam_angles)
     r = derive_one(design).r
     clear = np.empty(len(rows))
     overlapping = []
     for k, (x, y, axis) in enumerate(rows):
         space = round(math.atan2(x, y) * z2 / (2 * math.pi))
         beta = 2 * math.pi * space / z2
-        # tooth in the fixed frame, then turned back so that its CS space is on +Y
-        R = _rotation(axis)
-        M = _rotation(axis, *(np.array([x, y]) - R[:2, :2] @ np.array([0.0, r])))
+        # tooth in the fixed frame (its local (0, r) at (x, y)), then turned back so
+        # that its CS space is on +Y
+        M = _rotation(axis)
+        M[:2, 3] = np.array([x, y]) - M[:2, :2] @ np.array([0.0, r])
         value, overlap = pair.clearance(_rotation(-beta) @ M)
         clear[k] = value * 1e3
         if overlap:
             overlapping.append((k, space % z2))
-    thetas = np.degrees(tooth_cam_angles(design, wg))
-    return RingCheck(wg_angle_deg, thetas, clear, tuple(overlapping))
+    return RingCheck(wg_angle_deg, np.degrees(cam_angles), clear, tuple(overlapping))
 
 
 def check(

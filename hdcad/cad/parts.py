@@ -10,6 +10,7 @@ from hdcad.model (MODEL.md 2); nothing here recomputes geometry by another formu
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -259,8 +260,15 @@ def _extrude(face: Face, height: float, z0: float = 0.0) -> Solid:
     return solid.moved(Location((0, 0, z0))) if z0 else solid
 
 
-def _wrap_kernel(err, what):
-    raise DesignError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
+@contextmanager
+def _kernel_errors(what: str):
+    """OCCT failures (StdFail_NotDone and the like) as a one-line DesignError naming the part."""
+    try:
+        yield
+    except DesignError:
+        raise
+    except Exception as err:
+        raise DesignError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
 
 
 class Flexspline(BasePartObject):
@@ -281,15 +289,11 @@ class Flexspline(BasePartObject):
         self.teeth = design.gear.z1
         self.r1, self.rb1, self.rf1, self.ra1 = geo.r1, geo.rb1, geo.rf1, float(geo.ra1[0])
         Db = design.gear.bore_diameter
-        try:
+        with _kernel_errors("flexspline"):
             wire, self.flank_deviation = ring_wire(self.outline)
             rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
             body = _cup_body(Db, sizes)
             solid = _glued_fuse(rim, body)
-        except DesignError:
-            raise
-        except Exception as err:  # OCCT failures (StdFail_NotDone and the like)
-            _wrap_kernel(err, "flexspline")
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
         self.label = "flexspline"
         self.color = Color(0.75, 0.75, 0.78)
@@ -370,15 +374,11 @@ class CircularSpline(BasePartObject):
         self.outline = circular_spline_outline(design, sizes.root_fillet)
         self.teeth = design.gear.z2
         self.r2, self.rb2, self.ra2, self.rf2 = geo.r2, geo.rb2, float(geo.ra2[0]), float(geo.rf2[0])
-        try:
+        with _kernel_errors("circular spline"):
             wire, self.flank_deviation = ring_wire(self.outline)
             holes = [wire] + _bolt_circles(sizes.cs_bolt_count, sizes.cs_bolt_circle, sizes.cs_bolt_diameter,
                                            180.0 / sizes.cs_bolt_count)  # fmt: skip
             solid = _extrude(Face(_circle_wire(sizes.cs_outer_diameter / 2), holes), sizes.face_width)
-        except DesignError:
-            raise
-        except Exception as err:
-            _wrap_kernel(err, "circular spline")
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
         self.label = "circular_spline"
         self.color = Color(0.55, 0.6, 0.7)
@@ -400,7 +400,7 @@ class WaveGenerator(BasePartObject):
         self.design = design
         self.sizes = s = cad_sizes(design)
         self.a, self.b = float(geo.a[0]), float(geo.b[0])
-        try:
+        with _kernel_errors("wave generator"):
             # x radius b, y radius a: the major axis along +Y as in MODEL.md 3
             ellipse = Wire([Edge.make_ellipse(self.b, self.a, Plane.XY)])
             cam = Face(ellipse, [_keyed_bore(s)])
@@ -412,8 +412,6 @@ class WaveGenerator(BasePartObject):
                     inside = ellipse if inner == 0.0 else ellipse.offset_2d(inner)
                     rings.append(_extrude(Face(ellipse.offset_2d(outer), [inside]), s.cam_width))
                 solid = Compound([solid, *rings])
-        except Exception as err:
-            _wrap_kernel(err, "wave generator")
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
         self.label = "wave_generator"
         self.color = Color(0.8, 0.55, 0.3)

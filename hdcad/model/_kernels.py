@@ -454,11 +454,7 @@ def _common_normals(p, psi, cpsi, spsi, tx, ty, best):
             ex = c_w * c_s - sign * s_w * s_s
             ey = s_w * c_s + sign * c_w * s_s
             g = math.atan2(ey, ex)
-            v = g - lam1
-            if v < -math.pi:
-                v += 2.0 * math.pi
-            elif v > math.pi:
-                v -= 2.0 * math.pi
+            v = _wrap_pi(g - lam1)
             if v >= 0.0:
                 foot2 = rb1 * rb1 * (1.0 + v * v)
                 if fs_lo2 <= foot2 <= fs_hi2:
@@ -466,11 +462,7 @@ def _common_normals(p, psi, cpsi, spsi, tx, ty, best):
                     Y = ty + rb1 * ey - rb1 * v * ex
                     if _skip_not(_cs_bound(p, X, Y), best):
                         best = min(best, sd_cs(p, X, Y))
-            u = g - lam2
-            if u < -math.pi:
-                u += 2.0 * math.pi
-            elif u > math.pi:
-                u -= 2.0 * math.pi
+            u = _wrap_pi(g - lam2)
             if u >= 0.0:
                 foot2 = rb2 * rb2 * (1.0 + u * u)
                 if cs_lo2 <= foot2 <= cs_hi2:
@@ -479,6 +471,16 @@ def _common_normals(p, psi, cpsi, spsi, tx, ty, best):
                     if _skip_not(_fs_bound(p, cpsi, spsi, tx, ty, X, Y), best):
                         best = min(best, sd_fs(p, cpsi, spsi, tx, ty, X, Y))
     return best
+
+
+@nb.njit(cache=True, inline="always")
+def _wrap_pi(angle):
+    """An angle difference within one turn, brought to [-pi, pi]."""
+    if angle < -math.pi:
+        return angle + 2.0 * math.pi
+    if angle > math.pi:
+        return angle - 2.0 * math.pi
+    return angle
 
 
 @nb.njit(cache=True, inline="always")

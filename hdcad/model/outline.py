@@ -83,12 +83,7 @@ class RingOutline(NamedTuple):
     def ring_points(self, n_per_segment: int = 12) -> np.ndarray:
         """Closed polyline of the whole ring (for pictures, not geometry)."""
         sector = self.sector_points(n_per_segment)
-        out = []
-        for k in range(self.teeth):
-            a = 2 * math.pi * k / self.teeth
-            c, s = math.cos(a), math.sin(a)
-            out.append(np.column_stack([sector[:, 0] * c + sector[:, 1] * s, -sector[:, 0] * s + sector[:, 1] * c]))
-        return np.vstack(out)
+        return np.vstack([rotate(sector, 2 * math.pi * k / self.teeth) for k in range(self.teeth)])
 
     def area_sector(self) -> float:
         """Area swept from the origin by one sector, 1/2 integral (x dy - y dx), mm^2 (exact)."""
@@ -281,20 +276,35 @@ def tooth_cam_angles(design: Design, wg_angle: float = 0.0) -> np.ndarray:
     return thetas
 
 
-def tooth_placements(design: Design, wg_angle: float = 0.0) -> np.ndarray:
+def rotate(points, angle: float) -> np.ndarray:
+    """Points (..., 2) turned by a polar angle in the beta convention ((0, 1) goes to (sin a, cos a))."""
+    points = np.asarray(points, dtype=float)
+    c, s = math.cos(angle), math.sin(angle)
+    return np.stack([points[..., 0] * c + points[..., 1] * s, -points[..., 0] * s + points[..., 1] * c], axis=-1)
+
+
+def place(points, row, r: float) -> np.ndarray:
+    """Local FS tooth points (n, 2) placed by a tooth_placements row (x, y, axis)."""
+    x, y, axis = row
+    local = np.asarray(points, dtype=float) - (0.0, r)
+    return rotate(local, axis) + (x, y)
+
+
+def tooth_placements(design: Design, wg_angle: float = 0.0, cam_angles=None) -> np.ndarray:
     """Global placement of every FS tooth on the cam at a wave-generator angle (rad).
 
     Rigid teeth on the neutral curve (MODEL.md 3), at the cam angles of
     tooth_cam_angles. Returns rows (x, y, axis angle) in the fixed frame: the
     tooth's local point (0, r) goes to (x, y) and its axis to the polar angle
     (beta convention) given, so a local point (x', y') lands at
-    (x, y) + rot(axis) (x', y' - r). The circular spline's space k stays at 2 pi k/z2.
+    (x, y) + rot(axis) (x', y' - r) (see place). The circular spline's space k stays
+    at 2 pi k/z2. cam_angles: tooth_cam_angles at this wave-generator angle, if known.
     """
     from . import _kernels as kern
     from .meshing import pack
 
     p = pack(design.gear, derive_one(design))[0]
-    thetas = tooth_cam_angles(design, wg_angle)
+    thetas = tooth_cam_angles(design, wg_angle) if cam_angles is None else cam_angles
     rows = np.empty((thetas.size, 3))
     for k, theta in enumerate(thetas):
         rho_e, mu, rho, theta_d, *_ = kern.kinematics(p, theta)
