@@ -39,6 +39,19 @@ from .mesh import mesh_surface, toothed_loop
 MESH_SIZE_MM = 0.025
 
 
+def json_line(result, stiffness: float | None = None, teeth: int | None = None) -> dict:
+    """What `hdcad fem --json` prints, for any of the models: null for what a model does not compute."""
+    return {
+        "max_von_mises_mpa": result.max_von_mises_mpa,
+        "location": result.location,
+        "ring_theory_mpa": result.ring_theory_mpa,
+        "torsional_stiffness_nm_per_rad": stiffness,
+        "teeth_in_contact": teeth,
+        "elements": result.elements,
+        "seconds": result.seconds,
+    }
+
+
 @dataclass(frozen=True)
 class FemResult:
     max_von_mises_mpa: float
@@ -54,15 +67,7 @@ class FemResult:
     directory: Path
 
     def to_json(self) -> dict:
-        return {
-            "max_von_mises_mpa": self.max_von_mises_mpa,
-            "location": self.location,
-            "ring_theory_mpa": self.ring_theory_mpa,
-            "torsional_stiffness_nm_per_rad": None,
-            "teeth_in_contact": None,
-            "elements": self.elements,
-            "seconds": self.seconds,
-        }
+        return json_line(self)
 
 
 def stress_location(design: Design, xy) -> str:

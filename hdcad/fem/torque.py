@@ -55,7 +55,7 @@ from .calculix import (
 )
 from .cam import bore_displacement, bore_turn_rate
 from .mesh import boundary_edges, mesh_surface, toothed_loop
-from .rim import stress_location
+from .rim import json_line, staged, stress_location
 
 #: Element size at the teeth (mm) of the loaded model; see the README for its convergence.
 TORQUE_MESH_SIZE_MM = 0.1
@@ -103,15 +103,7 @@ class TorqueResult:
         return float(np.max(np.abs(np.subtract(self.clearance_fe_um, self.clearance_model_um))))
 
     def to_json(self) -> dict:
-        return {
-            "max_von_mises_mpa": self.max_von_mises_mpa,
-            "location": self.location,
-            "ring_theory_mpa": self.ring_theory_mpa,
-            "torsional_stiffness_nm_per_rad": self.torsional_stiffness_nm_per_rad,
-            "teeth_in_contact": self.teeth_in_contact,
-            "elements": self.elements,
-            "seconds": self.seconds,
-        }
+        return json_line(self, self.torsional_stiffness_nm_per_rad, self.teeth_in_contact)
 
     def summary(self) -> dict:
         return {
@@ -418,6 +410,4 @@ def _runs(teeth: np.ndarray, z: int) -> list[list[int]]:
 
 def run_torque_staged(design: Design, out_dir: Path, torque_nm: float, mesh_size: float = TORQUE_MESH_SIZE_MM) -> TorqueResult:
     """run_torque into out_dir, whole or not at all."""
-    from .rim import staged
-
     return staged(lambda stage: run_torque(design, stage, torque_nm, mesh_size), out_dir)
