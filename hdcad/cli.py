@@ -114,12 +114,17 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fem", help="finite-element stress of the flexspline rim (gmsh and CalculiX)")
     p.add_argument("file", type=Path)
     p.add_argument("--json", action="store_true")
-    p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=1.0), default=None, metavar="MM",
-                   help="element size at the tooth roots (default 0.025; with --torque, at the teeth, default 0.1)")  # fmt: skip
+    p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",
+                   help="element size at the tooth roots (default 0.025; with --torque, at the teeth, default 0.1;"
+                        " with --cup, along the cup, default 1)")  # fmt: skip
     p.add_argument("--torque", type=_positive("--torque"), metavar="NM",
                    help="output torque: the whole ring in contact with the circular spline (stiffness, teeth in contact)")  # fmt: skip
     p.add_argument("-o", "--output", type=Path, metavar="DIR",
                    help="folder for the CalculiX deck and results (default exports/<design name>/fem/)")  # fmt: skip
+    p.add_argument("--cup", action="store_true",
+                   help="the 3D cup (smooth rim, wall, diaphragm, hub) pressed onto the rigid bearing in contact")  # fmt: skip
+    p.add_argument("--free-cylinder", action="store_true",
+                   help="with --cup: the rim alone, a free cylinder on the bearing (the check against ring theory)")  # fmt: skip
     p.add_argument("--smooth", action="store_true", help="the rim without teeth (the ring-theory case)")
     p.add_argument("--convergence", action="store_true", help="also at twice and half the mesh size")
     p.add_argument("--compare", type=Path, metavar="OTHER.toml",
@@ -403,6 +408,16 @@ SEED_FEM_STRESS = (457.7, 313.5)
 
 
 def cmd_fem(args) -> int:
+    if args.cup and args.torque is not None:
+        raise UsageError(f"--torque = {args.torque}: the 3D cup carries no torque (its rim has no teeth); leave out --cup")
+    if args.cup and args.smooth:
+        raise UsageError("--smooth: the 3D cup's rim is always smooth; leave out --smooth")
+    if args.free_cylinder and not args.cup:
+        raise UsageError("--free-cylinder: a variant of the 3D cup; give --cup too")
+    if args.free_cylinder and args.compare is not None:
+        raise UsageError(f"--compare = {args.compare}: the free cylinder is a check, not a design's cup; leave out one")
+    if not args.cup and args.mesh_size is not None and args.mesh_size > 1.0:
+        raise UsageError(f"--mesh-size = {args.mesh_size:g}: must be at most 1 for the 2D models")
     if args.torque is not None and args.smooth:
         raise UsageError(f"--torque = {args.torque}: a smooth rim has no teeth to carry it; leave out --smooth")
     if args.output is not None and args.output.exists() and not args.output.is_dir():
@@ -416,6 +431,8 @@ def cmd_fem(args) -> int:
     from .model.outline import flexspline_outline
 
     ccx_command()
+    if args.cup:
+        return _fem_cup(args, design, other)
     if args.torque is not None:
         return _fem_torque(args, design, other)
     if args.mesh_size is None:
@@ -523,6 +540,78 @@ def _fem_torque(args, design, other) -> int:
             summary["compare"] = {"design": other.name, **theirs.summary(), "stiffness_ratio": ratio, "seed_ratio": seed}
     _write_summary(out_dir, summary)
     return 0
+
+
+def _fem_cup(args, design, other) -> int:
+    """hdcad fem --cup: the 3D cup on the rigid bearing (hdcad.fem.cup)."""
+    from .fem.cup import CUP_MESH_SIZE_MM, cup_model, run_cup_staged
+
+    size = CUP_MESH_SIZE_MM if args.mesh_size is None else args.mesh_size
+    free = args.free_cylinder
+    from .model.sizes import cad_sizes
+
+    model = cup_model(cad_sizes(design).bearing_edge_radius, free)
+    folder = "fem-cylinder" if free else "fem-cup"
+    out_dir = args.output if args.output is not None else Path("exports") / design.name / folder
+    result = run_cup_staged(design, out_dir, size, free)
+    summary = {"design": design.name, "model": model, "cup": result.summary()}
+    if args.json:
+        print(json.dumps(result.to_json()))
+        _write_summary(out_dir, summary)
+        return 0
+    print(f"hdcad fem {design.name} --cup: {model}")
+    print(_cup_lines(result))
+    print(f"  deck and results in {out_dir}/")
+    if args.convergence:
+        print("mesh convergence (element size along the cup; 1/8 of it at the bearing's edges):")
+        runs = [result]
+        for h in (2 * size, size / 2):
+            runs.append(run_cup_staged(design, out_dir / f"h{h:g}", h, free))
+        runs.sort(key=lambda r: -r.mesh_size_mm)
+        for r in runs:
+            print(f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements: max von Mises {r.max_von_mises_mpa:.1f} MPa"
+                  f" ({r.location}), rim hoop {r.rim_hoop_mpa:.1f} MPa, open-end hoop {r.mid_hoop_mpa:.1f} MPa; {r.seconds:.0f} s")  # fmt: skip
+        summary["convergence"] = [r.summary() for r in runs]
+    if other is not None:
+        theirs = run_cup_staged(other, out_dir / other.name, size)
+        print(f"{other.name}:")
+        print(_cup_lines(theirs))
+        ratio = result.max_von_mises_mpa / theirs.max_von_mises_mpa
+        seed = SEED_FEM_STRESS[1] / SEED_FEM_STRESS[0]
+        print(f"stress ratio {design.name} / {other.name}: {ratio:.3f} (3D cups, smooth rims; ring theory"
+              f" {result.ring_theory_mpa / theirs.ring_theory_mpa:.3f}); the seed's FEM: {SEED_FEM_STRESS[1]} /"
+              f" {SEED_FEM_STRESS[0]} MPa = {seed:.3f}")  # fmt: skip
+        summary["compare"] = {
+            "design": other.name, **theirs.summary(), "ours_max_von_mises_mpa": result.max_von_mises_mpa,
+            "ratio": ratio, "ring_theory_ratio": result.ring_theory_mpa / theirs.ring_theory_mpa, "seed_ratio": seed,
+            "seed_mpa": list(SEED_FEM_STRESS),
+        }  # fmt: skip
+    _write_summary(out_dir, summary)
+    return 0
+
+
+def _cup_lines(r) -> str:
+    rr, zz = r.location_rz
+    end, edge = r.major_radial_mm
+    return "\n".join([
+        f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements, {r.seconds:.0f} s",
+        f"  max von Mises {r.max_von_mises_mpa:.1f} MPa: {r.location} at radius {rr:.3f} mm, {zz:.3f} mm from the"
+        f" {'middle' if r.free_cylinder else 'open end'},"
+        f" {abs(r.location_beta_deg):.1f} deg from the major axis",
+        f"  rim hoop stress up to {r.rim_hoop_mpa:.1f} MPa; {r.mid_hoop_mpa:.1f} MPa on the outer fibre at the"
+        f" {'middle' if r.free_cylinder else 'open end'} on the major axis; ring theory {r.ring_theory_mpa:.1f} MPa",
+        f"  bore on the major axis moved out {end * 1e3:.1f} um at the {'middle' if r.free_cylinder else 'open end'} and"
+        f" {edge * 1e3:.1f} um at the bearing's inner edge (w0 = {r.w0_mm * 1e3:.1f} um)",
+        f"  bearing contact: up to {r.contact_pressure_mpa:.1f} MPa; {_span(r.contact_beta_deg[0])} on the bearing's"
+        f" {'outer' if r.free_cylinder else 'open-end'} half, {_span(r.contact_beta_deg[1])} on its inner half",
+    ] + ([] if r.free_cylinder else [
+        f"  the diaphragm's edge warps axially by +-{abs(r.warp_mm[0]) * 1e3:.1f} um; the wall as an inextensional shell"
+        f" (u = -R A'/4 for its ovalization A): {abs(r.warp_mm[1]) * 1e3:.1f} um",
+    ]))  # fmt: skip
+
+
+def _span(span) -> str:
+    return "none" if span is None else f"from {span[0]:.1f} to {span[1]:.1f} deg from the major axis"
 
 
 TORQUE_MODEL = ("whole ring, 2D plane strain over the face width, flexspline and circular spline teeth in "

@@ -195,10 +195,11 @@ def load_fem(path: Path) -> dict:
         data = json.loads(Path(path).read_text())
     except (OSError, ValueError) as err:
         raise DesignError(f"--fem = {path}: cannot be read as JSON ({err})") from None
-    body = data.get("torque", data.get("result"))
+    body = data.get("torque", data.get("cup", data.get("result")))
     if not isinstance(body, dict) or "max_von_mises_mpa" not in body:
-        raise DesignError(f"--fem = {path}: no 'result' or 'torque' (write it with hdcad fem)")
+        raise DesignError(f"--fem = {path}: no 'result', 'torque' or 'cup' (write it with hdcad fem)")
     data.setdefault("torque", None)
+    data.setdefault("cup", None)
     data.setdefault("convergence", None)
     data.setdefault("compare", None)
     return data

@@ -4,7 +4,9 @@
   the bore held by the rigid cam (maximum von Mises stress against ring theory);
 - torque: the whole ring under an output torque, flexspline teeth against
   circular-spline teeth in contact (torsional stiffness, teeth in contact, stress
-  under load).
+  under load);
+- cup: the 3D cup (smooth rim, wall, diaphragm) pressed onto the rigid bearing
+  in contact (the cup's coning and the bearing's edges).
 """
 
 from .calculix import ccx_command, read_frd, von_mises

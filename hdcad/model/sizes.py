@@ -36,13 +36,14 @@ class CadSizes:
     keyway_width: float
     keyway_depth: float
     root_fillet: float  # modules
+    bearing_edge_radius: float  # corner radius of the bearing's outer race (the 3D cup's FE model)
     bearing: bool  # add the flexible bearing to the wave generator as a ring pair
 
     KEYS = (
         "face_width", "cup_length", "wall_thickness", "diaphragm_thickness", "hub_diameter",
         "hub_thickness", "hub_bore", "hub_bolt_circle", "hub_bolt_count", "hub_bolt_diameter",
         "cs_outer_diameter", "cs_bolt_circle", "cs_bolt_count", "cs_bolt_diameter", "cam_width",
-        "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing",
+        "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing_edge_radius", "bearing",
     )  # fmt: skip
 
 
@@ -79,6 +80,7 @@ def cad_sizes(design: Design) -> CadSizes:
         keyway_width=round(cam_bore / 3.0, 2),
         keyway_depth=round(cam_bore / 6.0, 2),
         root_fillet=ROOT_FILLET,
+        bearing_edge_radius=round(D / 120.0, 2),
         bearing=False,
     )
     values = {**defaults, **table}
@@ -122,6 +124,8 @@ def _check_sizes(design, geo, s: CadSizes):
     b = float(geo.b[0])
     if not s.cam_bore / 2 + s.keyway_depth < b - 0.5:
         raise DesignError(f"cad.cam_bore = {s.cam_bore}: bore and keyway leave no cam (minor semi-axis {b:.3f} mm)")
+    if not s.bearing_edge_radius < min(s.cam_width, s.face_width) / 4:
+        raise DesignError(f"cad.bearing_edge_radius = {s.bearing_edge_radius}: must be under a quarter of the cam width")
     if not s.keyway_width < s.cam_bore:
         raise DesignError(f"cad.keyway_width = {s.keyway_width}: must be narrower than the bore {s.cam_bore}")
 

@@ -1,0 +1,436 @@
+"""The 3D flexspline cup pressed onto the rigid wave generator: rim, wall and diaphragm.
+
+What is modelled:
+- One quarter of the cup (0 <= beta <= 90 deg; cam and cup are symmetric about the
+  planes through the axis and the major or the minor axis), meshed by gmsh as a
+  revolved structured mesh of the cup's profile: 20-node hexahedra (C3D20R), one
+  through the wall, finer at the bearing's edges and the diaphragm fold.
+- The profile of hdcad.cad.parts (sizes from [cad]) with a smooth rim of outer
+  radius rf1 in place of the teeth: 150 teeth in 3D are beyond a 2-core machine.
+  The teeth's root concentration is the 2D model's (hdcad.fem.rim); the teeth's
+  axial stiffness is missing here, so the rim bends along the axis more easily
+  than a toothed one.
+- The wave generator as the seed models it: its flexible bearing rigid, so the
+  bearing's outer surface is the cam offset by Sb (MODEL.md 3: the bore of the
+  deformed flexspline), over the cam's width from the open end. It is a sleeve of
+  elements whose every node is prescribed, in frictionless surface-to-surface
+  contact with the bore (linear penalty). The sleeve starts as the undeformed bore
+  and is moved onto the cam, so the cup is pressed on as in assembly and is free
+  to lift off where the cam does not hold it.
+- The sleeve's edges are rounded to [cad] bearing_edge_radius (a bearing race's
+  corner, default Db/120): a sharp rigid edge gives a stress that grows without
+  bound as the mesh is refined, and the largest stress depends on this radius
+  (XB60 optimum at 2 mm: 462 / 357 / 325 MPa for 0.25 / 0.5 / 1 mm).
+- The diaphragm clamped where it meets the hub (the hub, five times thicker, taken as
+  rigid); NLGEOM; linear elastic steel from [material].
+
+What it adds to the cross-section: the cup's coning (the rim's ellipse fades
+towards the diaphragm, which bends the rim and the wall along the axis and loads
+the bearing's edge) and the stress at the diaphragm fold.
+
+``free_cylinder=True`` keeps only the rim, held in symmetry at the open end (a
+cylinder of twice the face width on a cam as wide): away from its ends it is the
+ring of MODEL.md's ring theory, the check of this model.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..model.design import Design
+from ..model.geometry import derive_one
+from ..model.sizes import cad_sizes
+from ..model.stress import ring_bending_stress
+from .calculix import element_lines, read_frd_steps, run_ccx, set_lines, von_mises
+from .cam import bore_position
+from .rim import json_line, staged
+
+#: Element size (mm) along the profile away from the bearing's edges and the fold.
+CUP_MESH_SIZE_MM = 2.0
+#: Hexahedra over the quarter circumference at CUP_MESH_SIZE_MM (scaled with 1/size).
+CUP_LAYERS = 12
+#: Zones either side of the bearing's edges, EDGE_ZONE times its corner radius, meshed at 1/8 of the
+#: size (the rim bears on the inner edge round the major axis and on the open end's round the
+#: minor axis); the zone (mm) around the diaphragm fold, at 1/4.
+EDGE_ZONE = 2.0
+FOLD_ZONE_MM = 2.0
+#: Thickness (mm) of the sleeve of elements that carries the rigid bearing surface.
+SLEEVE_MM = 0.5
+#: Quadratic hexahedra through the rim, the wall and the sleeve: the hoop bending stress is linear
+#: through the wall, which one 20-node element holds exactly.
+THROUGH_WALL = 1
+#: Contact penalty, in multiples of E per mm of overclosure.
+PENALTY_E_PER_MM = 1.0
+#: gmsh's 20-node hexahedron -> CalculiX C3D20 node order (edges 12..19 differ).
+HEX20_TO_CCX = [0, 1, 2, 3, 4, 5, 6, 7, 8, 11, 13, 9, 16, 18, 19, 17, 10, 12, 14, 15]
+#: Corners (0-based, CalculiX order) of the faces S1..S6 of a C3D20.
+HEX_FACES = ((0, 1, 2, 3), (4, 7, 6, 5), (0, 4, 5, 1), (1, 5, 6, 2), (2, 6, 7, 3), (3, 7, 4, 0))
+
+
+@dataclass(frozen=True)
+class CupResult:
+    max_von_mises_mpa: float
+    location: str  # "rim", "wall", "diaphragm fold" or "diaphragm"
+    location_rz: tuple  # radius and axial position (z = 0 at the open end), mm
+    location_beta_deg: float  # polar angle from the major axis
+    rim_hoop_mpa: float  # largest |hoop stress| on the rim
+    mid_hoop_mpa: float  # |hoop stress| on the rim's outer fibre, major axis, open end (free cylinder: its middle)
+    ring_theory_mpa: float
+    major_radial_mm: tuple  # radial displacement of the bore on the major axis at z = 0 and at the bearing's inner edge
+    w0_mm: float
+    contact_pressure_mpa: float
+    contact_beta_deg: tuple  # (from, to) deg from the major axis of the contact on the bearing's open half and inner half, or None
+    warp_mm: tuple  # the diaphragm edge's axial warping amplitude, and the inextensional shell's R A' / 4 (None for the free cylinder)
+    free_cylinder: bool
+    edge_radius_mm: float
+    nodes: int
+    elements: int
+    mesh_size_mm: float
+    seconds: float
+    directory: Path
+
+    def to_json(self) -> dict:
+        return json_line(self)
+
+    def summary(self) -> dict:
+        return {**self.to_json(), "location_rz_mm": list(self.location_rz), "location_beta_deg": self.location_beta_deg,
+                "rim_hoop_mpa": self.rim_hoop_mpa, "open_end_hoop_mpa": self.mid_hoop_mpa,
+                "major_axis_radial_mm": list(self.major_radial_mm), "w0_mm": self.w0_mm,
+                "max_contact_pressure_mpa": self.contact_pressure_mpa,
+                "contact_beta_deg": {"open_half": self.contact_beta_deg[0], "inner_half": self.contact_beta_deg[1]},
+                "diaphragm_warp_mm": self.warp_mm[0], "inextensional_warp_mm": self.warp_mm[1],
+                "free_cylinder": self.free_cylinder, "mesh_size_mm": self.mesh_size_mm, "nodes": self.nodes,
+                "bearing_edge_radius_mm": self.edge_radius_mm}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class _Profile:
+    rs: list  # radii of the grid lines
+    zs: list  # axial positions of the grid lines (z = 0 at the open end)
+    r_in: float
+    rim_out: float
+    cam_width: float
+    face_width: float
+    sizes: object
+    free_cylinder: bool
+
+    @property
+    def edge_zone(self) -> float:
+        return EDGE_ZONE * self.sizes.bearing_edge_radius
+
+    def cup(self, rc, zc) -> bool:
+        """Is the grid cell centred at (rc, zc) flexspline?"""
+        s = self.sizes
+        if self.free_cylinder:
+            return zc <= self.face_width and self.r_in <= rc <= self.rim_out
+        L, t = s.cup_length, s.diaphragm_thickness
+        rim = zc <= self.face_width and self.r_in <= rc <= self.rim_out
+        wall = self.r_in <= rc <= self.r_in + s.wall_thickness
+        diaphragm = zc >= L - t and s.hub_diameter / 2 <= rc <= self.r_in + s.wall_thickness
+        return rim or wall or diaphragm
+
+    def sleeve(self, rc, zc) -> bool:
+        return zc <= self.cam_width and self.r_in - SLEEVE_MM <= rc <= self.r_in
+
+
+def _profile(design: Design, free_cylinder: bool) -> _Profile:
+    s = cad_sizes(design)
+    r_in = design.gear.bore_diameter / 2
+    rim_out = derive_one(design).rf1
+    fw = s.face_width
+    cw = fw if free_cylinder else min(s.cam_width, fw)  # the bearing sits under the teeth
+    rs = {r_in - SLEEVE_MM, r_in, rim_out}
+    zone = EDGE_ZONE * s.bearing_edge_radius
+    zs = {0.0, cw - zone, cw, fw}
+    if not free_cylinder:
+        L, t = s.cup_length, s.diaphragm_thickness
+        rs |= {s.hub_diameter / 2, r_in - FOLD_ZONE_MM, r_in + s.wall_thickness}
+        zs |= {zone, cw + zone, L - t - FOLD_ZONE_MM, L - t, L}
+        top = L
+    else:
+        top = fw
+    zs = sorted(z for z in zs if 0.0 <= z <= top)
+    rs = sorted(rs)
+    return _Profile(rs, zs, r_in, rim_out, cw, fw, s, free_cylinder)
+
+
+def _divisions(p: _Profile, size: float, along_z: bool, lo: float, hi: float) -> int:
+    """Element count of a profile curve from lo to hi (along z or along r). It depends only on the
+    curve's own range, so the opposite sides of every grid rectangle get the same count."""
+    length = hi - lo
+    s = p.sizes
+    if not along_z:
+        thin = max(s.wall_thickness, p.rim_out - p.r_in, SLEEVE_MM) + 1e-6
+        if length <= thin:  # through the wall, the rim or the sleeve
+            return THROUGH_WALL
+        fine = lo >= p.r_in - FOLD_ZONE_MM - 1e-6
+        return max(1, math.ceil(length / (size / 4 if fine else size)))
+    mid = (lo + hi) / 2
+    if p.free_cylinder:
+        edge = abs(mid - p.cam_width) <= p.edge_zone
+    else:
+        edge = abs(mid - p.cam_width) <= p.edge_zone or mid <= p.edge_zone
+        fold = s.cup_length - s.diaphragm_thickness
+        if abs(length - s.diaphragm_thickness) < 1e-6 and mid > fold:  # through the diaphragm: it bends
+            return max(2, math.ceil(length / (size / 2)))
+        if mid >= fold - FOLD_ZONE_MM:
+            return max(2, math.ceil(length / (size / 4)))
+    return max(2, math.ceil(length / (size / 8 if edge else size)))
+
+
+def _mesh(p: _Profile, size: float, layers: int):
+    """Nodes (n, 3), C3D20 connectivity (CalculiX order) and, per element, whether it is sleeve."""
+    import gmsh
+
+    gmsh.initialize(interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.option.setNumber("General.NumThreads", 1)
+        gmsh.model.add("cup")
+        occ = gmsh.model.occ
+        groups = {"cup": [], "sleeve": []}
+        for i in range(len(p.rs) - 1):
+            for j in range(len(p.zs) - 1):
+                rc, zc = (p.rs[i] + p.rs[i + 1]) / 2, (p.zs[j] + p.zs[j + 1]) / 2
+                for name, inside in (("cup", p.cup), ("sleeve", p.sleeve)):
+                    if inside(rc, zc):
+                        groups[name].append(occ.addRectangle(p.rs[i], p.zs[j], 0, p.rs[i + 1] - p.rs[i],
+                                                             p.zs[j + 1] - p.zs[j]))  # fmt: skip
+        # each body conforming within itself; the two share no nodes (they meet only in contact)
+        for name in groups:
+            occ.fragment([(2, c) for c in groups[name]], [])
+        occ.rotate(occ.getEntities(2), 0, 0, 0, 1, 0, 0, math.pi / 2)  # profile (r, z) into the x-z plane
+        occ.synchronize()
+        for _, tag in gmsh.model.getEntities(1):
+            x0, _, z0, x1, _, z1 = gmsh.model.getBoundingBox(1, tag)
+            along_z = (z1 - z0) > (x1 - x0)
+            lo, hi = (z0, z1) if along_z else (x0, x1)
+            tol = 1e-5  # gmsh bounding boxes carry a tolerance
+            gmsh.model.mesh.setTransfiniteCurve(tag, _divisions(p, size, along_z, lo + tol, hi - tol) + 1)
+        for _, tag in gmsh.model.getEntities(2):
+            gmsh.model.mesh.setTransfiniteSurface(tag)
+            gmsh.model.mesh.setRecombine(2, tag)
+        # the x-z plane (beta = 90 deg) swept by +90 deg about z to the y-z plane (beta = 0): the quarter x, y >= 0
+        occ.revolve(gmsh.model.getEntities(2), 0, 0, 0, 0, 0, 1, math.pi / 2, numElements=[layers], recombine=True)
+        occ.synchronize()
+        gmsh.option.setNumber("Mesh.ElementOrder", 2)
+        gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 1)  # 20-node hexahedra
+        gmsh.model.mesh.generate(3)
+        tags, coords, _ = gmsh.model.mesh.getNodes()
+        conns = []
+        for _, vol in gmsh.model.getEntities(3):
+            types, _, elem_nodes = gmsh.model.mesh.getElements(3, vol)
+            if list(types) != [17]:
+                raise RuntimeError(f"gmsh: unexpected cup element types {list(types)}")
+            conns.append(elem_nodes[0].reshape(-1, 20))
+    finally:
+        gmsh.finalize()
+    index = np.full(int(tags.max()) + 1, -1)
+    index[tags.astype(int)] = np.arange(len(tags))
+    conn = index[np.concatenate(conns).astype(int)]
+    used = np.unique(conn)
+    renumber = np.full(len(tags), -1)
+    renumber[used] = np.arange(len(used))
+    nodes = coords.reshape(-1, 3)[used]
+    hexes = renumber[conn]
+    # positive volume: bottom face (corners 0-3) counter-clockwise seen from the top (4-7)
+    c = nodes[hexes[:, :8]]
+    volume = np.einsum("ij,ij->i", np.cross(c[:, 1] - c[:, 0], c[:, 3] - c[:, 0]), c[:, 4] - c[:, 0])
+    flip = volume < 0
+    swap = [4, 5, 6, 7, 0, 1, 2, 3, 16, 17, 10, 18, 12, 19, 14, 15, 8, 9, 11, 13]  # bottom <-> top, gmsh order
+    hexes[flip] = hexes[flip][:, swap]
+    hexes = hexes[:, HEX20_TO_CCX]
+    corners = nodes[hexes[:, :8]]
+    radius = np.hypot(corners[..., 0], corners[..., 1]).mean(axis=1)  # not the chord's centre: that falls inside
+    return nodes, hexes, np.array([p.sleeve(rc, zc) for rc, zc in zip(radius, corners[..., 2].mean(axis=1))])
+
+
+@lru_cache(maxsize=8)
+def _bearing_table(gear, mesh) -> tuple[np.ndarray, np.ndarray]:
+    """Polar angle (from the major axis) and radius of the rigid bearing's outer surface, the
+    deformed bore of MODEL.md 3 (the neutral curve less delta/2), over a quarter turn."""
+    r_in = gear.bore_diameter / 2
+    phi = np.linspace(-0.01, math.pi / 2 + 0.01, 4001)
+    xy = np.stack([r_in * np.sin(phi), r_in * np.cos(phi)], axis=1)
+    moved = bore_position(Design("bearing", gear, mesh), xy)
+    beta = np.arctan2(moved[:, 0], moved[:, 1])
+    if not np.all(np.diff(beta) > 0):
+        raise RuntimeError("the deformed bore is not star-shaped about the axis")
+    return beta, np.hypot(moved[:, 0], moved[:, 1])
+
+
+def bearing_radius(design: Design, beta: np.ndarray) -> np.ndarray:
+    """Radius (mm) of the rigid bearing's outer surface at polar angles beta (rad, from the major axis)."""
+    table_beta, table_r = _bearing_table(design.gear, design.mesh)
+    folded = np.abs((np.asarray(beta) + math.pi / 2) % math.pi - math.pi / 2)  # symmetric about both axes
+    return np.interp(folded, table_beta, table_r)
+
+
+def edge_drop(z: np.ndarray, width: float, radius: float, both_ends: bool) -> np.ndarray:
+    """How far (mm) the bearing's edges, rounded to `radius`, fall short of its surface at axial positions z."""
+    e = radius
+    d = width - np.asarray(z, float)  # from the inner edge
+    if both_ends:
+        d = np.minimum(d, np.asarray(z, float))
+    inset = np.clip(e - d, 0.0, e)
+    return e - np.sqrt(e * e - inset * inset)
+
+
+def _faces_on(hexes: np.ndarray, elements: np.ndarray, on: np.ndarray) -> list[tuple[int, int]]:
+    """(element, face k) for faces S{k+1} of the given elements whose four corners are all `on`."""
+    out = []
+    for k, corners in enumerate(HEX_FACES):
+        hit = on[hexes[elements][:, corners]].all(axis=1)
+        out += [(int(e), k) for e in elements[hit]]
+    return sorted(out)
+
+
+def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, free_cylinder: bool = False,
+            job: str = "cup") -> CupResult:  # fmt: skip
+    start = time.perf_counter()
+    p = _profile(design, free_cylinder)
+    layers = max(4, round(CUP_LAYERS * CUP_MESH_SIZE_MM / mesh_size))
+    nodes, hexes, in_sleeve = _mesh(p, mesh_size, layers)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    x, y, z = nodes.T
+    r = np.hypot(x, y)
+    tol = 1e-6
+    s = p.sizes
+    cup_el = np.flatnonzero(~in_sleeve)
+    sleeve_el = np.flatnonzero(in_sleeve)
+    is_cup = np.zeros(len(nodes), bool)
+    is_cup[np.unique(hexes[cup_el])] = True
+    sleeve = np.flatnonzero(~is_cup)
+    on_bore = is_cup & (np.abs(r - p.r_in) < tol) & (z <= p.cam_width + p.edge_zone + tol)
+    on_bearing = ~is_cup & (np.abs(r - p.r_in) < tol)
+    bore_faces = _faces_on(hexes, cup_el, on_bore)
+    bearing_faces = _faces_on(hexes, sleeve_el, on_bearing)
+    cup = np.flatnonzero(is_cup)
+    major = cup[np.abs(x[cup]) < tol]  # the y-z plane: ux = 0
+    minor = cup[np.abs(y[cup]) < tol]  # the x-z plane: uy = 0
+    if free_cylinder:
+        held = cup[np.abs(z[cup]) < tol]  # symmetry about the middle of a cylinder twice as long
+        held_line = "HELD, 3, 3, 0.0"
+    else:
+        held = cup[np.abs(r[cup] - s.hub_diameter / 2) < tol]  # the diaphragm's root on the hub
+        held_line = "HELD, 1, 3, 0.0"
+    # the sleeve moved onto the bearing: each node along its own radius, keeping its depth under the surface
+    beta = np.arctan2(x[sleeve], y[sleeve])
+    target = bearing_radius(design, beta) - edge_drop(z[sleeve], p.cam_width, s.bearing_edge_radius, not free_cylinder) - (p.r_in - r[sleeve])
+    grow = target / r[sleeve] - 1.0
+    mat = design.material
+    E = mat.E_gpa * 1e3
+    what = "free cylinder (rim only)" if free_cylinder else "cup (smooth rim)"
+    lines = [f"** hdcad: flexspline {what}, quarter, pressed onto the rigid bearing in frictionless contact", "*NODE, NSET=NALL"]
+    lines += [f"{i + 1}, {a:.12g}, {b:.12g}, {c:.12g}" for i, (a, b, c) in enumerate(nodes)]
+    lines += ["*ELEMENT, TYPE=C3D20R, ELSET=CUP"] + element_lines(hexes[cup_el])
+    lines += ["*ELEMENT, TYPE=C3D20R, ELSET=SLEEVE"] + element_lines(hexes[sleeve_el], len(cup_el) + 1)
+    number = np.empty(len(hexes), int)  # element numbers in the deck
+    number[cup_el] = np.arange(1, len(cup_el) + 1)
+    number[sleeve_el] = np.arange(len(cup_el) + 1, len(hexes) + 1)
+    for name, ids in (("HELD", held), ("MAJOR", major), ("MINOR", minor), ("SLEEVE_N", sleeve)):
+        lines += set_lines(f"*NSET, NSET={name}", ids + 1)
+    lines += ["*SURFACE, NAME=BORE, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bore_faces]
+    lines += ["*SURFACE, NAME=BEARING, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bearing_faces]
+    lines += [
+        "*MATERIAL, NAME=STEEL", "*ELASTIC", f"{E:.6g}, {mat.nu:.6g}",
+        "*SOLID SECTION, ELSET=CUP, MATERIAL=STEEL", "*SOLID SECTION, ELSET=SLEEVE, MATERIAL=STEEL",
+        "*SURFACE INTERACTION, NAME=BEARING", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
+        f"{PENALTY_E_PER_MM * E:.6g}",
+        "*CONTACT PAIR, INTERACTION=BEARING, TYPE=SURFACE TO SURFACE", "BORE, BEARING",
+        "*STEP, NLGEOM, INC=400", "*STATIC", "0.25, 1.0, 1e-5, 0.25",
+        "*BOUNDARY", held_line, "MAJOR, 1, 1, 0.0", "MINOR, 2, 2, 0.0",
+    ]  # fmt: skip
+    for n, g in zip(sleeve, grow):
+        lines += [f"{n + 1}, 1, 1, {x[n] * g:.12g}", f"{n + 1}, 2, 2, {y[n] * g:.12g}", f"{n + 1}, 3, 3, 0.0"]
+    lines += ["*NODE FILE", "U", "*EL FILE", "S", "*CONTACT FILE", "CSTR", "*END STEP", ""]
+    (out_dir / f"{job}.inp").write_text("\n".join(lines))
+    steps = read_frd_steps(run_ccx(out_dir, job), len(nodes))
+    last = steps.get(1.0, {})
+    if not {"DISP", "STRESS"} <= set(last) or np.isnan(last["STRESS"][cup]).any():
+        raise RuntimeError(f"{out_dir / job}.frd: the solve did not reach the cam's full displacement")
+    u, stress = last["DISP"], last["STRESS"]
+    vm = np.where(is_cup, von_mises(stress), 0.0)
+    worst = int(np.argmax(vm))
+    moved = nodes + u
+    b = np.arctan2(moved[:, 0], moved[:, 1])
+    tx, ty = np.cos(b), -np.sin(b)  # the hoop direction
+    hoop = stress[:, 0] * tx * tx + stress[:, 1] * ty * ty + 2 * stress[:, 3] * tx * ty
+    on_rim = is_cup & (z <= p.face_width + tol) & (r <= p.rim_out + tol)
+    end = cup[(np.abs(z[cup]) < tol) & (np.abs(r[cup] - p.rim_out) < tol) & (np.abs(x[cup]) < tol)]
+    radial = np.hypot(moved[:, 0], moved[:, 1]) - r
+    bore_major = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(x[cup]) < tol)]
+    at_end = bore_major[np.argmin(z[bore_major])]
+    at_edge = bore_major[np.argmin(np.abs(z[bore_major] - p.cam_width))]
+    pressure = np.nan_to_num(last.get("CONTACT", np.zeros((len(nodes), 4)))[:, 3])
+    touching = cup[(np.abs(r[cup] - p.r_in) < tol) & (pressure[cup] > 0.01 * max(pressure.max(), 1e-12))]
+    halves = (z[touching] < p.cam_width / 2, z[touching] >= p.cam_width / 2)
+    spans = []
+    for half in halves:  # the open half and the inner half of the bearing
+        b_half = np.degrees(np.abs(np.arctan2(x[touching[half]], y[touching[half]])))
+        spans.append((float(b_half.min()), float(b_half.max())) if len(b_half) else None)
+    warp = (None, None)
+    if not free_cylinder:
+        # The wall as an inextensional shell: radial w = A(z) cos 2 beta needs the axial u = -R A'(z) / 4 cos 2 beta
+        # (no axial, hoop or shear strain of the mid-surface). A' from the bore's ovalization where the wall
+        # starts and at the fold, against the axial warping of the diaphragm's edge.
+        def amplitude(values, at_z):
+            ring = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(z[cup] - at_z) < tol)]
+            on_major, on_minor = ring[np.abs(x[ring]) < tol], ring[np.abs(y[ring]) < tol]
+            return float((values[on_major].mean() - values[on_minor].mean()) / 2)
+
+        start, fold = p.cam_width + p.edge_zone, s.cup_length - s.diaphragm_thickness
+        slope = (amplitude(radial, fold) - amplitude(radial, start)) / (fold - start)
+        warp = (amplitude(u[:, 2], fold), -p.r_in * slope / 4)
+    return CupResult(
+        max_von_mises_mpa=float(vm[worst]),
+        location=_where(r[worst], z[worst], p),
+        location_rz=(float(r[worst]), float(z[worst])),
+        location_beta_deg=math.degrees(math.atan2(x[worst], y[worst])),
+        rim_hoop_mpa=float(np.abs(hoop[on_rim]).max()),
+        mid_hoop_mpa=float(np.abs(hoop[end]).max()),
+        ring_theory_mpa=float(ring_bending_stress(design.gear, derive_one(design), design.material)[0]),
+        major_radial_mm=(float(radial[at_end]), float(radial[at_edge])),
+        w0_mm=float(np.ravel(derive_one(design).w0)[0]),
+        contact_pressure_mpa=float(pressure.max()),
+        contact_beta_deg=tuple(spans),
+        warp_mm=warp,
+        free_cylinder=free_cylinder,
+        edge_radius_mm=s.bearing_edge_radius,
+        nodes=len(nodes),
+        elements=len(cup_el),
+        mesh_size_mm=mesh_size,
+        seconds=time.perf_counter() - start,
+        directory=out_dir,
+    )
+
+
+def cup_model(edge_radius: float, free_cylinder: bool = False) -> str:
+    """One line saying what the model is."""
+    body = "the rim alone, a free cylinder held in symmetry at mid length" if free_cylinder else \
+        "the flexspline cup (smooth rim of outer radius rf1, wall, diaphragm clamped at the hub)"
+    return (f"3D quarter, C3D20R, {body}, pressed onto the rigid bearing (the cam offset by Sb, edges rounded"
+            f" {edge_radius:g} mm) in frictionless contact, NLGEOM")
+
+
+def _where(r, z, p: _Profile) -> str:
+    if z <= p.face_width + 1e-6 and r >= p.r_in - 1e-6:
+        return "rim"
+    s = p.sizes
+    fold = s.cup_length - s.diaphragm_thickness
+    if abs(z - fold) <= FOLD_ZONE_MM and r >= p.r_in - FOLD_ZONE_MM:
+        return "diaphragm fold"
+    return "wall" if r >= p.r_in - 1e-6 else "diaphragm"
+
+
+def run_cup_staged(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM,
+                   free_cylinder: bool = False) -> CupResult:  # fmt: skip
+    """run_cup into out_dir, whole or not at all."""
+    return staged(lambda stage: run_cup(design, stage, mesh_size, free_cylinder), out_dir)

@@ -1,0 +1,192 @@
+"""The 3D cup on the rigid bearing: its mesh, its bearing surface against MODEL.md, the free cylinder
+against ring theory, and the command."""
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+pytest.importorskip("gmsh")
+
+from hdcad.fem import cup  # noqa: E402
+from hdcad.model import Mesh, load_design  # noqa: E402
+from hdcad.model.design import write_design  # noqa: E402
+from hdcad.model.geometry import derive_one  # noqa: E402
+
+needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) is not installed")
+#: The coarse element size of these tests (mm along the cup).
+COARSE = 2.0
+#: Calculix C3D20 edges: corner pairs of the midside nodes 8..19.
+EDGES = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
+
+
+@pytest.fixture(scope="module")
+def design():
+    return load_design(ROOT / "templates" / "xb60-initial.toml")
+
+
+def _hdcad(*args):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True)
+
+
+def test_cup_mesh_is_calculix_c3d20_with_positive_volume(design):
+    """Every midside node sits on its own edge in CalculiX's order (on the arc, so within the edge's
+    sagitta of the chord's midpoint and nearer it than any other edge's), and every element has a
+    positive volume: a wrong node map gives a mesh CalculiX solves wrongly without a word."""
+    p = cup._profile(design, False)
+    nodes, hexes, in_sleeve = cup._mesh(p, COARSE, 8)
+    corners = nodes[hexes[:, :8]]
+    mids = np.stack([(corners[:, a] + corners[:, b]) / 2 for a, b in EDGES], axis=1)  # (n, 12, 3)
+    actual = nodes[hexes[:, 8:]]
+    own = np.linalg.norm(actual - mids, axis=2)
+    sagitta = 31.0 * (1 - math.cos(math.radians(90 / 8) / 2)) + 1e-9
+    assert own.max() < sagitta
+    others = np.linalg.norm(actual[:, :, None, :] - mids[:, None, :, :], axis=3)
+    others[:, np.arange(12), np.arange(12)] = np.inf
+    assert (own < others.min(axis=2)).all()
+    c = corners
+    volume = np.einsum("ij,ij->i", np.cross(c[:, 1] - c[:, 0], c[:, 3] - c[:, 0]), c[:, 4] - c[:, 0])
+    assert (volume > 0).all()
+    # the sleeve is apart: it shares no node with the cup
+    assert not set(hexes[in_sleeve].ravel()) & set(hexes[~in_sleeve].ravel())
+    assert in_sleeve.any() and (~in_sleeve).any()
+
+
+def test_bearing_surface_is_the_deformed_bore_of_model_md(design):
+    """The rigid bearing's outer surface: Db/2 + w0 on the major axis, b + Sb on the minor one, and the
+    bore's undeformed length pi Db all round (the neutral curve is inextensible, MODEL.md 3)."""
+    g = derive_one(design)
+    Db, Sb = design.gear.bore_diameter, design.gear.bearing_thickness
+    ends = cup.bearing_radius(design, np.array([0.0, math.pi / 2, math.pi, -math.pi / 2]))
+    w0, b = float(np.ravel(g.w0)[0]), float(np.ravel(g.b)[0])
+    assert ends == pytest.approx([Db / 2 + w0, b + Sb, Db / 2 + w0, b + Sb], abs=1e-6)
+    beta = np.linspace(0.0, 2 * math.pi, 400_001)
+    radius = cup.bearing_radius(design, beta)
+    length = np.hypot(np.diff(radius * np.sin(beta)), np.diff(radius * np.cos(beta))).sum()
+    assert length == pytest.approx(math.pi * Db, abs=1e-5)
+
+
+def test_bearing_edges_are_rounded_to_the_corner_radius():
+    e = 0.5
+    z = np.array([0.0, e / 2, e, 5.0, 10.0 - e, 10.0 - e / 2, 10.0])
+    drop = cup.edge_drop(z, 10.0, e, True)
+    assert drop[[2, 3, 4]] == pytest.approx(0.0, abs=1e-15)
+    assert drop[[0, 6]] == pytest.approx(e)
+    assert drop[[1, 5]] == pytest.approx(e - math.sqrt(e * e - e * e / 4))
+    assert cup.edge_drop(np.array([0.0]), 10.0, e, False)[0] == 0.0  # a symmetry plane, not an edge
+
+
+@pytest.fixture(scope="module")
+def cylinders(design, tmp_path_factory):
+    """The free cylinder at the seed's w0 and at 1.25 times it."""
+    if shutil.which("ccx") is None:
+        pytest.skip("CalculiX (ccx) is not installed")
+    tmp = tmp_path_factory.mktemp("cylinder")
+    x = design.mesh.vector()
+    x[4] *= 1.25
+    more = design.with_mesh(Mesh.from_vector(x))
+    return [cup.run_cup_staged(d, tmp / name, COARSE, free_cylinder=True) for name, d in (("w", design), ("w125", more))]
+
+
+@needs_ccx
+def test_free_cylinder_is_the_ring_of_ring_theory(cylinders):
+    """Away from its ends a free cylinder on the cam bends as MODEL.md's ring: the bore follows the
+    bearing to w0 on the major axis, and the outer fibre's hoop stress is the ring theory's within a
+    few per cent (41.4 MPa for the seed's design; +0.3 % at the default 2 mm elements)."""
+    for r in cylinders:
+        assert r.major_radial_mm[0] == pytest.approx(r.w0_mm, abs=0.5e-3)
+        assert r.mid_hoop_mpa == pytest.approx(r.ring_theory_mpa, rel=0.03)
+        start, end = r.contact_beta_deg[0]  # the half at the middle: pressed on over an arc, off at the minor axis
+        assert end - start > 15.0 and end < 85.0
+
+
+@needs_ccx
+def test_larger_w0_gives_a_larger_stress_in_proportion(cylinders):
+    small, large = cylinders
+    assert large.w0_mm == pytest.approx(1.25 * small.w0_mm)
+    assert large.max_von_mises_mpa > small.max_von_mises_mpa
+    assert large.mid_hoop_mpa / small.mid_hoop_mpa == pytest.approx(large.ring_theory_mpa / small.ring_theory_mpa, rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def cup_run(design, tmp_path_factory):
+    """hdcad fem --cup --json at the coarse size: the JSON line, the summary, the folder."""
+    if shutil.which("ccx") is None:
+        pytest.skip("CalculiX (ccx) is not installed")
+    tmp = tmp_path_factory.mktemp("cup")
+    path = tmp / "initial.toml"
+    write_design(design, path)
+    out = _hdcad("fem", path, "--cup", "--mesh-size", COARSE, "--json", "-o", tmp / "fem")
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout), json.loads((tmp / "fem" / "summary.json").read_text()), tmp / "fem"
+
+
+@needs_ccx
+def test_cup_command_prints_the_issue_keys_and_writes_deck_and_results(cup_run):
+    line, summary, folder = cup_run
+    assert set(line) == {"max_von_mises_mpa", "location", "ring_theory_mpa", "torsional_stiffness_nm_per_rad",
+                         "teeth_in_contact", "elements", "seconds"}  # fmt: skip
+    assert line["torsional_stiffness_nm_per_rad"] is None and line["teeth_in_contact"] is None
+    assert summary["cup"]["max_von_mises_mpa"] == line["max_von_mises_mpa"]
+    assert "C3D20R" in summary["model"]
+    deck = (folder / "cup.inp").read_text()
+    assert "*CONTACT PAIR" in deck and "TYPE=C3D20R" in deck
+    assert (folder / "cup.frd").stat().st_size > 0
+    assert not [p for p in folder.parent.iterdir() if p.name.startswith(".fem.")]  # no stage left behind
+
+
+@needs_ccx
+def test_cup_cones_over_the_bearings_inner_edge(cup_run):
+    """The cup's wall holds the rim back towards the diaphragm, so the rim bears on the bearing's inner
+    edge and the open end flares past w0; the largest stress sits on the rim there, above ring theory."""
+    c = cup_run[1]["cup"]
+    end, edge = c["major_axis_radial_mm"]
+    assert end > c["w0_mm"] > edge
+    assert c["location"] == "rim"
+    r, z = c["location_rz_mm"]
+    sizes_face = 10.0  # the XB60's default face width, Db / 6
+    assert sizes_face - 2 * c["bearing_edge_radius_mm"] <= z <= sizes_face
+    assert abs(c["location_beta_deg"]) < 10.0
+    assert c["max_von_mises_mpa"] > 2 * c["ring_theory_mpa"]
+
+
+@needs_ccx
+def test_cup_wall_deforms_as_an_inextensional_shell(cup_run):
+    """Between the bearing and the diaphragm the wall ovalizes without stretching its mid-surface, which
+    ties the axial warping of its end to the slope of its ovalization: u = -R A'/4 (within 10 %)."""
+    c = cup_run[1]["cup"]
+    assert c["diaphragm_warp_mm"] > 0.01  # tens of micrometres: the wall's end goes towards the open end on the major axis
+    assert c["diaphragm_warp_mm"] == pytest.approx(c["inextensional_warp_mm"], rel=0.10)
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--cup", "--torque", "10"], "--torque = 10"),
+    (["--cup", "--smooth"], "--smooth"),
+    (["--free-cylinder"], "--free-cylinder"),
+    (["--mesh-size", "2"], "--mesh-size = 2"),
+    (["--cup", "--mesh-size", "5"], "--mesh-size = 5"),
+])  # fmt: skip
+def test_cup_bad_input_is_one_line_exit_2_and_writes_nothing(args, key, design, tmp_path):
+    path = tmp_path / "d.toml"
+    write_design(design, path)
+    out = _hdcad("fem", path, *args, "-o", tmp_path / "out")
+    assert out.returncode == 2
+    assert key in out.stderr and len(out.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+@needs_ccx
+def test_report_shows_the_cup(cup_run, tmp_path):
+    summary = cup_run[2] / "summary.json"
+    page = tmp_path / "report.html"
+    out = _hdcad("report", ROOT / "templates" / "xb60-initial.toml", "--fem", summary, "--no-solids", "--no-check",
+                 "-o", page)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    html = page.read_text()
+    assert "The 3D cup on the rigid bearing" in html
+    assert f"{cup_run[0]['max_von_mises_mpa']:.1f} MPa" in html
