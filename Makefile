@@ -43,10 +43,13 @@ run: $(STAMP) system
 		> $(OUT)/fem.txt
 	$(BIN)/hdcad fem $(OUT)/optimum.toml --torque 40 --mesh-size 0.2 -o $(OUT)/fem-torque --convergence \
 		--compare templates/xb60-initial.toml > $(OUT)/fem-torque.txt
+	$(BIN)/hdcad fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup --convergence --compare templates/xb60-initial.toml \
+		> $(OUT)/fem-cup.txt
 	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt \
-		$(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt
+		$(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt $(OUT)/fem-cup.txt
 	$(BIN)/hdcad report $(OUT)/optimum.toml --compare templates/xb60-initial.toml --optimization $(OUT)/cases.json \
-		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json -o $(OUT)/report.html
+		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
+		-o $(OUT)/report.html
 	@echo "results in $(OUT)/; design review: $(OUT)/report.html"
 
 test: $(STAMP) system
