@@ -107,7 +107,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--optimization", type=Path, metavar="CASES.json",
                    help="weight cases and Pareto front from hdcad optimize --cases --results")  # fmt: skip
     p.add_argument("--fem", type=Path, action="append", metavar="SUMMARY.json",
-                   help="FEM results from hdcad fem (its summary.json); may be given twice, with and without --torque")  # fmt: skip
+                   help="FEM results from hdcad fem (its summary.json); once per model (deformation, --torque, --cup)")  # fmt: skip
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
 
