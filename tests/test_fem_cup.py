@@ -6,6 +6,7 @@ import math
 import shutil
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -121,9 +122,13 @@ def cup_run(design, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("cup")
     path = tmp / "initial.toml"
     write_design(design, path)
+    began = time.perf_counter()
     out = _hdcad("fem", path, "--cup", "--mesh-size", COARSE, "--json", "-o", tmp / "fem")
+    elapsed = time.perf_counter() - began
     assert out.returncode == 0, out.stderr
-    return json.loads(out.stdout), json.loads((tmp / "fem" / "summary.json").read_text()), tmp / "fem"
+    line = json.loads(out.stdout)
+    assert 0 < line["seconds"] < elapsed  # the solve's own time, within the command's
+    return line, json.loads((tmp / "fem" / "summary.json").read_text()), tmp / "fem"
 
 
 @needs_ccx

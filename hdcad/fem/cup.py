@@ -386,8 +386,8 @@ def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, 
             on_major, on_minor = ring[np.abs(x[ring]) < tol], ring[np.abs(y[ring]) < tol]
             return float((values[on_major].mean() - values[on_minor].mean()) / 2)
 
-        start, fold = p.cam_width + p.edge_zone, s.cup_length - s.diaphragm_thickness
-        slope = (amplitude(radial, fold) - amplitude(radial, start)) / (fold - start)
+        wall_start, fold = p.cam_width + p.edge_zone, s.cup_length - s.diaphragm_thickness
+        slope = (amplitude(radial, fold) - amplitude(radial, wall_start)) / (fold - wall_start)
         warp = (amplitude(u[:, 2], fold), -p.r_in * slope / 4)
     return CupResult(
         max_von_mises_mpa=float(vm[worst]),
