@@ -475,19 +475,22 @@ def cmd_fem(args) -> int:
         if mine is not result:
             print(_fem_line(mine))
         print(_fem_line(theirs))
-        ratio = mine.max_von_mises_mpa / theirs.max_von_mises_mpa
-        seed = SEED_FEM_STRESS[1] / SEED_FEM_STRESS[0]
-        print(f"stress ratio {design.name} / {other.name}: {ratio:.3f} ({'toothed' if both_teeth else 'smooth'} rims;"
-              f" ring theory {mine.ring_theory_mpa / theirs.ring_theory_mpa:.3f});"
-              f" the seed's FEM: {SEED_FEM_STRESS[1]} / {SEED_FEM_STRESS[0]} MPa = {seed:.3f}")  # fmt: skip
-        summary["compare"] = {
-            "design": other.name, "teeth": both_teeth, "max_von_mises_mpa": theirs.max_von_mises_mpa,
-            "ours_max_von_mises_mpa": mine.max_von_mises_mpa, "ratio": ratio,
-            "ring_theory_ratio": mine.ring_theory_mpa / theirs.ring_theory_mpa, "seed_ratio": seed,
-            "seed_mpa": list(SEED_FEM_STRESS),
-        }  # fmt: skip
+        ratios = _stress_ratio(design, other, mine, theirs, "toothed rims" if both_teeth else "smooth rims")
+        summary["compare"] = {"design": other.name, "teeth": both_teeth, "max_von_mises_mpa": theirs.max_von_mises_mpa,
+                              **ratios}  # fmt: skip
     _write_summary(out_dir, summary)
     return 0
+
+
+def _stress_ratio(design, other, mine, theirs, what: str) -> dict:
+    """Print the stress ratio of two FE results next to ring theory's and the seed's; the summary's fields."""
+    ratio = mine.max_von_mises_mpa / theirs.max_von_mises_mpa
+    ring = mine.ring_theory_mpa / theirs.ring_theory_mpa
+    seed = SEED_FEM_STRESS[1] / SEED_FEM_STRESS[0]
+    print(f"stress ratio {design.name} / {other.name}: {ratio:.3f} ({what}; ring theory {ring:.3f});"
+          f" the seed's FEM: {SEED_FEM_STRESS[1]} / {SEED_FEM_STRESS[0]} MPa = {seed:.3f}")  # fmt: skip
+    return {"ours_max_von_mises_mpa": mine.max_von_mises_mpa, "ratio": ratio, "ring_theory_ratio": ring,
+            "seed_ratio": seed, "seed_mpa": list(SEED_FEM_STRESS)}  # fmt: skip
 
 
 #: The seed's FEM torsional stiffness, initial and optimized (Nm/rad).
@@ -576,16 +579,8 @@ def _fem_cup(args, design, other) -> int:
         theirs = run_cup_staged(other, out_dir / other.name, size)
         print(f"{other.name}:")
         print(_cup_lines(theirs))
-        ratio = result.max_von_mises_mpa / theirs.max_von_mises_mpa
-        seed = SEED_FEM_STRESS[1] / SEED_FEM_STRESS[0]
-        print(f"stress ratio {design.name} / {other.name}: {ratio:.3f} (3D cups, smooth rims; ring theory"
-              f" {result.ring_theory_mpa / theirs.ring_theory_mpa:.3f}); the seed's FEM: {SEED_FEM_STRESS[1]} /"
-              f" {SEED_FEM_STRESS[0]} MPa = {seed:.3f}")  # fmt: skip
-        summary["compare"] = {
-            "design": other.name, **theirs.summary(), "ours_max_von_mises_mpa": result.max_von_mises_mpa,
-            "ratio": ratio, "ring_theory_ratio": result.ring_theory_mpa / theirs.ring_theory_mpa, "seed_ratio": seed,
-            "seed_mpa": list(SEED_FEM_STRESS),
-        }  # fmt: skip
+        ratios = _stress_ratio(design, other, result, theirs, "3D cups, smooth rims")
+        summary["compare"] = {"design": other.name, **theirs.summary(), **ratios}
     _write_summary(out_dir, summary)
     return 0
 

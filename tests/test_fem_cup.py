@@ -39,7 +39,7 @@ def test_cup_mesh_is_calculix_c3d20_with_positive_volume(design):
     """Every midside node sits on its own edge in CalculiX's order (on the arc, so within the edge's
     sagitta of the chord's midpoint and nearer it than any other edge's), and every element has a
     positive volume: a wrong node map gives a mesh CalculiX solves wrongly without a word."""
-    p = cup._profile(design, False)
+    p = cup._profile(design, derive_one(design), False)
     nodes, hexes, in_sleeve = cup._mesh(p, COARSE, 8)
     corners = nodes[hexes[:, :8]]
     mids = np.stack([(corners[:, a] + corners[:, b]) / 2 for a, b in EDGES], axis=1)  # (n, 12, 3)

@@ -21,7 +21,8 @@ def ccx_command() -> str:
 
 
 def node_lines(nodes: np.ndarray, first: int = 1) -> list[str]:
-    return [f"{first + i}, {x:.12g}, {y:.12g}" for i, (x, y) in enumerate(nodes)]
+    """Node lines of (n, 2) or (n, 3) coordinates."""
+    return [f"{first + i}, " + ", ".join(f"{c:.12g}" for c in xyz) for i, xyz in enumerate(nodes)]
 
 
 def element_lines(conn: np.ndarray, first_element: int = 1, first_node: int = 1) -> list[str]:

@@ -47,8 +47,9 @@ from ..model.design import Design
 from ..model.geometry import derive_one
 from ..model.sizes import cad_sizes
 from ..model.stress import ring_bending_stress
-from .calculix import element_lines, read_frd_steps, run_ccx, set_lines, von_mises
+from .calculix import element_lines, node_lines, read_frd_steps, run_ccx, set_lines, von_mises
 from .cam import bore_position
+from .mesh import element_nodes
 from .rim import json_line, staged
 
 #: Element size (mm) along the profile away from the bearing's edges and the fold.
@@ -139,10 +140,10 @@ class _Profile:
         return zc <= self.cam_width and self.r_in - SLEEVE_MM <= rc <= self.r_in
 
 
-def _profile(design: Design, free_cylinder: bool) -> _Profile:
+def _profile(design: Design, geo, free_cylinder: bool) -> _Profile:
     s = cad_sizes(design)
     r_in = design.gear.bore_diameter / 2
-    rim_out = derive_one(design).rf1
+    rim_out = geo.rf1
     fw = s.face_width
     cw = fw if free_cylinder else min(s.cam_width, fw)  # the bearing sits under the teeth
     rs = {r_in - SLEEVE_MM, r_in, rim_out}
@@ -231,14 +232,7 @@ def _mesh(p: _Profile, size: float, layers: int):
             conns.append(elem_nodes[0].reshape(-1, 20))
     finally:
         gmsh.finalize()
-    index = np.full(int(tags.max()) + 1, -1)
-    index[tags.astype(int)] = np.arange(len(tags))
-    conn = index[np.concatenate(conns).astype(int)]
-    used = np.unique(conn)
-    renumber = np.full(len(tags), -1)
-    renumber[used] = np.arange(len(used))
-    nodes = coords.reshape(-1, 3)[used]
-    hexes = renumber[conn]
+    nodes, hexes = element_nodes(tags, coords, np.concatenate(conns))
     # positive volume: bottom face (corners 0-3) counter-clockwise seen from the top (4-7)
     c = nodes[hexes[:, :8]]
     volume = np.einsum("ij,ij->i", np.cross(c[:, 1] - c[:, 0], c[:, 3] - c[:, 0]), c[:, 4] - c[:, 0])
@@ -294,7 +288,8 @@ def _faces_on(hexes: np.ndarray, elements: np.ndarray, on: np.ndarray) -> list[t
 def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, free_cylinder: bool = False,
             job: str = "cup") -> CupResult:  # fmt: skip
     start = time.perf_counter()
-    p = _profile(design, free_cylinder)
+    geo = derive_one(design)
+    p = _profile(design, geo, free_cylinder)
     layers = max(4, round(CUP_LAYERS * CUP_MESH_SIZE_MM / mesh_size))
     nodes, hexes, in_sleeve = _mesh(p, mesh_size, layers)
     out_dir = Path(out_dir)
@@ -329,13 +324,13 @@ def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, 
     E = mat.E_gpa * 1e3
     what = "free cylinder (rim only)" if free_cylinder else "cup (smooth rim)"
     lines = [f"** hdcad: flexspline {what}, quarter, pressed onto the rigid bearing in frictionless contact", "*NODE, NSET=NALL"]
-    lines += [f"{i + 1}, {a:.12g}, {b:.12g}, {c:.12g}" for i, (a, b, c) in enumerate(nodes)]
+    lines += node_lines(nodes)
     lines += ["*ELEMENT, TYPE=C3D20R, ELSET=CUP"] + element_lines(hexes[cup_el])
     lines += ["*ELEMENT, TYPE=C3D20R, ELSET=SLEEVE"] + element_lines(hexes[sleeve_el], len(cup_el) + 1)
     number = np.empty(len(hexes), int)  # element numbers in the deck
     number[cup_el] = np.arange(1, len(cup_el) + 1)
     number[sleeve_el] = np.arange(len(cup_el) + 1, len(hexes) + 1)
-    for name, ids in (("HELD", held), ("MAJOR", major), ("MINOR", minor), ("SLEEVE_N", sleeve)):
+    for name, ids in (("HELD", held), ("MAJOR", major), ("MINOR", minor)):
         lines += set_lines(f"*NSET, NSET={name}", ids + 1)
     lines += ["*SURFACE, NAME=BORE, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bore_faces]
     lines += ["*SURFACE, NAME=BEARING, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bearing_faces]
@@ -396,9 +391,9 @@ def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, 
         location_beta_deg=math.degrees(math.atan2(x[worst], y[worst])),
         rim_hoop_mpa=float(np.abs(hoop[on_rim]).max()),
         mid_hoop_mpa=float(np.abs(hoop[end]).max()),
-        ring_theory_mpa=float(ring_bending_stress(design.gear, derive_one(design), design.material)[0]),
+        ring_theory_mpa=float(ring_bending_stress(design.gear, geo, design.material)[0]),
         major_radial_mm=(float(radial[at_end]), float(radial[at_edge])),
-        w0_mm=float(np.ravel(derive_one(design).w0)[0]),
+        w0_mm=float(np.ravel(geo.w0)[0]),
         contact_pressure_mpa=float(pressure.max()),
         contact_beta_deg=tuple(spans),
         warp_mm=warp,

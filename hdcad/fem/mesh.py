@@ -82,18 +82,24 @@ def mesh_surface(build, size_field: str, size_max: float, size_min: float) -> tu
     finally:
         gmsh.finalize()
     # keep the nodes of the surface's elements (the splines' through-points are mesh nodes too)
-    index = np.full(int(tags.max()) + 1, -1)
-    index[tags.astype(int)] = np.arange(len(tags))
-    conn = index[elem_nodes[0].astype(int)].reshape(-1, 6)
-    used = np.unique(conn)
-    renumber = np.full(len(tags), -1)
-    renumber[used] = np.arange(len(used))
-    nodes = coords.reshape(-1, 3)[used, :2]
-    tri = renumber[conn]
+    nodes, tri = element_nodes(tags, coords, elem_nodes[0].reshape(-1, 6))
+    nodes = nodes[:, :2]
     a, b, c = (nodes[tri[:, i]] for i in range(3))
     clockwise = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
     tri[clockwise] = tri[clockwise][:, [0, 2, 1, 5, 4, 3]]
     return nodes, tri
+
+
+def element_nodes(tags: np.ndarray, coords: np.ndarray, conn: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """gmsh's node tags and flat coordinates, and element connectivity by tag (m, k): the nodes the
+    elements use (n, 3), numbered from 0 in tag order, and the connectivity in those numbers."""
+    index = np.full(int(tags.max()) + 1, -1)
+    index[tags.astype(int)] = np.arange(len(tags))
+    conn = index[conn.astype(int)]
+    used = np.unique(conn)
+    renumber = np.full(len(tags), -1)
+    renumber[used] = np.arange(len(used))
+    return coords.reshape(-1, 3)[used], renumber[conn]
 
 
 def boundary_edges(tri: np.ndarray) -> np.ndarray:
