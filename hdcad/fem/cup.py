@@ -20,7 +20,7 @@ What is modelled:
 - The sleeve's edges are rounded to [cad] bearing_edge_radius (a bearing race's
   corner, default Db/120): a sharp rigid edge gives a stress that grows without
   bound as the mesh is refined, and the largest stress depends on this radius
-  (XB60 optimum at 2 mm: 462 / 357 / 325 MPa for 0.25 / 0.5 / 1 mm).
+  (XB60 optimum at 2 mm: 465 / 357 / 325 MPa for 0.25 / 0.5 / 1 mm).
 - The diaphragm clamped where it meets the hub (the hub, five times thicker, taken as
   rigid); NLGEOM; linear elastic steel from [material].
 
