@@ -719,13 +719,14 @@ GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
 
 @nb.njit(cache=True)
-def evaluate_design(p, thetas, sin_t, cos_t, arc_nodes, jm, g_skip, c_row, g_row, out):
+def evaluate_design(p, thetas, sin_t, cos_t, arc_nodes, jm, g_skip, win_lo, win_hi, c_row, g_row, out, win_row):
     """Curves and scalar results of one design on the cam-angle grid ``thetas`` (rad).
 
     sin_t, cos_t and arc_nodes (grid_arc_nodes) depend on the grid only and are
     shared by all designs. Where the radial gap bound of g exceeds g_skip (mm),
     g_row holds that bound instead of g (INF: g everywhere); the minimum of g is
-    then exact wherever it is at most g_skip.
+    then exact wherever it is at most g_skip. win_row[j] is the minimum of g over
+    the cam-angle window [win_lo[j], win_hi[j]] (see window_minimum).
     """
     n = thetas.size
     tip_radius = np.empty(n)  # CS-frame radius of the FS tip's axis point
@@ -870,6 +871,36 @@ def evaluate_design(p, thetas, sin_t, cos_t, arc_nodes, jm, g_skip, c_row, g_row
                 best_t = t_k
     out[OUT_G_MIN] = best_g
     out[OUT_THETA_G_MIN] = best_t
+    for j in range(win_lo.size):
+        win_row[j] = window_minimum(p, thetas, g_row, win_lo[j], win_hi[j]) if win_lo[j] <= win_hi[j] else INF
+
+
+@nb.njit(cache=True)
+def window_minimum(p, thetas, g_row, lo, hi):
+    """Minimum of g over the cam angles [lo, hi]: the smallest grid value in the
+    window refined by golden-section search between its grid neighbours (clipped
+    to the window). A grid value above the skip margin is returned as it is (a
+    lower bound of g far from J0)."""
+    n = thetas.size
+    kb = -1
+    best = INF
+    for k in range(n):
+        if lo <= thetas[k] <= hi and g_row[k] < best:
+            best = g_row[k]
+            kb = k
+    if kb < 0:  # a window between two grid points
+        _, _, g, _ = _golden(p, lo, hi, INF, lo, WINDOW_WIDTH)
+        return g
+    a = max(thetas[max(kb - 1, 0)], lo)
+    b = min(thetas[min(kb + 1, n - 1)], hi)
+    _, _, g, _ = _golden(p, a, b, best, thetas[kb], WINDOW_WIDTH)
+    return g
+
+
+#: Final bracket (rad) of a window minimum: fine enough that its rounding (the
+#: slope of a V-shaped dip times the bracket, about 1e-6 um) stays far below the
+#: changes a finite-difference step of the design makes.
+WINDOW_WIDTH = 2e-9
 
 
 #: Bracket width (rad) after the screening steps, and how far above the best
@@ -918,12 +949,13 @@ PARALLEL_CHUNK = 4
 
 
 @nb.njit(cache=True, parallel=True)
-def evaluate_population(params, thetas, arc_nodes, jm, g_skip, c_curves, g_curves, out):
+def evaluate_population(params, thetas, arc_nodes, jm, g_skip, win_lo, win_hi, c_curves, g_curves, out, win_out):
     """evaluate_design for every row of params, in parallel over designs."""
     sin_t = np.sin(thetas)
     cos_t = np.cos(thetas)
     for i in nb.prange(params.shape[0]):
-        evaluate_design(params[i], thetas, sin_t, cos_t, arc_nodes, jm, g_skip, c_curves[i], g_curves[i], out[i])
+        evaluate_design(params[i], thetas, sin_t, cos_t, arc_nodes, jm, g_skip, win_lo[i], win_hi[i], c_curves[i],
+                        g_curves[i], out[i], win_out[i])  # fmt: skip
 
 
 @nb.njit(cache=True, parallel=True)

@@ -34,6 +34,17 @@ CONSTRAINTS = ("g1", "g2", "g3", "g4", "g5", "g6", "g7")
 CONSTRAINT_UNITS = {"g1": "mm", "g2": "mm", "g3": "um", "g4": "module", "g5": "um", "g6": "mm", "g7": "mm"}
 
 
+def constraint_scale_um(module: float) -> np.ndarray:
+    """Factors that turn g1..g7 (CONSTRAINT_UNITS) into micrometres, the unit of the total violation."""
+    return np.array([1e3, 1e3, 1.0, 1e3 * module, 1.0, 1e3, 1e3])
+
+
+def constraint_limits(criteria: Criteria, module: float) -> np.ndarray:
+    """The limit each of g1..g7 compares with, in its unit (the scale of "active": a margin under 1 % of it)."""
+    tip = criteria.min_tip * module
+    return np.array([tip, tip, criteria.J0_um, 1.0, criteria.Jc_um, tip, tip])
+
+
 def theta_grid(step_deg: float) -> np.ndarray:
     """Cam angles 0..90 deg inclusive with at most the given step, in radians."""
     if not step_deg > 0:
@@ -124,6 +135,7 @@ class Evaluation(NamedTuple):
     constraints: np.ndarray  # (n, 7) g1..g7 in CONSTRAINT_UNITS (NaN for invalid designs)
     valid: np.ndarray  # bool: the tooth outlines exist
     feasible: np.ndarray  # bool: valid and every active constraint >= 0
+    window_min: np.ndarray  # (n, len(windows)) min of g over each cam-angle window, mm
 
     def objective(self, alpha: float, beta: float) -> np.ndarray:
         """F = alpha Phi_a[deg] - beta w0[mm] (MODEL.md 5)."""
@@ -136,8 +148,7 @@ class Evaluation(NamedTuple):
         the sum has one unit; a missing exit point (g5 = -inf) counts 1000 um and a
         design whose outline cannot exist counts more than any valid design.
         """
-        scale = np.array([1e3, 1e3, 1.0, 1e3 * module, 1.0, 1e3, 1e3])
-        g = self.constraints * scale
+        g = self.constraints * constraint_scale_um(module)
         v = np.where(np.isneginf(g), 1e3, np.maximum(-np.nan_to_num(g, nan=0.0, neginf=0.0), 0.0))
         if not criteria.root_constraints:
             v = v[:, :5]
@@ -150,8 +161,15 @@ def evaluate(
     criteria: Criteria = Criteria(),
     theta_step_deg: float = ANALYSIS_STEP_DEG,
     keep_curves: bool = True,
+    windows: np.ndarray | None = None,
 ) -> Evaluation:
-    """Evaluate the designs X (n, 6) on a cam-angle grid of the given step."""
+    """Evaluate the designs X (n, 6) on a cam-angle grid of the given step.
+
+    windows, cam-angle intervals (lo, hi) in rad, (k, 2) for every design or
+    (n, k, 2) per design (lo > hi: no window), asks for the minimum of g over
+    each of them (Evaluation.window_min): the separate local minima of g whose
+    smallest one is g3, each a smooth function of the design.
+    """
     X = np.atleast_2d(np.asarray(X, dtype=float))
     geometry = derive(gear, X)
     n = X.shape[0]
@@ -164,22 +182,30 @@ def evaluate(
     # skip the exact clearance (about 40 % of the grid).
     g_skip = np.inf if keep_curves else criteria.J0_um * 1e-3 + G_SKIP_MARGIN_MM
 
+    windows = np.zeros((0, 2)) if windows is None else np.asarray(windows, dtype=float)
+    windows = np.broadcast_to(windows, (n, *windows.shape[-2:]))
+    win_lo = windows[..., 0]
+    win_hi = windows[..., 1]
+
     out = np.full((n, kern.NOUT), np.nan)
     c_curves = np.full((n, thetas.size), np.nan)
     g_curves = np.full((n, thetas.size), np.nan)
+    window_min = np.full(win_lo.shape, np.nan)
     rows = np.flatnonzero(valid)
     if rows.size:
         sub_out = np.empty((rows.size, kern.NOUT))
         sub_c = np.empty((rows.size, thetas.size))
         sub_g = np.empty((rows.size, thetas.size))
+        sub_win = np.empty((rows.size, win_lo.shape[1]))
         with numba.parallel_chunksize(kern.PARALLEL_CHUNK):
             kern.evaluate_population(
-                np.ascontiguousarray(params[rows]), thetas, kern.grid_arc_nodes(thetas), jm, g_skip, sub_c, sub_g,
-                sub_out,
+                np.ascontiguousarray(params[rows]), thetas, kern.grid_arc_nodes(thetas), jm, g_skip,
+                np.ascontiguousarray(win_lo[rows]), np.ascontiguousarray(win_hi[rows]), sub_c, sub_g, sub_out, sub_win,
             )
         out[rows] = sub_out
         c_curves[rows] = sub_c
         g_curves[rows] = sub_g
+        window_min[rows] = sub_win
 
     m = gear.module
     min_tip = criteria.min_tip * m
@@ -213,6 +239,7 @@ def evaluate(
         constraints=cons,
         valid=valid,
         feasible=feasible,
+        window_min=window_min,
     )
 
 
