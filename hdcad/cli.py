@@ -66,8 +66,12 @@ def _parser() -> argparse.ArgumentParser:
                    help="cam-angle grid step (default 0.05)")  # fmt: skip
     p.add_argument("--plot", type=Path, metavar="PNG", help="plot c(theta) and g(theta)")
 
-    p = sub.add_parser("optimize", help="genetic optimization of the meshing parameters")
+    p = sub.add_parser("optimize", help="optimization of the meshing parameters")
     p.add_argument("file", type=Path)
+    p.add_argument("--algorithm", type=_algorithm, metavar="NAME",
+                   help="default (the GA, then a local refinement of its best designs) or seed (the GA alone)")  # fmt: skip
+    p.add_argument("--local-starts", type=_positive("--local-starts", int), metavar="N",
+                   help="distinct designs of the GA's last population the default algorithm refines")  # fmt: skip
     p.add_argument("--alpha", type=_number("--alpha"))
     p.add_argument("--beta", type=_number("--beta"))
     p.add_argument("--seed", type=int)
@@ -132,6 +136,14 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _algorithm(text):
+    from .model.design import ALGORITHMS
+
+    if text not in ALGORITHMS:
+        raise argparse.ArgumentTypeError(f"--algorithm = {text!r}: expected one of {', '.join(ALGORITHMS)}")
+    return text
+
+
 def _angle_list(text):
     values = []
     for item in text.split(","):
@@ -187,24 +199,55 @@ def cmd_analyze(args) -> int:
 # --------------------------------------------------------------------------- optimize
 
 
-def _best_json(result, report) -> dict:
+def _optimum_json(design, result, report, binding) -> dict:
     from .model.design import VARIABLES
 
-    return {
+    out = {
         "best": {name: getattr(result.mesh, name) for name in VARIABLES},
         "phi_a_deg": report["phi_a_deg"],
         "w0_mm": report["w0_mm"],
         "F": report["objective"]["F"],
         "feasible": report["feasible"],
+        "algorithm": result.algorithm,
+        "active_constraints": binding.active,
+        "at_bounds": binding.at_bounds,
+        "bound_gain": binding.bound_gain,
+        "binding_bounds": binding.binding_bounds,
         "evaluations": result.evaluations,
         "seconds": result.seconds,
     }
+    if result.ga_F is not None:
+        out["ga"] = {"F": result.ga_F, "feasible": result.ga_feasible,
+                     "best": {name: getattr(result.ga_mesh, name) for name in VARIABLES}}  # fmt: skip
+    return out
+
+
+def _binding_lines(design, result, binding) -> list[str]:
+    """What holds the optimum: active constraints, variables on bounds, and the bounds worth widening."""
+    from .model.analysis import CONSTRAINT_MEANING
+
+    lines = ["  active constraints (margin under 1 % of the limit): "
+             + (", ".join(f"{g} ({CONSTRAINT_MEANING[g]})" for g in binding.active) or "none")]  # fmt: skip
+    for name, side in binding.at_bounds.items():
+        low, high = design.optimizer.bounds[name]
+        value = getattr(result.mesh, name)
+        gain = binding.bound_gain[name]
+        text = f"  {name} = {value:.4f} on its {side} bound ({low:g} .. {high:g})"
+        if name in binding.binding_bounds:
+            target = f"{'above ' + format(high, 'g') if side == 'upper' else 'below ' + format(low, 'g')}"
+            text += (f": it binds, F would rise by about {gain:.3g} per unit of {name}; widen optimizer.bounds.{name}"
+                     f" {target} to gain more")  # fmt: skip
+        else:
+            text += ": F does not depend on it here (no gain from widening)"
+        lines.append(text)
+    return lines
 
 
 def cmd_optimize(args) -> int:
     from .model.analysis import analyze
-    from .model.design import Mesh, write_design
-    from .model.optimize import SEED_CASES, SEED_INITIAL, best_on_front, optimize, pareto_front, with_mesh
+    from .model.design import write_design
+    from .model.optimize import SEED_CASES, SEED_INITIAL, optimize, pareto_front, weight_cases, with_mesh
+    from .model.refine import binding
 
     _check_output(args.output, "-o")
     _check_output(args.pareto, "--pareto")
@@ -215,93 +258,147 @@ def cmd_optimize(args) -> int:
     if args.no_root_constraints:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
     run = dict(seed=args.seed, population=args.population, generations=args.generations)
+    choice = dict(algorithm=args.algorithm, local_starts=args.local_starts)
 
     if not args.cases:
-        result = optimize(design, alpha=args.alpha, beta=args.beta, **run)
+        result = optimize(design, alpha=args.alpha, beta=args.beta, **run, **choice)
         best = with_mesh(design, result)
         report = analyze(best)
+        bind = binding(design, result.mesh.vector(), result.alpha, result.beta)
         if args.output is not None:
             write_design(best, args.output)
         if args.json:
-            print(json.dumps(_best_json(result, report)))
+            print(json.dumps(_optimum_json(design, result, report, bind)))
         else:
             m = result.mesh
-            print(f"hdcad optimize {design.name}: alpha = {result.alpha}, beta = {result.beta}, "
-                  f"{result.evaluations} evaluations in {result.seconds:.1f} s")  # fmt: skip
+            print(f"hdcad optimize {design.name}: algorithm {result.algorithm}, alpha = {result.alpha}, "
+                  f"beta = {result.beta}, {result.evaluations} evaluations in {result.seconds:.1f} s")  # fmt: skip
+            if result.ga_F is not None:
+                starts = design.optimizer.local_starts if args.local_starts is None else args.local_starts
+                print(f"  the GA alone: F = {result.ga_F:.4f}; refined from its {starts} best distinct designs")
             print(f"  best x1={m.x1:.4f} x2={m.x2:.4f} h1={m.h1:.4f} h2={m.h2:.4f} w={m.w:.4f} c={m.c:.4f}")
             print(f"  Phi_a = {report['phi_a_deg']:.3f} deg, w0 = {report['w0_mm']:.4f} mm, "
                   f"F = {report['objective']['F']:.4f}, feasible: {'yes' if report['feasible'] else 'no'}")  # fmt: skip
+            print("\n".join(_binding_lines(design, result, bind)))
             if args.output is not None:
                 print(f"  written to {args.output}")
         if args.pareto is not None:
             front = pareto_front(design, **run)
-            _plot_pareto(design, args, front, [("GA", report["phi_a_deg"], report["w0_mm"])], SEED_CASES, SEED_INITIAL)
+            _plot_pareto(design, args, front, [("optimum", report["phi_a_deg"], report["w0_mm"])], SEED_CASES,
+                         SEED_INITIAL)  # fmt: skip
         return 0
 
-    # One two-objective run serves every weight case: the weighted optimum of a
-    # case is also read off the front, a check on the single-objective GA.
-    front = pareto_front(design, **run)
+    outcome = weight_cases(design, **run, **choice)
     rows = []
-    for label, alpha, beta, seed_phi, seed_w0, seed_stress in SEED_CASES:
-        result = optimize(design, alpha=alpha, beta=beta, **run)
-        report = analyze(with_mesh(design, result))
-        on_front = best_on_front(front, alpha, beta)
+    for case in outcome.cases:
+        report = analyze(with_mesh(design, case.result))
+        ga = None
+        if case.result.ga_mesh is not None:
+            ga = analyze(with_mesh(design, replace(case.result, mesh=case.result.ga_mesh)))
         front_report = None
-        if on_front is not None:
-            front_report = analyze(design.with_mesh(Mesh.from_vector(on_front[:6])))
-        rows.append((label, alpha, beta, result, report, front_report, seed_phi, seed_w0, seed_stress))
-    cases_json = [
-        {"case": label, "alpha": alpha, "beta": beta, **_best_json(result, report),
-         "stress_ring_mpa": report["stress_ring_mpa"],
-         "front": None if fr is None else {
-             "phi_a_deg": fr["phi_a_deg"], "w0_mm": fr["w0_mm"], "feasible": fr["feasible"],
-             "F": alpha * fr["phi_a_deg"] - beta * fr["w0_mm"]},
-         "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss}}
-        for label, alpha, beta, result, report, fr, sp, sw, ss in rows
-    ]  # fmt: skip
+        if case.front is not None:
+            from .model.design import Mesh
+
+            front_report = analyze(design.with_mesh(Mesh.from_vector(case.front[:6])))
+        bind = binding(design, case.result.mesh.vector(), case.alpha, case.beta)
+        rows.append((case, report, ga, front_report, bind))
+    seed_figures = {label: (phi, w0, stress) for label, _, _, phi, w0, stress in SEED_CASES}
+    constraint_set = "g1..g7" if design.criteria.root_constraints else "g1..g5"
+
+    def figures(r, alpha, beta):
+        if r is None:
+            return None
+        return {"phi_a_deg": r["phi_a_deg"], "w0_mm": r["w0_mm"], "feasible": r["feasible"],
+                "F": alpha * r["phi_a_deg"] - beta * r["w0_mm"]}  # fmt: skip
+
+    cases_json = []
+    for case, report, ga, fr, bind in rows:
+        sp, sw, ss = seed_figures.get(case.label, (None, None, None))
+        cases_json.append({
+            "case": case.label, "alpha": case.alpha, "beta": case.beta,
+            **_optimum_json(design, case.result, report, bind),
+            "stress_ring_mpa": report["stress_ring_mpa"],
+            "front_seeded": case.result.front_seeded,
+            "ga": figures(ga, case.alpha, case.beta),
+            "front": figures(fr, case.alpha, case.beta),
+            "seed": {"phi_a_deg": sp, "w0_mm": sw, "fem_stress_mpa": ss},
+        })  # fmt: skip
+    front_info = {"size": int(len(outcome.front)), "largest_gap_deg": outcome.largest_gap_deg}
     if args.results is not None:
         from .model.design import write_text_atomic
 
         write_text_atomic(args.results, json.dumps({
             "design": design.name,
-            "constraints": "g1..g7" if design.criteria.root_constraints else "g1..g5",
+            "constraints": constraint_set,
+            "algorithm": rows[0][0].result.algorithm,
             "cases": cases_json,
-            "front": [{"phi_a_deg": float(row[6]), "w0_mm": float(row[7])} for row in front],
+            "front": [{"phi_a_deg": float(row[6]), "w0_mm": float(row[7])} for row in outcome.front],
+            "front_summary": front_info,
             "seed_initial": {"phi_a_deg": SEED_INITIAL[3], "w0_mm": SEED_INITIAL[4], "fem_stress_mpa": SEED_INITIAL[5]},
         }, indent=1))  # fmt: skip
     if args.json:
-        print(json.dumps(cases_json))
+        print(json.dumps({"cases": cases_json, "front": front_info}))
     else:
-        constraint_set = "g1..g7" if design.criteria.root_constraints else "g1..g5 (the seed's)"
-        print(f"Weight cases of the seed, this model under {constraint_set}; seed's figures from its own model")
-        print("GA: single-objective run per case; front: best design of the two-objective front for the case")
-        print(f"{'case':<5} {'alpha':>5} {'beta':>5} | {'GA Phi_a':>8} {'w0 mm':>7} {'F':>7} {'feas':>4} "
-              f"{'ring MPa':>8} | {'front Phi_a':>11} {'w0 mm':>7} {'F':>7} | {'seed Phi_a':>10} {'seed w0':>7} "
-              f"{'seed FEM MPa':>12} | GA best x1 x2 h1 h2 w c")  # fmt: skip
-        for label, alpha, beta, result, report, fr, sp, sw, ss in rows:
-            m = result.mesh
-            front_text = (
-                f"{fr['phi_a_deg']:>11.3f} {fr['w0_mm']:>7.4f} {alpha * fr['phi_a_deg'] - beta * fr['w0_mm']:>7.3f}"
-                if fr is not None
-                else f"{'-':>11} {'-':>7} {'-':>7}"
-            )
-            print(
-                f"{label:<5} {alpha:>5.1f} {beta:>5.1f} | {report['phi_a_deg']:>8.3f} {report['w0_mm']:>7.4f} "
-                f"{report['objective']['F']:>7.3f} {'yes' if report['feasible'] else 'no':>4} "
-                f"{report['stress_ring_mpa']:>8.2f} | {front_text} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | "
-                f"{m.x1:.4f} {m.x2:.4f} {m.h1:.4f} {m.h2:.4f} {m.w:.4f} {m.c:.4f}"
-            )
-        _, _, _, sp, sw, ss = SEED_INITIAL
-        initial = analyze(design)
-        print(
-            f"{'init':<5} {'':>5} {'':>5} | {initial['phi_a_deg']:>8.3f} {initial['w0_mm']:>7.4f} "
-            f"{'':>7} {'yes' if initial['feasible'] else 'no':>4} {initial['stress_ring_mpa']:>8.2f} | "
-            f"{'':>11} {'':>7} {'':>7} | {sp:>10.2f} {sw:>7.3f} {ss:>12.1f} | (the design file's own mesh)"
-        )
+        print(_cases_table(design, rows, constraint_set, outcome, seed_figures))
     if args.pareto is not None:
-        cases = [(label, report["phi_a_deg"], report["w0_mm"]) for label, _, _, _, report, *_ in rows]
-        _plot_pareto(design, args, front, cases, SEED_CASES, SEED_INITIAL)
+        cases = [(case.label, report["phi_a_deg"], report["w0_mm"]) for case, report, *_ in rows]
+        _plot_pareto(design, args, outcome.front, cases, SEED_CASES, SEED_INITIAL)
     return 0
+
+
+def _cases_table(design, rows, constraint_set, outcome, seed_figures) -> str:
+    from .model.analysis import analyze
+    from .model.optimize import SEED_INITIAL
+
+    algorithm = rows[0][0].result.algorithm
+    dash = f"{'-':>8} {'-':>7} {'-':>7}"
+
+    def trio(r, alpha, beta):
+        if r is None:
+            return dash
+        return f"{r['phi_a_deg']:>8.3f} {r['w0_mm']:>7.4f} {alpha * r['phi_a_deg'] - beta * r['w0_mm']:>7.3f}"
+
+    lines = [
+        f"Weight cases of the seed, this model under {constraint_set}; the seed's figures from its own model",
+        f"opt: the {algorithm} algorithm ({'the GA, then a local refinement of its best distinct designs' if algorithm == 'default' else 'the GA alone'});"
+        " GA: the GA alone (the seed's algorithm, the same run); front: the best design of the two-objective front for the case",
+        f"{'case':<5} {'alpha':>5} {'beta':>5} | {'opt Phi_a':>9} {'w0 mm':>7} {'F':>7} {'feas':>4} {'ring MPa':>8} | "
+        f"{'GA Phi_a':>8} {'w0 mm':>7} {'F':>7} | {'fr Phi_a':>8} {'w0 mm':>7} {'F':>7} | {'seed Phi_a':>10} "
+        f"{'seed w0':>7} {'seed FEM':>8} | opt x1 x2 h1 h2 w c",
+    ]  # fmt: skip
+    for case, report, ga, fr, _ in rows:
+        m = case.result.mesh
+        sp, sw, ss = seed_figures.get(case.label, (None, None, None))
+        seed = f"{sp:>10.2f} {sw:>7.3f} {ss:>8.1f}" if sp is not None else f"{'-':>10} {'-':>7} {'-':>8}"
+        mark = "*" if case.result.front_seeded else " "
+        lines.append(
+            f"{case.label:<5} {case.alpha:>5.1f} {case.beta:>5.1f} | {report['phi_a_deg']:>9.3f} {report['w0_mm']:>7.4f} "
+            f"{report['objective']['F']:>7.3f}{mark}"
+            f"{'yes' if report['feasible'] else 'no':>4} {report['stress_ring_mpa']:>8.2f} | {trio(ga, case.alpha, case.beta)} | "
+            f"{trio(fr, case.alpha, case.beta)} | {seed} | {m.x1:.4f} {m.x2:.4f} {m.h1:.4f} {m.h2:.4f} {m.w:.4f} {m.c:.4f}"
+        )  # fmt: skip
+    _, _, _, sp, sw, ss = SEED_INITIAL
+    initial = analyze(design)
+    lines.append(
+        f"{'init':<5} {'':>5} {'':>5} | {initial['phi_a_deg']:>9.3f} {initial['w0_mm']:>7.4f} {'':>7} "
+        f"{'yes' if initial['feasible'] else 'no':>4} {initial['stress_ring_mpa']:>8.2f} | {'':>24} | {'':>24} | "
+        f"{sp:>10.2f} {sw:>7.3f} {ss:>8.1f} | (the design file's own mesh)"
+    )  # fmt: skip
+    if any(case.result.front_seeded for case, *_ in rows):
+        lines.append("* refined from the front's design, which was better than the optimizer's own")
+    front = outcome.front
+    if len(front):
+        lines.append(f"front: {len(front)} feasible non-dominated designs, Phi_a {front[:, 6].min():.3f} to "
+                     f"{front[:, 6].max():.3f} deg, w0 {front[:, 7].min():.4f} to {front[:, 7].max():.4f} mm; largest gap"
+                     f" in Phi_a between neighbours {outcome.largest_gap_deg:.3f} deg")  # fmt: skip
+    else:
+        lines.append("front: no feasible design")
+    for case, _, _, _, bind in rows:
+        held = ", ".join(bind.active) or "no constraint"
+        bounds = ", ".join(f"{name} ({side}{', binds' if name in bind.binding_bounds else ''})"
+                           for name, side in bind.at_bounds.items()) or "none"  # fmt: skip
+        lines.append(f"case {case.label}: active {held}; on bounds: {bounds}")
+    return "\n".join(lines)
 
 
 def _plot_pareto(design, args, front, cases, seed_cases, seed_initial):

@@ -211,7 +211,7 @@ def load_optimization(path: Path) -> dict:
         data = json.loads(Path(path).read_text())
     except (OSError, ValueError) as err:
         raise DesignError(f"--optimization = {path}: cannot be read as JSON ({err})") from None
-    for key in ("cases", "front", "constraints"):
+    for key in ("cases", "front", "constraints", "algorithm", "front_summary"):
         if key not in data:
             raise DesignError(f"--optimization = {path}: no {key!r} (write it with hdcad optimize --cases --results)")
     return data

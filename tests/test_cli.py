@@ -45,16 +45,45 @@ def test_analyze_summary_and_plot(tmp_path):
         assert word in out.stdout
 
 
+SMALL_RUN = ("--population", "40", "--generations", "8", "--local-starts", "2")
+
+
 def test_optimize_writes_a_design_that_analyze_accepts(tmp_path):
     best = tmp_path / "best.toml"
-    out = hdcad("optimize", TEMPLATE, "--population", "40", "--generations", "8", "--seed", "3", "--json", "-o", best)
+    out = hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "3", "--json", "-o", best)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert set(data) == {"best", "phi_a_deg", "w0_mm", "F", "feasible", "evaluations", "seconds"}
+    assert set(data) == {"best", "phi_a_deg", "w0_mm", "F", "feasible", "algorithm", "active_constraints", "at_bounds",
+                         "bound_gain", "binding_bounds", "evaluations", "seconds", "ga"}  # fmt: skip
     assert set(data["best"]) == {"x1", "x2", "h1", "h2", "w", "c"}
+    assert data["algorithm"] == "default" and data["F"] >= data["ga"]["F"]
     again = json.loads(hdcad("analyze", best, "--json").stdout)
     assert again["phi_a_deg"] == pytest.approx(data["phi_a_deg"])
     assert again["w0_mm"] == pytest.approx(data["best"]["w"] * 0.4)
+
+
+def test_optimize_same_seed_same_output():
+    runs = [hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "5", "--json") for _ in range(2)]
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr
+    first, second = (json.loads(r.stdout) for r in runs)
+    first.pop("seconds")
+    second.pop("seconds")
+    assert first == second
+
+
+def test_optimize_says_what_holds_the_optimum():
+    """The default run on XB60 case III: g3 and g4 active, c on its upper bound, and the advice to widen it."""
+    out = hdcad("optimize", TEMPLATE)
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"active constraints .*g3 .*g4 ", out.stdout)
+    assert re.search(r"c = 0\.9000 on its upper bound .* it binds, F would rise by about [0-9.]+ per unit of c; "
+                     r"widen optimizer\.bounds\.c above 0\.9", out.stdout), out.stdout  # fmt: skip
+    seed = hdcad("optimize", TEMPLATE, "--algorithm", "seed", "--json")
+    assert seed.returncode == 0, seed.stderr
+    data = json.loads(seed.stdout)
+    assert data["algorithm"] == "seed" and data["evaluations"] == 400 * 100 and "ga" not in data
+    F = float(re.search(r"F = ([0-9.]+), feasible: yes", out.stdout).group(1))
+    assert F > data["F"]
 
 
 def _variant(tmp_path, old, new):
@@ -75,6 +104,8 @@ BAD_FILES = [
     ("J0_um = 2.0", "J0_um = \"2\"", r"criteria\.J0_um = '2'"),
     ("[mesh]", "[mesh\n", r"not valid TOML"),
     ("z1 = 150", "z1 = 150.5", r"gear\.z1 = 150\.5"),
+    ('algorithm = "default"', 'algorithm = "fastest"', r"optimizer\.algorithm = 'fastest': expected one of 'default', 'seed'"),
+    ("local_starts = 8", "local_starts = 0", r"optimizer\.local_starts = 0: expected at least 1"),
 ]
 
 
@@ -99,6 +130,9 @@ def test_bad_design_files(tmp_path, command, old, new, pattern):
         (("analyze", TEMPLATE, "--theta-step", "0"), r"--theta-step = 0"),
         (("analyze", TEMPLATE, "--theta-step", "abc"), r"--theta-step = 'abc'"),
         (("optimize", TEMPLATE, "--population", "-5"), r"--population = -5"),
+        (("optimize", TEMPLATE, "--generations", "0"), r"--generations = 0: must be positive"),
+        (("optimize", TEMPLATE, "--local-starts", "0"), r"--local-starts = 0: must be positive"),
+        (("optimize", TEMPLATE, "--algorithm", "fastest"), r"--algorithm = 'fastest': expected one of default, seed"),
         (("analyze", "missing.toml"), r"missing\.toml: cannot read"),
         (("frobnicate",), r"invalid choice"),
     ],

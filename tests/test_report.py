@@ -33,7 +33,8 @@ def files(tmp_path_factory):
     feasible = out / "feasible.toml"
     write_design(load_design(INITIAL).with_mesh(FEASIBLE), feasible)
     cases = out / "cases.json"
-    run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--results", cases)
+    run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--local-starts", "2",
+                "--results", cases)
     assert run.returncode == 0, run.stderr
     fem = None
     if shutil.which("ccx"):
@@ -82,6 +83,7 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
     assert len(cases) == 5
     for case in cases:
         assert f"{case['phi_a_deg']:.3f}" in html
+        assert f"{case['ga']['F']:.3f}" in html  # the seed's GA beside the default
         assert f"{case['seed']['fem_stress_mpa']:.1f}" in html  # the seed's table beside ours
     assert "mesh interference check" not in html  # no "not available" note for a buildable design
     assert "0.5 µm" in html and "teeth within Jm" in html

@@ -17,6 +17,9 @@ import numpy as np
 
 #: Order of the design vector X used everywhere in the model.
 VARIABLES = ("x1", "x2", "h1", "h2", "w", "c")
+#: Optimizers of `hdcad optimize`: the GA followed by a local refinement of its
+#: distinct best designs (default), or the seed's plain GA.
+ALGORITHMS = ("default", "seed")
 
 
 class DesignError(ValueError):
@@ -84,15 +87,27 @@ class Criteria:
 
 @dataclass(frozen=True)
 class OptimizerSettings:
-    """Genetic-algorithm settings and the bounds of the six variables."""
+    """Optimizer settings and the bounds of the six variables.
+
+    Args:
+        population, crossover, mutation, generations: the GA (crossover per
+            mating, mutation per variable).
+        alpha, beta: weights of F = alpha Phi_a[deg] - beta w0[mm].
+        seed: seed of the random generator.
+        algorithm: "default" (the GA, then a local refinement of its
+            local_starts best distinct designs) or "seed" (the GA alone).
+        local_starts: designs of the final population the default refines.
+    """
 
     population: int = 400
     crossover: float = 0.9
     mutation: float = 0.2
-    generations: int = 200
+    generations: int = 100
     alpha: float = 1.0
     beta: float = 1.5
     seed: int = 1
+    algorithm: str = "default"
+    local_starts: int = 8
     bounds: dict = field(
         default_factory=lambda: {
             "x1": (2.0, 5.0),
@@ -185,6 +200,10 @@ def _section(data: dict, name: str, cls, types: dict):
                 if not isinstance(table[key], bool):
                     raise DesignError(f"{name}.{key} = {table[key]!r}: expected true or false")
                 values[key] = table[key]
+            elif isinstance(kind, tuple):  # one of a set of words
+                if table[key] not in kind:
+                    raise DesignError(f"{name}.{key} = {table[key]!r}: expected one of {', '.join(map(repr, kind))}")
+                values[key] = table[key]
             else:
                 values[key] = _number(name, key, table[key], kind)
     return cls(**values)
@@ -226,6 +245,8 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
             "alpha": float,
             "beta": float,
             "seed": int,
+            "algorithm": ALGORITHMS,
+            "local_starts": int,
         },
     )
     _check_keys("optimizer.bounds", bounds_table, list(VARIABLES))
@@ -276,6 +297,8 @@ def validate_design(design: Design) -> None:
         raise DesignError(f"optimizer.population = {o.population}: expected at least 4")
     if o.generations < 1:
         raise DesignError(f"optimizer.generations = {o.generations}: expected at least 1")
+    if o.local_starts < 1:
+        raise DesignError(f"optimizer.local_starts = {o.local_starts}: expected at least 1")
     for key in ("crossover", "mutation"):
         if not 0 <= getattr(o, key) <= 1:
             raise DesignError(f"optimizer.{key} = {getattr(o, key)}: expected a probability in [0, 1]")
@@ -348,6 +371,7 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 __all__ = [
     "VARIABLES",
+    "ALGORITHMS",
     "DesignError",
     "Gear",
     "Mesh",

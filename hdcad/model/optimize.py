@@ -1,14 +1,24 @@
-"""The seed's genetic algorithm over the six meshing parameters (MODEL.md 6).
+"""Optimizers of the six meshing parameters (MODEL.md 6).
 
 Problem and algorithm are kept apart in pymoo's way: :class:`MeshingProblem`
-evaluates a whole population in one vectorised call; the algorithm is pymoo's
+evaluates a whole population in one vectorised call; the GA is pymoo's
 real-coded GA (binary tournament, simulated binary crossover SBX with the
 crossover probability per mating, polynomial mutation PM with the mutation
-probability per variable) or NSGA-II for the Pareto front, seeded with an explicit
-generator. The death penalty of the seed is pymoo's feasibility-first rule: a
-feasible design beats every infeasible one, infeasible designs are ranked by
-their total constraint violation, so the search can reach the feasible region
+probability per variable), NSGA-II gives the Pareto front, both seeded with an
+explicit generator. The death penalty of the seed is pymoo's feasibility-first
+rule: a feasible design beats every infeasible one, infeasible designs are ranked
+by their total constraint violation, so the search can reach the feasible region
 while the whole population is still infeasible.
+
+Two algorithms (design file `[optimizer] algorithm`, `hdcad optimize --algorithm`):
+
+- ``seed``: the seed's GA alone; its best design is the best of the last
+  population confirmed on the analysis grid.
+- ``default``: the same GA finds the basins, then :func:`hdcad.model.refine.refine`
+  climbs each of the ``local_starts`` best distinct designs of the last population
+  to the apex of its feasible wedge (on the GA's grid, then on the analysis grid).
+  The GA alone converges to the wedge's edge, at a distance from the apex that
+  depends on its seed; the refinement removes that dependence.
 """
 
 from __future__ import annotations
@@ -16,6 +26,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -28,8 +39,9 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.optimize import minimize
 
-from .design import Design, Mesh
+from .design import ALGORITHMS, Design, DesignError, Mesh
 from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
+from .refine import refine
 
 #: The seed's weight cases (alpha_w, beta_w) and its reported results (MODEL.md 8).
 SEED_CASES = (
@@ -88,7 +100,7 @@ class _Progress(Callback):
 
 @dataclass(frozen=True)
 class OptimizationResult:
-    """Best design of a single-objective run."""
+    """Best design of a single-objective run; F on the analysis grid."""
 
     mesh: Mesh
     F: float
@@ -97,6 +109,11 @@ class OptimizationResult:
     seconds: float
     alpha: float
     beta: float
+    algorithm: str = "default"
+    ga_mesh: Mesh | None = None  # the GA's own best, the seed algorithm's result (default algorithm)
+    ga_F: float | None = None
+    ga_feasible: bool | None = None
+    front_seeded: bool = False  # the design came from a refinement of a Pareto-front design
 
 
 def _algorithm(design: Design, population: int, multi: bool):
@@ -123,14 +140,22 @@ def optimize(
     population: int | None = None,
     generations: int | None = None,
     progress: bool | None = None,
+    algorithm: str | None = None,
+    local_starts: int | None = None,
 ) -> OptimizationResult:
-    """Run the GA; None takes the value from the design's [optimizer] section."""
+    """Run an optimizer (module docstring); None takes the value from the design's [optimizer] section."""
     opt = design.optimizer
     alpha = opt.alpha if alpha is None else alpha
     beta = opt.beta if beta is None else beta
     seed = opt.seed if seed is None else seed
     population = opt.population if population is None else population
     generations = opt.generations if generations is None else generations
+    algorithm = opt.algorithm if algorithm is None else algorithm
+    local_starts = opt.local_starts if local_starts is None else local_starts
+    if algorithm not in ALGORITHMS:
+        raise DesignError(f"algorithm = {algorithm!r}: expected one of {', '.join(ALGORITHMS)}")
+    if local_starts < 1:
+        raise DesignError(f"local_starts = {local_starts}: expected at least 1")
     if progress is None:
         progress = sys.stderr.isatty()
     problem = MeshingProblem(design, alpha, beta)
@@ -149,17 +174,59 @@ def optimize(
     finally:
         if callback is not None:
             callback.close()
+    evaluations = int(res.algorithm.evaluator.n_eval)
     x, F, feasible = _confirmed_best(design, res.algorithm.pop, alpha, beta)
-    seconds = time.perf_counter() - start
+    ga = {}
+    if algorithm == "default":
+        ga = dict(ga_mesh=Mesh.from_vector(x), ga_F=F, ga_feasible=feasible)
+        starts = distinct_best(design, res.algorithm.pop, local_starts)
+        x_local, F_local, feasible_local, spent = local_optimum(design, starts, alpha, beta)
+        evaluations += spent
+        if (feasible_local, F_local) > (feasible, F):
+            x, F, feasible = x_local, F_local, feasible_local
     return OptimizationResult(
         mesh=Mesh.from_vector(x),
         F=F,
         feasible=feasible,
-        evaluations=int(res.algorithm.evaluator.n_eval),
-        seconds=seconds,
+        evaluations=evaluations,
+        seconds=time.perf_counter() - start,
         alpha=alpha,
         beta=beta,
+        algorithm=algorithm,
+        **ga,
     )
+
+
+#: Two designs of the last population are distinct when some variable differs by
+#: more than this fraction of its range.
+DISTINCT = 0.02
+
+
+def distinct_best(design: Design, pop, count: int) -> np.ndarray:
+    """The best designs of a pymoo population (feasibility first, then F), at most count, pairwise distinct."""
+    X = pop.get("X")
+    order = np.lexsort([pop.get("F")[:, 0], pop.get("CV")[:, 0]])
+    low, high = design.optimizer.bounds_arrays()
+    unit = (X - low) / np.where(high > low, high - low, 1.0)
+    chosen: list[int] = []
+    for i in order:
+        if all(np.max(np.abs(unit[i] - unit[j])) > DISTINCT for j in chosen):
+            chosen.append(int(i))
+            if len(chosen) == count:
+                break
+    return X[chosen]
+
+
+def local_optimum(design: Design, starts, alpha: float, beta: float) -> tuple[np.ndarray, float, bool, int]:
+    """The best local optimum reached from the starts: refined on the GA's grid, then on the analysis grid.
+
+    Returns the design vector, its F on the analysis grid, whether it is
+    feasible there, and the model evaluations spent.
+    """
+    coarse = refine(design, starts, alpha, beta, OPTIMIZER_STEP_DEG)
+    best = min(range(len(coarse.F)), key=lambda i: (coarse.violation[i], -coarse.F[i]))
+    fine = refine(design, coarse.X[best], alpha, beta, ANALYSIS_STEP_DEG)
+    return fine.X[0], float(fine.F[0]), bool(fine.violation[0] == 0), coarse.evaluations + fine.evaluations
 
 
 def _confirmed_best(design: Design, pop, alpha: float, beta: float, candidates: int = 20):
@@ -207,6 +274,58 @@ def best_on_front(front: np.ndarray, alpha: float, beta: float) -> np.ndarray | 
     if not len(front):
         return None
     return front[np.argmax(alpha * front[:, 6] - beta * front[:, 7])]
+
+
+class Case(NamedTuple):
+    """One weight case of :func:`weight_cases`."""
+
+    label: str
+    alpha: float
+    beta: float
+    result: OptimizationResult  # the optimizer's design (refined from the front's where that was better)
+    front: np.ndarray | None  # the front's best row for these weights, or None for an empty front
+    front_F: float | None  # F of that row on the analysis grid
+
+
+class Cases(NamedTuple):
+    """The weight cases of the seed with one Pareto front of the same budget."""
+
+    cases: list
+    front: np.ndarray  # rows (x1..c, Phi_a deg, w0 mm) sorted by w0
+    largest_gap_deg: float  # largest difference in Phi_a between neighbouring front designs (0 for < 2)
+
+
+def weight_cases(design: Design, weights=None, seed: int | None = None, population: int | None = None,
+                 generations: int | None = None, algorithm: str | None = None,
+                 local_starts: int | None = None) -> Cases:  # fmt: skip
+    """Optimize each weight case (label, alpha, beta), the seed's five by default, next to a Pareto front.
+
+    One two-objective run serves every case: the best front design for a case's
+    weights is a check on the case's optimizer. Where it is better, with the
+    default algorithm, it seeds a last local refinement, so the optimizer's
+    design is never behind the front's.
+    """
+    weights = [(label, alpha, beta) for label, alpha, beta, *_ in SEED_CASES] if weights is None else weights
+    run = dict(seed=seed, population=population, generations=generations)
+    front = pareto_front(design, **run)
+    cases = []
+    for label, alpha, beta in weights:
+        result = optimize(design, alpha=alpha, beta=beta, algorithm=algorithm, local_starts=local_starts,
+                          progress=False, **run)  # fmt: skip
+        row = best_on_front(front, alpha, beta)
+        front_F = None
+        if row is not None:
+            ev = evaluate(design.gear, row[:6], design.criteria, ANALYSIS_STEP_DEG, keep_curves=False)
+            front_F = float(ev.objective(alpha, beta)[0]) if ev.feasible[0] else None
+            if result.algorithm == "default" and front_F is not None and (not result.feasible or front_F > result.F):
+                x, F, feasible, spent = local_optimum(design, row[None, :6], alpha, beta)
+                if (feasible, F) > (result.feasible, result.F):
+                    result = replace(result, mesh=Mesh.from_vector(x), F=F, feasible=feasible,
+                                     evaluations=result.evaluations + spent, front_seeded=True)  # fmt: skip
+        cases.append(Case(label, alpha, beta, result, row, front_F))
+    phi = np.sort(front[:, 6]) if len(front) else np.zeros(0)
+    gap = float(np.max(np.diff(phi))) if phi.size > 1 else 0.0
+    return Cases(cases, front, gap)
 
 
 def with_mesh(design: Design, result: OptimizationResult) -> Design:
