@@ -65,7 +65,7 @@ def main() -> None:
     start = time.perf_counter()
     out = subprocess.run(
         [str(Path(sys.executable).with_name("hdcad")), "optimize", str(ROOT / "templates" / "xb60-initial.toml"),
-         "--generations", "100", "--json"],
+         "--algorithm", "seed", "--generations", "100", "--json"],
         capture_output=True, text=True, check=True,
     )  # fmt: skip
     wall = time.perf_counter() - start
