@@ -119,7 +119,7 @@ def check_figure(report, criteria, theta_deg, mesh_um, title: str = ""):
 # --------------------------------------------------------------------------- geometry pictures
 
 
-def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
+def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
     """Tooth pairs around the major axis at wave-generator angle 0, from the exact outlines.
 
     Top: FS teeth -2..4 in the CS at true scale. Below, one panel per FS tooth in
@@ -130,23 +130,20 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
     from scipy.spatial import cKDTree
 
     from .model import curves
-    from .model.geometry import derive_one
-    from .model.outline import (
-        circular_spline_outline, flexspline_outline, place, rotate, tooth_cam_angles, tooth_placements,
-    )  # fmt: skip
+    from .model.outline import place, rotate
 
-    fs = flexspline_outline(design)
-    cs = circular_spline_outline(design)
-    z1, z2 = design.gear.z1, design.gear.z2
-    r = derive_one(design).r
-    cams = tooth_cam_angles(design, 0.0)
-    rows = tooth_placements(design, 0.0, cams)
+    fs = drive.flexspline_outline
+    cs = drive.circular_spline_outline
+    z1, z2 = drive.gear.z1, drive.gear.z2
+    r = drive.geometry.r
+    cams = drive.kinematics.tooth_cam_angles(0.0)
+    rows = drive.kinematics.tooth_placements(0.0, cams)
     fig = _figure(figsize=(10, 7.2))[0]
     fig.clf()
     grid = fig.add_gridspec(2, len(teeth), height_ratios=[1.25, 1.0])
     ax = fig.add_subplot(grid[0, :])
     fs_coarse = fs.sector_points(60)
-    m = design.gear.module
+    m = drive.gear.module
     # CS material: the teeth's outline closed by an arc outside the roots
     cs_band = np.vstack([rotate(cs.sector_points(60), 2 * np.pi * j / z2) for j in range(-3, 5)])
     rad = np.hypot(cs_band[:, 0], cs_band[:, 1]).max() + 2 * m
@@ -161,13 +158,13 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
         ax.annotate(f"{k}", (rows[k % z1][0], rows[k % z1][1] - 0.9 * m), ha="center", fontsize=7, color="C0")
     pitch = 2 * np.pi * r / z1
     ax.set_xlim(-2.5 * pitch, 4.5 * pitch)
-    ra2 = float(derive_one(design).ra2[0])
-    ax.set_ylim(ra2 - 1.8 * design.gear.module, ra2 + 2.0 * design.gear.module)
+    ra2 = drive.geometry.ra2
+    ax.set_ylim(ra2 - 1.8 * m, ra2 + 2.0 * m)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
-    ax.set_title(title or f"{design.name}: FS teeth (blue) in the CS (grey) around the major axis, true scale")
-    _, g = curves(design.gear, design.mesh.vector(), cams[list(teeth)])
+    ax.set_title(title or f"{drive.name}: FS teeth (blue) in the CS (grey) around the major axis, true scale")
+    _, g = curves(drive.gear, drive.mesh.vector(), cams[list(teeth)])
     fs_dense = fs.sector_points(3000)
     cs_dense = np.vstack([rotate(cs.sector_points(3000), 2 * np.pi * j / z2) for j in range(-3, 5)])
     cs_tree = cKDTree(cs_dense)
@@ -196,21 +193,20 @@ def closeup_figure(design, teeth=(0, 1, 2, 3), title: str = ""):
     return fig
 
 
-def ring_figure(design, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, title: str = ""):
+def ring_figure(drive, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, title: str = ""):
     """The deformed FS tooth ring inside the CS at a wave-generator angle.
 
     Radii are drawn as r_ref + exaggeration (r - r_ref) about the CS tip radius for
     both rings alike, so the radial deformation (a fraction of a millimetre on a
     radius of tens) shows; angles are true.
     """
-    from .model.geometry import derive_one
-    from .model.outline import circular_spline_outline, flexspline_outline, place, tooth_placements
+    from .model.outline import place
 
-    g = derive_one(design)
-    ref = float(g.ra2[0])
-    fs = flexspline_outline(design).sector_points(10)
-    cs_ring = circular_spline_outline(design).ring_points(8)
-    rows = tooth_placements(design, np.radians(wg_angle_deg))
+    g = drive.geometry
+    ref = g.ra2
+    fs = drive.flexspline_outline.sector_points(10)
+    cs_ring = drive.circular_spline_outline.ring_points(8)
+    rows = drive.kinematics.tooth_placements(np.radians(wg_angle_deg))
 
     def squash(pts):
         rad = np.hypot(pts[:, 0], pts[:, 1])
@@ -227,7 +223,7 @@ def ring_figure(design, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, ti
     ax.set_aspect("equal")
     ax.set_axis_off()
     ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(title or f"{design.name}: deformed flexspline in the circular spline,"
+    ax.set_title(title or f"{drive.name}: deformed flexspline in the circular spline,"
                  f" radial scale x{exaggeration:g} about ra2", fontsize=10)  # fmt: skip
     fig.tight_layout()
     return fig

@@ -1,11 +1,11 @@
 """Design review report: one self-contained HTML page per design.
 
-Everything on the page comes from the model (hdcad.model.analysis), the exact
-outlines (hdcad.model.outline), the solids (hdcad.cad) and the mesh check
-(hdcad.cad.check); the page is rendered from templates/report.html.j2 with every
-image inline (PNG as data URIs, SVG as markup), so it opens without network or
-side files. Parts that cannot be made for a design (an outline with fused roots
-has no solid) are replaced by a line saying why.
+Everything on the page comes from the drive (hdcad.Drive: the model's analysis,
+the exact outlines), the solids (hdcad.cad) and the mesh check
+(hdcad.cad.check); the page is rendered from the package's report.html.j2 with
+every image inline (PNG as data URIs, SVG as markup), so it opens without network
+or side files. Parts that cannot be made for a design (an outline with fused
+roots has no solid) are replaced by a line saying why.
 """
 
 from __future__ import annotations
@@ -19,11 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .model.analysis import CONSTRAINT_MEANING, analyze, details
+from .drive import Drive
+from .model import seed
+from .model.analysis import details
+from .model.constraints import BY_NAME
 from .model.design import Design, DesignError
-from .model.meshing import CONSTRAINT_UNITS
 
-TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+#: The page's Jinja2 template, shipped inside the package.
 TEMPLATE = "report.html.j2"
 
 
@@ -41,26 +43,15 @@ def _png(fig) -> str:
 
 def constraint_rows(design: Design, report: dict) -> list[dict]:
     """Each active constraint with the quantity it limits, the limit, its margin and pass/fail; failed first."""
-    crit = design.criteria
-    m = design.gear.module
-    min_tip = crit.min_tip * m
-    g_min = None if report["constraints"].get("g3") is None else report["constraints"]["g3"] + crit.J0_um
-    quantity = {
-        "g1": ("FS tip thickness", report["tip_thickness_fs_mm"], min_tip, "mm"),
-        "g2": ("CS tip thickness", report["tip_thickness_cs_mm"], min_tip, "mm"),
-        "g3": ("smallest clearance g over 0..90 deg", g_min, crit.J0_um, "um"),
-        "g4": ("working depth h0", report["h0"], 1.0, "modules"),
-        "g5": ("clearance at the exit point", report["exit_clearance_um"], crit.Jc_um, "um"),
-        "g6": ("FS root space", report["root_space_fs_mm"], min_tip, "mm"),
-        "g7": ("CS root space", report["root_space_cs_mm"], min_tip, "mm"),
-    }
     rows = []
     for name, margin in report["constraints"].items():
-        what, value, limit, unit = quantity[name]
-        passed = margin is not None and margin >= 0.0
+        row = BY_NAME[name]
+        limit = row.limit(design.criteria, design.gear.module)
+        unit = "modules" if row.unit == "module" else row.unit
         rows.append({
-            "name": name, "what": what, "meaning": CONSTRAINT_MEANING[name], "value": value, "limit": limit,
-            "unit": unit, "margin": margin, "margin_unit": CONSTRAINT_UNITS[name], "passed": passed,
+            "name": name, "what": row.quantity, "meaning": row.expression, "limit": limit, "unit": unit,
+            "value": None if margin is None else margin + limit, "margin": margin, "margin_unit": row.unit,
+            "passed": margin is not None and margin >= 0.0,
         })  # fmt: skip
     return sorted(rows, key=lambda row: row["passed"])  # stable: failed first, in order
 
@@ -92,61 +83,60 @@ def _attempt(what: str, make, notes: list):
 
 
 def build_report(
-    design: Design,
-    compare: Design | None = None,
+    drive: Drive | Design,
+    compare: Drive | Design | None = None,
     optimization: dict | None = None,
     check: bool = True,
     solids: bool = True,
     fem: list[dict] | dict | None = None,
 ) -> str:
-    """The HTML text of the report of one design."""
+    """The HTML text of the report of one drive."""
     import jinja2
 
     from .plots import backlash_figure, check_figure, closeup_figure, pareto_figure, ring_figure
 
-    report = analyze(design)
+    drive = Drive.of(drive)
+    design = drive.design
+    report = drive.analysis
     extra = details(design, report)
     notes: list[str] = []
-    curves = [(design.name, report)]
+    curves = [(drive.name, report)]
     other = None
     if compare is not None:
-        other_report = analyze(compare)
-        curves.append((compare.name, other_report))
-        other = _summary(compare, other_report, details(compare, other_report))
-    title = f"{design.name}" + (f" against {compare.name}" if compare is not None else "")
+        compare = Drive.of(compare)
+        curves.append((compare.name, compare.analysis))
+        other = _summary(compare.design, compare.analysis, details(compare.design, compare.analysis))
+    title = f"{drive.name}" + (f" against {compare.name}" if compare is not None else "")
     figures = dict.fromkeys(("backlash", "pareto", "closeup", "ring", "check"))
     figures["backlash"] = _png(backlash_figure(curves, design.criteria, f"c(theta) and g(theta): {title}"))
 
     cases = None
     if optimization is not None:
-        from .model.optimize import SEED_CASES, SEED_INITIAL
-
         cases = optimization["cases"]
         front = np.array([[p["phi_a_deg"], p["w0_mm"]] for p in optimization["front"]]).reshape(-1, 2)
         ours = [(c["case"], c["phi_a_deg"], c["w0_mm"]) for c in cases]
-        seed_points = [(label, phi, w0) for label, _, _, phi, w0, _ in SEED_CASES]
-        seed_points.append((SEED_INITIAL[0], SEED_INITIAL[3], SEED_INITIAL[4]))
+        seed_points = [(c.label, c.phi_a_deg, c.w0_mm) for c in (*seed.CASES, seed.INITIAL)]
         figures["pareto"] = _png(pareto_figure(front, ours, seed_points, f"Pareto front ({optimization['constraints']})"))
 
-    figures["closeup"] = _attempt("close view of the tooth pairs", lambda: _png(closeup_figure(design)), notes)
-    figures["ring"] = _attempt("whole-ring view", lambda: _png(ring_figure(design)), notes)
+    figures["closeup"] = _attempt("close view of the tooth pairs", lambda: _png(closeup_figure(drive)), notes)
+    figures["ring"] = _attempt("whole-ring view", lambda: _png(ring_figure(drive)), notes)
 
     check_result = None
     if check:
         from .cad.check import check as mesh_check
 
-        check_result = _attempt("mesh interference check", lambda: mesh_check(design), notes)
+        check_result = _attempt("mesh interference check", lambda: mesh_check(drive), notes)
         if check_result is not None:
             figures["check"] = _png(
                 check_figure(report, design.criteria, check_result.theta_deg, check_result.mesh_um,
-                             f"{design.name}: clearance on the meshes (points) and analytic (lines)")
+                             f"{drive.name}: clearance on the meshes (points) and analytic (lines)")
             )  # fmt: skip
     views = []
     if solids:
-        views = _attempt("views of the solids", lambda: _solid_views(design), notes) or []
+        views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
 
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=jinja2.select_autoescape(["html", "j2"]),
+        loader=jinja2.PackageLoader("hdcad", "."), autoescape=jinja2.select_autoescape(["html", "j2"]),
         undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
     )  # fmt: skip
     env.filters["num"] = _num
@@ -163,12 +153,13 @@ def build_report(
         optimization=optimization,
         check=check_result,
         fems=[fem] if isinstance(fem, dict) else list(fem or []),
+        seed=seed,
         notes=notes,
         created=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
     )
 
 
-def _solid_views(design: Design) -> list[dict]:
+def _solid_views(drive: Drive) -> list[dict]:
     from markupsafe import Markup
 
     from .cad.parts import CircularSpline, Flexspline, WaveGenerator
@@ -177,7 +168,7 @@ def _solid_views(design: Design) -> list[dict]:
     views = []
     for label, part_type in (("Flexspline cup", Flexspline), ("Circular spline", CircularSpline),
                              ("Wave-generator cam", WaveGenerator)):  # fmt: skip
-        part = part_type(design)
+        part = part_type(drive)
         views.append({"label": label, "svg": Markup(svg_view(part)), "volume_mm3": part.volume})
     return views
 

@@ -14,7 +14,8 @@ pytest.importorskip("build123d")
 from build123d import GeomType, Plane, import_step  # noqa: E402
 
 from hdcad.cad.build import build_set, export_set  # noqa: E402
-from hdcad.cad.parts import CircularSpline, Flexspline, WaveGenerator, cad_sizes  # noqa: E402
+from hdcad.cad.parts import CircularSpline, Flexspline, WaveGenerator  # noqa: E402
+from hdcad.model.sizes import cad_sizes  # noqa: E402
 from hdcad.model import Design, DesignError, Gear, Mesh, derive, evaluate, load_design  # noqa: E402
 from hdcad.model.outline import Involute, circular_spline_outline, flexspline_outline  # noqa: E402
 

@@ -12,10 +12,8 @@ from conftest import ROOT
 pytest.importorskip("build123d")
 
 from hdcad.cad.check import AGREEMENT_UM, ToothPair, check, ring_check  # noqa: E402
+from hdcad import Drive  # noqa: E402
 from hdcad.model import Mesh, evaluate, load_design  # noqa: E402
-from hdcad.model.geometry import derive_one  # noqa: E402
-from hdcad.model.meshing import pack  # noqa: E402
-from hdcad.model.outline import tooth_cam_angles  # noqa: E402
 
 FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
 #: The feasible design with 0.05 less radial deformation: its tips collide near the exit.
@@ -46,7 +44,7 @@ def test_mesh_clearance_agrees_with_the_analytic_one_on_a_lobe(feasible, feasibl
     r = feasible_result
     z1 = feasible.gear.z1
     # every FS tooth of one lobe (cam angle 0..90 deg) at wave-generator angle 0
-    assert len(r.theta_deg) == len([t for t in np.degrees(tooth_cam_angles(feasible)) if 0 <= t <= 90])
+    assert len(r.theta_deg) == len([t for t in np.degrees(Drive(feasible).kinematics.tooth_cam_angles()) if 0 <= t <= 90])
     assert r.theta_deg[0] == 0.0 and r.theta_deg[-1] > 85.0
     assert r.passed and r.max_abs_diff_um <= AGREEMENT_UM
     close = r.analytic_um < 50
@@ -68,9 +66,8 @@ def test_ring_placement_equals_the_kinematic_placement(feasible):
     # cam angle placed by the kinematics of MODEL.md 3 give the same clearance
     pair = ToothPair(feasible)
     ring = ring_check(pair, 0.6)
-    p = pack(feasible.gear, derive_one(feasible))[0]
     for k in (1, 5, 9, 140):
-        value, _ = pair.at_theta(p, math.radians(ring.cam_angle_deg[k]))
+        value, _ = pair.at_theta(math.radians(ring.cam_angle_deg[k]))
         assert value * 1e3 == pytest.approx(ring.clearance_um[k], abs=1e-6)
 
 

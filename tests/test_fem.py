@@ -14,11 +14,10 @@ pytest.importorskip("gmsh")
 if shutil.which("ccx") is None:
     pytest.skip("CalculiX (ccx) is not installed", allow_module_level=True)
 
-from hdcad.fem import bore_displacement, read_frd, run_fem  # noqa: E402
-from hdcad.fem.rim import _mesh  # noqa: E402
+from hdcad import Drive  # noqa: E402
+from hdcad.fem import RimStudy, bore_displacement, read_frd  # noqa: E402
 from hdcad.model import Design, Mesh, load_design  # noqa: E402
 from hdcad.model.design import write_design  # noqa: E402
-from hdcad.model.geometry import derive_one  # noqa: E402
 
 INITIAL = ROOT / "templates" / "xb60-initial.toml"
 FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
@@ -28,6 +27,10 @@ COARSE = 0.1  # mm
 @pytest.fixture(scope="module")
 def design():
     return load_design(INITIAL).with_mesh(FEASIBLE)
+
+
+def run_fem(design, folder, size, teeth):
+    return RimStudy(design, size, teeth=teeth).run(folder)
 
 
 def test_smooth_rim_matches_ring_theory(design, tmp_path):
@@ -41,9 +44,10 @@ def test_smooth_rim_matches_ring_theory(design, tmp_path):
     assert abs(x) < 0.5 or abs(y) < 0.5  # at the major or minor axis, where the curvature changes most
     assert r.location == "wall"
     # the solver honoured the imposed bore displacement
-    nodes, _, sets = _mesh(design, COARSE, False)
+    mesh = RimStudy(design, COARSE, teeth=False).mesh()
+    nodes, sets = mesh.nodes, mesh.sets
     u, _ = read_frd(tmp_path / "flexspline.frd", len(nodes))
-    imposed = bore_displacement(design, nodes[sets["bore"]])
+    imposed = bore_displacement(Drive(design), nodes[sets["bore"]])
     np.testing.assert_allclose(u[sets["bore"], :2], imposed, rtol=0, atol=2e-6)  # the .frd keeps 6 digits
     assert np.abs(u[sets["major"], 0]).max() < 1e-9 and np.abs(u[sets["minor"], 1]).max() < 1e-9
 
@@ -53,7 +57,7 @@ def test_larger_w0_gives_larger_stress(design, tmp_path):
     for w in (0.8, 0.9858, 1.2):
         d = design.with_mesh(Mesh(FEASIBLE.x1, FEASIBLE.x2, FEASIBLE.h1, FEASIBLE.h2, w, FEASIBLE.c))
         r = run_fem(d, tmp_path / f"w{w}", COARSE, teeth=False)
-        stresses.append((derive_one(d).w0[0], r.max_von_mises_mpa, r.ring_theory_mpa))
+        stresses.append((Drive(d).geometry.w0, r.max_von_mises_mpa, r.ring_theory_mpa))
     w0, fem, ring = np.array(stresses).T
     assert np.all(np.diff(w0) > 0) and np.all(np.diff(fem) > 0)
     np.testing.assert_allclose(fem / ring, fem[0] / ring[0], rtol=0.03)  # proportional, as ring theory says
@@ -76,9 +80,9 @@ def test_quarter_model_with_a_tooth_on_the_minor_axis(tmp_path):
     assert smooth.max_hoop_mpa == pytest.approx(smooth.ring_theory_mpa, rel=0.03)
     toothed = run_fem(design, tmp_path / "teeth", COARSE, teeth=True)
     assert toothed.location == "tooth root" and toothed.max_von_mises_mpa > 1.5 * toothed.ring_theory_mpa
-    nodes, _, sets = _mesh(design, COARSE, True)
-    on_minor = nodes[sets["minor"]]
-    assert on_minor[:, 0].max() > float(derive_one(design).ra1[0]) - 1e-6  # the tooth's tip is on the cut
+    mesh = RimStudy(design, COARSE, teeth=True).mesh()
+    on_minor = mesh.nodes[mesh.sets["minor"]]
+    assert on_minor[:, 0].max() > Drive(design).geometry.ra1 - 1e-6  # the tooth's tip is on the cut
 
 
 def hdcad(*args, env=None):

@@ -14,10 +14,10 @@ from conftest import ROOT
 
 pytest.importorskip("gmsh")
 
+from hdcad import Drive  # noqa: E402
 from hdcad.fem import cup  # noqa: E402
 from hdcad.model import Mesh, load_design  # noqa: E402
 from hdcad.model.design import write_design  # noqa: E402
-from hdcad.model.geometry import derive_one  # noqa: E402
 
 needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) is not installed")
 #: The coarse element size of these tests (mm along the cup).
@@ -39,7 +39,7 @@ def test_cup_mesh_is_calculix_c3d20_with_positive_volume(design):
     """Every midside node sits on its own edge in CalculiX's order (on the arc, so within the edge's
     sagitta of the chord's midpoint and nearer it than any other edge's), and every element has a
     positive volume: a wrong node map gives a mesh CalculiX solves wrongly without a word."""
-    p = cup._profile(design, derive_one(design), False)
+    p = cup._profile(Drive(design), False)
     nodes, hexes, in_sleeve = cup._mesh(p, COARSE, 8)
     corners = nodes[hexes[:, :8]]
     mids = np.stack([(corners[:, a] + corners[:, b]) / 2 for a, b in EDGES], axis=1)  # (n, 12, 3)
@@ -61,13 +61,13 @@ def test_cup_mesh_is_calculix_c3d20_with_positive_volume(design):
 def test_bearing_surface_is_the_deformed_bore_of_model_md(design):
     """The rigid bearing's outer surface: Db/2 + w0 on the major axis, b + Sb on the minor one, and the
     bore's undeformed length pi Db all round (the neutral curve is inextensible, MODEL.md 3)."""
-    g = derive_one(design)
+    drive = Drive(design)
     Db, Sb = design.gear.bore_diameter, design.gear.bearing_thickness
-    ends = cup.bearing_radius(design, np.array([0.0, math.pi / 2, math.pi, -math.pi / 2]))
-    w0, b = float(np.ravel(g.w0)[0]), float(np.ravel(g.b)[0])
+    ends = cup.bearing_radius(drive, np.array([0.0, math.pi / 2, math.pi, -math.pi / 2]))
+    w0, b = drive.geometry.w0, drive.geometry.b
     assert ends == pytest.approx([Db / 2 + w0, b + Sb, Db / 2 + w0, b + Sb], abs=1e-6)
     beta = np.linspace(0.0, 2 * math.pi, 400_001)
-    radius = cup.bearing_radius(design, beta)
+    radius = cup.bearing_radius(drive, beta)
     length = np.hypot(np.diff(radius * np.sin(beta)), np.diff(radius * np.cos(beta))).sum()
     assert length == pytest.approx(math.pi * Db, abs=1e-5)
 
@@ -91,7 +91,7 @@ def cylinders(design, tmp_path_factory):
     x = design.mesh.vector()
     x[4] *= 1.25
     more = design.with_mesh(Mesh.from_vector(x))
-    return [cup.run_cup_staged(d, tmp / name, COARSE, free_cylinder=True) for name, d in (("w", design), ("w125", more))]
+    return [cup.CupStudy(d, COARSE, free_cylinder=True).run_staged(tmp / name) for name, d in (("w", design), ("w125", more))]
 
 
 @needs_ccx

@@ -15,8 +15,8 @@ if shutil.which("ccx") is None:
 from hdcad.fem.calculix import read_dat_node_values, run_ccx  # noqa: E402
 from hdcad.fem.mesh import boundary_edges, mesh_surface  # noqa: E402
 from hdcad.fem.torque import PENALTY_E_PER_MM  # noqa: E402
+from hdcad import Drive  # noqa: E402
 from hdcad.model.meshing import curves  # noqa: E402
-from hdcad.model.outline import tooth_cam_angles  # noqa: E402
 
 @pytest.fixture(scope="module")
 def loaded(torque_run):
@@ -87,7 +87,7 @@ def test_no_load_clearance_on_the_meshes_is_the_model_g(loaded):
     model = np.array([r["model_um"] for r in rows])
     np.testing.assert_allclose(fe, model, rtol=0, atol=0.25)
     # and the model's values are the analytic curve at each tooth's cam angle
-    cam = tooth_cam_angles(design, 0.0)[[r["tooth"] for r in rows]]
+    cam = Drive(design).kinematics.tooth_cam_angles(0.0)[[r["tooth"] for r in rows]]
     _, g = curves(design.gear, design.mesh.vector(), np.abs((cam + math.pi / 2) % math.pi - math.pi / 2))
     np.testing.assert_allclose(model, g[0] * 1e3, rtol=0, atol=1e-9)
 

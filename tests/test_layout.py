@@ -28,3 +28,21 @@ def test_top_level_holds_exactly_the_project_files():
     top = {path.split("/")[0] for path in tracked}
     assert top <= {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md", "Makefile", ".ci"}
     assert {"pyproject.toml", "hdcad", "templates", "tests", "exports", "README.md"} <= top
+
+
+def test_the_kernels_stay_private_to_the_model():
+    """Only hdcad/model imports the compiled kernels; everyone else goes through the model's public calls."""
+    offenders = []
+    for path in (ROOT / "hdcad").rglob("*.py"):
+        if path.parent.name == "model" and path.parent.parent.name == "hdcad":
+            continue
+        text = path.read_text()
+        if "_kernels" in text:
+            offenders.append(str(path.relative_to(ROOT)))
+    assert offenders == []
+
+
+def test_drive_imports_without_cad_kernel():
+    out = fresh("import sys, hdcad\nd = hdcad.Drive.from_file('templates/xb60-initial.toml')\n"
+                "assert not [m for m in sys.modules if m.split('.')[0] in ('OCP', 'build123d', 'cadquery')]")
+    assert out.returncode == 0, out.stderr

@@ -7,8 +7,9 @@ import pytest
 from conftest import TESTS
 
 from hdcad.model import curves, evaluate, load_design
-from hdcad.model import optimize as opt
-from hdcad.model.optimize import MeshingProblem, distinct_best, optimize, weight_cases
+from hdcad.model import optimum as opt
+from hdcad.model.optimize import MeshingProblem, distinct_best, optimize
+from hdcad.model.optimum import weight_cases
 from hdcad.model.refine import Refiner, binding, refine
 
 TEMPLATE = TESTS.parent / "templates" / "xb60-initial.toml"
@@ -159,9 +160,10 @@ def test_weight_cases_refine_from_a_better_front_design(design, monkeypatch):
     monkeypatch.setattr(opt, "optimize", behind)
     outcome = weight_cases(design, weights=[("III", 1.0, 1.5)], population=100, generations=20)
     case = outcome.cases[0]
-    assert case.front_F is not None and case.front_F > poor.F
-    assert case.result.front_seeded
-    assert case.result.F >= case.front_F - 1e-9
+    front_F = case.figures(case.front)["F"]
+    assert case.front["feasible"] and front_F > poor.F
+    assert case.optimum.result.front_seeded
+    assert case.optimum.F >= front_F - 1e-9
     assert len(outcome.front) >= 2
     phi = np.sort(outcome.front[:, 6])
     assert outcome.largest_gap_deg == pytest.approx(np.max(np.diff(phi)))

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from build123d import Axis, Compound, ExportDXF, Unit, export_step, export_stl
 
+from ..drive import Drive
 from ..model.design import Design, DesignError
 from .parts import CircularSpline, Flexspline, WaveGenerator, deformed_rim, ring_wire
 
@@ -29,20 +30,21 @@ class DriveSet:
     seconds: dict = field(default_factory=dict)
 
 
-def build_set(design: Design, wg_angle: float = 0.0) -> DriveSet:
-    """Build every part of a design (wg_angle in degrees for the assembly)."""
+def build_set(drive: Drive | Design, wg_angle: float = 0.0) -> DriveSet:
+    """Build every part of a drive (wg_angle in degrees for the assembly)."""
+    drive = Drive.of(drive)
     seconds = {}
     start = time.perf_counter()
-    fs = Flexspline(design)
+    fs = Flexspline(drive)
     seconds["flexspline"] = time.perf_counter() - start
     start = time.perf_counter()
-    cs = CircularSpline(design)
+    cs = CircularSpline(drive)
     seconds["circular_spline"] = time.perf_counter() - start
     start = time.perf_counter()
-    wg = WaveGenerator(design)
+    wg = WaveGenerator(drive)
     seconds["wave_generator"] = time.perf_counter() - start
     start = time.perf_counter()
-    rim = deformed_rim(design, wg_angle)
+    rim = deformed_rim(drive, wg_angle)
     cam = wg.rotate(Axis.Z, -wg_angle) if wg_angle else wg  # beta grows clockwise
     # the assembly holds its own nodes: a shape made a child elsewhere no longer exports alone
     nodes = [
@@ -50,7 +52,7 @@ def build_set(design: Design, wg_angle: float = 0.0) -> DriveSet:
         for shape in (cs, cam, rim)
     ]
     assembly = Compound(children=nodes)
-    assembly.label = f"{design.name}_assembly"
+    assembly.label = f"{drive.name}_assembly"
     seconds["assembly"] = time.perf_counter() - start
     return DriveSet(fs, cs, wg, rim, assembly, seconds)
 
@@ -169,3 +171,43 @@ def _write_group(group, parts, staging, stl_tolerance):
         tmp = staging / f".{job[2]}.part"
         _write((job[0], job[1], tmp.name), parts, staging, stl_tolerance)
         os.replace(tmp, staging / job[2])  # a file appears only when complete
+
+
+@dataclass(frozen=True)
+class Built:
+    """What `hdcad build` made: the files, the parts' volumes and validity, the flank deviation."""
+
+    drive: Drive
+    files: list
+    parts: dict  # part name -> {"volume_mm3", "valid"}
+    flank_deviation_um: float
+    seconds: float
+    out_dir: Path
+
+    def to_json(self) -> dict:
+        return {"files": [str(f) for f in self.files], "seconds": self.seconds, "parts": self.parts,
+                "flank_deviation_um": self.flank_deviation_um}  # fmt: skip
+
+    def lines(self) -> list[str]:
+        lines = [f"hdcad build {self.drive.name}: {len(self.files)} files in {self.out_dir} ({self.seconds:.1f} s)"]
+        for name, p in self.parts.items():
+            lines.append(f"  {name}: volume {p['volume_mm3']:.3f} mm^3, valid: {'yes' if p['valid'] else 'NO'}")
+        lines.append(f"  largest flank deviation from the involute: {self.flank_deviation_um:.4f} um")
+        return lines
+
+
+def build(drive: Drive | Design, out_dir: Path, formats=("step", "stl"), stl_tolerance: float = 1e-3) -> Built:
+    """Build the drive's parts and write their files into out_dir, whole or not at all."""
+    drive = Drive.of(drive)
+    for fmt in formats:
+        if fmt not in FORMATS:
+            raise DesignError(f"--format = {','.join(formats)}: unknown format {fmt!r} (expected {', '.join(FORMATS)})")
+    drive.require_solids()
+    start = time.perf_counter()
+    made = build_set(drive)
+    files = export_set(made, out_dir, formats, stl_tolerance)
+    parts = {name: {"volume_mm3": p.volume, "valid": p.is_valid}
+             for name, p in (("flexspline", made.flexspline), ("circular_spline", made.circular_spline),
+                             ("wave_generator", made.wave_generator))}  # fmt: skip
+    deviation = max(made.flexspline.flank_deviation, made.circular_spline.flank_deviation) * 1e3
+    return Built(drive, files, parts, deviation, time.perf_counter() - start, Path(out_dir))

@@ -30,13 +30,10 @@ import numpy as np
 import trimesh
 from build123d import Location, Polyline, Solid, extrude, make_face
 
+from ..drive import Drive
 from ..model import curves
-from ..model import _kernels as kern
 from ..model.design import Design
-from ..model.geometry import derive_one
-from ..model.meshing import pack
-from ..model.outline import tooth_cam_angles, tooth_placements
-from .parts import CircularSpline, cad_sizes, tooth_solid
+from .parts import CircularSpline, tooth_solid
 
 #: Linear deflection of the tessellation (mm) and its angular deflection (rad).
 MESH_DEFLECTION_MM = 1e-4
@@ -85,14 +82,15 @@ def _outline_points(mesh: trimesh.Trimesh, z: float) -> np.ndarray:
 class ToothPair:
     """Meshes of one FS tooth (local frame) and a CS sector around the space on +Y."""
 
-    design: Design
+    drive: Drive
     deflection_mm: float = MESH_DEFLECTION_MM
     tooth: trimesh.Trimesh = field(init=False)
     sector: trimesh.Trimesh = field(init=False)
 
     def __post_init__(self):
-        sizes = cad_sizes(self.design)
-        z2 = self.design.gear.z2
+        self.drive = Drive.of(self.drive)
+        sizes = self.drive.sizes
+        z2 = self.drive.gear.z2
         half = SECTOR_PITCHES * 2 * math.pi / z2
         R = sizes.cs_outer_diameter
         wedge_outline = Polyline(
@@ -102,11 +100,11 @@ class ToothPair:
         wedge = extrude(make_face(wedge_outline), amount=3 * sizes.face_width).moved(
             Location((0, 0, -sizes.face_width))
         )
-        sector = CircularSpline(self.design).intersect(wedge)
+        sector = CircularSpline(self.drive).intersect(wedge)
         sector = sector[0] if isinstance(sector, list) else sector
         if not isinstance(sector, Solid):
             sector = sector.solids()[0]
-        self.tooth = _to_trimesh(tooth_solid(self.design), self.deflection_mm)
+        self.tooth = _to_trimesh(tooth_solid(self.drive), self.deflection_mm)
         self.sector = _to_trimesh(sector, self.deflection_mm)
         mid = 0.5 * sizes.face_width
         self._tooth_points = _outline_points(self.tooth, mid)
@@ -128,16 +126,16 @@ class ToothPair:
         fs_pts = trimesh.transform_points(self._tooth_points, M)
         # CS boundary points within reach of the tooth
         centre = M[:2, :2] @ np.array([0.0, self._tooth_radius * 0.97]) + M[:2, 3]
-        near = self._sector_points[np.linalg.norm(self._sector_points[:, :2] - centre, axis=1) < 4.0 * self.design.gear.module]
+        near = self._sector_points[np.linalg.norm(self._sector_points[:, :2] - centre, axis=1) < 4.0 * self.drive.gear.module]
         depth = trimesh.proximity.signed_distance(self.sector, fs_pts).max()  # positive inside
         if len(near):
             depth = max(depth, trimesh.proximity.signed_distance(placed, near).max())
         return -float(depth), True
 
-    def at_theta(self, p: np.ndarray, theta: float) -> tuple[float, bool]:
-        """The FS tooth of cam angle theta (rad) against its CS space, as in MODEL.md 4."""
-        psi, tx, ty = kern.placement(p, theta)
-        return self.clearance(_rotation(psi, tx, ty))
+    def at_theta(self, theta: float) -> tuple[float, bool]:
+        """The FS tooth of cam angle theta (rad) against its CS space, as in hdcad/MODEL.md 4."""
+        k = self.drive.kinematics.at(theta)
+        return self.clearance(_rotation(float(k.psi), float(k.tx), float(k.ty)))
 
 
 @dataclass(frozen=True)
@@ -186,12 +184,12 @@ class CheckResult:
 
 def ring_check(pair: ToothPair, wg_angle_deg: float) -> RingCheck:
     """Every FS tooth on the cam at a wave-generator angle, against the CS space it sits in."""
-    design = pair.design
-    z2 = design.gear.z2
+    drive = pair.drive
+    z2 = drive.gear.z2
     wg = math.radians(wg_angle_deg)
-    cam_angles = tooth_cam_angles(design, wg)
-    rows = tooth_placements(design, wg, cam_angles)
-    r = derive_one(design).r
+    cam_angles = drive.kinematics.tooth_cam_angles(wg)
+    rows = drive.kinematics.tooth_placements(wg, cam_angles)
+    r = drive.geometry.r
     clear = np.empty(len(rows))
     overlapping = []
     for k, (x, y, axis) in enumerate(rows):
@@ -209,7 +207,7 @@ def ring_check(pair: ToothPair, wg_angle_deg: float) -> RingCheck:
 
 
 def check(
-    design: Design,
+    drive: Drive | Design,
     thetas_deg=None,
     wg_angle_deg: float = 0.0,
     deflection_mm: float = MESH_DEFLECTION_MM,
@@ -223,8 +221,9 @@ def check(
     tooth pitch.
     """
     start = time.perf_counter()
-    pair = ToothPair(design, deflection_mm)
-    gear = design.gear
+    drive = Drive.of(drive)
+    pair = ToothPair(drive, deflection_mm)
+    gear = drive.gear
     if ring_angles_deg is None:
         pitch = 360.0 / gear.z1
         ring_angles_deg = [wg_angle_deg + f * pitch for f in RING_PITCH_FRACTIONS]
@@ -237,14 +236,13 @@ def check(
         mesh_um = main.clearance_um[lobe]
     else:
         theta = np.asarray(thetas_deg, dtype=float)
-        p = pack(gear, derive_one(design))[0]
-        mesh_um = np.array([pair.at_theta(p, math.radians(t))[0] * 1e3 for t in theta])
-    _, g = curves(gear, design.mesh.vector(), np.radians(theta))
+        mesh_um = np.array([pair.at_theta(math.radians(t))[0] * 1e3 for t in theta])
+    _, g = curves(gear, drive.mesh.vector(), np.radians(theta))
     analytic_um = g[0] * 1e3
     compared = (analytic_um < COMPARE_BELOW_UM) | (mesh_um < COMPARE_BELOW_UM)
     diff = np.abs(mesh_um - analytic_um)[compared]
     max_diff = float(diff.max()) if diff.size else 0.0
-    in_contact = main.in_contact(design.criteria.Jm_um)
+    in_contact = main.in_contact(drive.criteria.Jm_um)
     return CheckResult(
         theta_deg=theta,
         analytic_um=analytic_um,
@@ -260,7 +258,7 @@ def check(
     )
 
 
-def summary_text(result: CheckResult, design: Design) -> str:
+def summary_text(result: CheckResult, drive: Drive | Design) -> str:
     """Human-readable check report."""
     lines = [
         f"tessellation: linear deflection {result.deflection_mm * 1e3:.2f} um, angular {ANGULAR_DEFLECTION} rad,"
@@ -276,8 +274,8 @@ def summary_text(result: CheckResult, design: Design) -> str:
         f" (limit {AGREEMENT_UM} um) -> {verdict}"
     )
     lines.append(
-        f"teeth in contact (clearance <= Jm = {design.criteria.Jm_um:g} um) at wave-generator angle"
-        f" {result.rings[0].wg_angle_deg:g} deg: {result.teeth_in_contact} of {design.gear.z1}"
+        f"teeth in contact (clearance <= Jm = {drive.criteria.Jm_um:g} um) at wave-generator angle"
+        f" {result.rings[0].wg_angle_deg:g} deg: {result.teeth_in_contact} of {drive.gear.z1}"
         f" ({100 * result.contact_ratio:.1f} %, no load)"
     )
     for ring in result.rings:

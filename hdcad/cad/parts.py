@@ -28,10 +28,10 @@ from build123d import (
     Wire,
 )
 
+from ..drive import Drive
 from ..model.design import Design, DesignError
-from ..model.geometry import derive_one
-from ..model.sizes import CadSizes, cad_sizes  # noqa: F401  (re-exported for the CAD layer)
-from ..model.outline import Arc, Involute, RingOutline, circular_spline_outline, flexspline_outline
+from ..model.outline import Arc, Involute, RingOutline
+from ..model.sizes import CadSizes
 
 #: Largest allowed deviation of a flank edge from the analytic involute, mm (0.1 um,
 #: with a margin for the kernel's own tolerances).
@@ -159,20 +159,20 @@ class Flexspline(BasePartObject):
     """Flexspline cup as manufactured (undeformed), axis along Z, teeth at the open end (z = 0).
 
     Args:
-        design: the design (MODEL.md inputs; sizes from its [cad] section, mm).
+        drive: the drive (a Design is resolved to one); sizes from its [cad] section, mm.
         rotation, align, mode: as for any build123d part.
 
-    Attributes: ra1, rf1, rb1, r1 (mm), teeth, sizes, flank_deviation (mm).
+    Attributes: drive, ra1, rf1, rb1, r1 (mm), teeth, sizes, outline, flank_deviation (mm).
     """
 
-    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
-        geo = derive_one(design)
-        self.design = design
-        self.sizes = sizes = cad_sizes(design)
-        self.outline = flexspline_outline(design, sizes.root_fillet)
-        self.teeth = design.gear.z1
-        self.r1, self.rb1, self.rf1, self.ra1 = geo.r1, geo.rb1, geo.rf1, float(geo.ra1[0])
-        Db = design.gear.bore_diameter
+    def __init__(self, drive: Drive | Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        self.drive = drive = Drive.of(drive)
+        geo = drive.geometry
+        self.sizes = sizes = drive.sizes
+        self.outline = drive.flexspline_outline
+        self.teeth = drive.gear.z1
+        self.r1, self.rb1, self.rf1, self.ra1 = geo.r1, geo.rb1, geo.rf1, geo.ra1
+        Db = drive.gear.bore_diameter
         with _kernel_errors("flexspline"):
             wire, self.flank_deviation = ring_wire(self.outline)
             rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
@@ -248,16 +248,16 @@ def _cup_body(Db, s: CadSizes):
 class CircularSpline(BasePartObject):
     """Circular spline: ring with z2 internal involute teeth, bolt holes, axis along Z from z = 0.
 
-    Attributes: ra2, rf2, rb2, r2 (mm), teeth, sizes, flank_deviation (mm).
+    Args: as Flexspline. Attributes: drive, ra2, rf2, rb2, r2 (mm), teeth, sizes, outline, flank_deviation (mm).
     """
 
-    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
-        geo = derive_one(design)
-        self.design = design
-        self.sizes = sizes = cad_sizes(design)
-        self.outline = circular_spline_outline(design, sizes.root_fillet)
-        self.teeth = design.gear.z2
-        self.r2, self.rb2, self.ra2, self.rf2 = geo.r2, geo.rb2, float(geo.ra2[0]), float(geo.rf2[0])
+    def __init__(self, drive: Drive | Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        self.drive = drive = Drive.of(drive)
+        geo = drive.geometry
+        self.sizes = sizes = drive.sizes
+        self.outline = drive.circular_spline_outline
+        self.teeth = drive.gear.z2
+        self.r2, self.rb2, self.ra2, self.rf2 = geo.r2, geo.rb2, geo.ra2, geo.rf2
         with _kernel_errors("circular spline"):
             wire, self.flank_deviation = ring_wire(self.outline)
             holes = [wire] + _bolt_circles(sizes.cs_bolt_count, sizes.cs_bolt_circle, sizes.cs_bolt_diameter,
@@ -276,21 +276,20 @@ class WaveGenerator(BasePartObject):
     cam to 0.4 Sb and an outer ring from 0.6 Sb to Sb, both bounded by offset
     curves of the cam (the outer ring's outside is the deformed flexspline bore).
 
-    Attributes: a, b (mm), sizes.
+    Args: as Flexspline. Attributes: drive, a, b (mm), sizes.
     """
 
-    def __init__(self, design: Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
-        geo = derive_one(design)
-        self.design = design
-        self.sizes = s = cad_sizes(design)
-        self.a, self.b = float(geo.a[0]), float(geo.b[0])
+    def __init__(self, drive: Drive | Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
+        self.drive = drive = Drive.of(drive)
+        self.sizes = s = drive.sizes
+        self.a, self.b = drive.geometry.a, drive.geometry.b
         with _kernel_errors("wave generator"):
             # x radius b, y radius a: the major axis along +Y as in MODEL.md 3
             ellipse = Wire([Edge.make_ellipse(self.b, self.a, Plane.XY)])
             cam = Face(ellipse, [_keyed_bore(s)])
             solid = _extrude(cam, s.cam_width)
             if s.bearing:
-                Sb = design.gear.bearing_thickness
+                Sb = drive.gear.bearing_thickness
                 rings = []
                 for inner, outer in ((0.0, 0.4 * Sb), (0.6 * Sb, Sb)):
                     inside = ellipse if inner == 0.0 else ellipse.offset_2d(inner)
@@ -318,14 +317,14 @@ def _keyed_bore(s: CadSizes) -> Wire:
     ]) if a0 > 0 else _circle_wire(r)  # fmt: skip
 
 
-def tooth_solid(design: Design) -> Solid:
+def tooth_solid(drive: Drive | Design) -> Solid:
     """One FS tooth with its pitch sector of rim, down to the bore, undeformed (local frame)."""
-    sizes = cad_sizes(design)
-    outline = flexspline_outline(design, sizes.root_fillet)
+    drive = Drive.of(drive)
+    outline = drive.flexspline_outline
     edges, _ = sector_edges(outline)
     half = math.pi / outline.teeth
-    r_in = design.gear.bore_diameter / 2
-    rf = derive_one(design).rf1
+    r_in = drive.gear.bore_diameter / 2
+    rf = drive.geometry.rf1
     right_root = _point(rf * math.sin(half), rf * math.cos(half))
     left_root = _point(-rf * math.sin(half), rf * math.cos(half))
     right_in = _point(r_in * math.sin(half), r_in * math.cos(half))
@@ -335,22 +334,21 @@ def tooth_solid(design: Design) -> Solid:
         Edge.make_three_point_arc(right_in, _point(0.0, r_in), left_in),
         Edge.make_line(left_in, left_root),
     ]
-    return _extrude(Face(Wire(edges + closing)), sizes.face_width)
+    return _extrude(Face(Wire(edges + closing)), drive.sizes.face_width)
 
 
-def deformed_rim(design: Design, wg_angle: float = 0.0) -> Compound:
+def deformed_rim(drive: Drive | Design, wg_angle: float = 0.0) -> Compound:
     """The FS tooth ring as it sits on the cam at a wave-generator angle (degrees).
 
     Every tooth is the undeformed tooth solid placed rigidly by the kinematics of
-    MODEL.md 3 (model.outline.tooth_placements); the result is a compound of z1
-    tooth solids, labelled tooth_0 ... in the fixed frame of the circular spline.
+    hdcad/MODEL.md 3 (Drive.kinematics.tooth_placements); the result is a compound
+    of z1 tooth solids, labelled tooth_0 ... in the fixed frame of the circular spline.
     """
-    from ..model.outline import tooth_placements
-
-    tooth = tooth_solid(design)
-    r = derive_one(design).r
+    drive = Drive.of(drive)
+    tooth = tooth_solid(drive)
+    r = drive.geometry.r
     children = []
-    for k, (x, y, axis) in enumerate(tooth_placements(design, math.radians(wg_angle))):
+    for k, (x, y, axis) in enumerate(drive.kinematics.tooth_placements(math.radians(wg_angle))):
         loc = Location((x, y, 0)) * Location((0, 0, 0), (0, 0, 1), -math.degrees(axis)) * Location((0, -r, 0))
         placed = tooth.moved(loc)
         placed.label = f"tooth_{k}"

@@ -10,13 +10,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.design import DesignError
+class SolverMissing(RuntimeError):
+    """CalculiX is not installed: an environment failure, not bad input."""
 
 
 def ccx_command() -> str:
     path = shutil.which("ccx")
     if path is None:
-        raise DesignError("ccx = missing: install CalculiX (Debian package calculix-ccx)")
+        raise SolverMissing("ccx: CalculiX is not installed (Debian package calculix-ccx)")
     return path
 
 

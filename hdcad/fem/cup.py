@@ -11,7 +11,7 @@ What is modelled:
   axial stiffness is missing here, so the rim bends along the axis more easily
   than a toothed one.
 - The wave generator as the seed models it: its flexible bearing rigid, so the
-  bearing's outer surface is the cam offset by Sb (MODEL.md 3: the bore of the
+  bearing's outer surface is the cam offset by Sb (hdcad/MODEL.md 3: the bore of the
   deformed flexspline), over the cam's width from the open end. It is a sleeve of
   elements whose every node is prescribed, in frictionless surface-to-surface
   contact with the bore (linear penalty). The sleeve starts as the undeformed bore
@@ -19,8 +19,7 @@ What is modelled:
   to lift off where the cam does not hold it.
 - The sleeve's edges are rounded to [cad] bearing_edge_radius (a bearing race's
   corner, default Db/120): a sharp rigid edge gives a stress that grows without
-  bound as the mesh is refined, and the largest stress depends on this radius
-  (XB60 optimum at 2 mm: 465 / 357 / 325 MPa for 0.25 / 0.5 / 1 mm).
+  bound as the mesh is refined, and the largest stress depends on this radius.
 - The diaphragm clamped where it meets the hub (the hub, five times thicker, taken as
   rigid); NLGEOM; linear elastic steel from [material].
 
@@ -30,27 +29,24 @@ the bearing's edge) and the stress at the diaphragm fold.
 
 ``free_cylinder=True`` keeps only the rim, held in symmetry at the open end (a
 cylinder of twice the face width on a cam as wide): away from its ends it is the
-ring of MODEL.md's ring theory, the check of this model.
+ring of the model's ring theory, the check of this model.
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
+from ..drive import Drive
 from ..model.design import Design
-from ..model.geometry import derive_one
-from ..model.sizes import cad_sizes
-from ..model.stress import ring_bending_stress
 from .calculix import element_lines, node_lines, read_frd_steps, run_ccx, set_lines, von_mises
 from .cam import bore_position
 from .mesh import element_nodes
-from .rim import json_line, staged
+from .study import Study, json_line, ring_theory_mpa
 
 #: Element size (mm) along the profile away from the bearing's edges and the fold.
 CUP_MESH_SIZE_MM = 2.0
@@ -140,10 +136,10 @@ class _Profile:
         return zc <= self.cam_width and self.r_in - SLEEVE_MM <= rc <= self.r_in
 
 
-def _profile(design: Design, geo, free_cylinder: bool) -> _Profile:
-    s = cad_sizes(design)
-    r_in = design.gear.bore_diameter / 2
-    rim_out = geo.rf1
+def _profile(drive: Drive, free_cylinder: bool) -> _Profile:
+    s = drive.sizes
+    r_in = drive.gear.bore_diameter / 2
+    rim_out = drive.geometry.rf1
     fw = s.face_width
     cw = fw if free_cylinder else min(s.cam_width, fw)  # the bearing sits under the teeth
     rs = {r_in - SLEEVE_MM, r_in, rim_out}
@@ -245,23 +241,22 @@ def _mesh(p: _Profile, size: float, layers: int):
     return nodes, hexes, np.array([p.sleeve(rc, zc) for rc, zc in zip(radius, corners[..., 2].mean(axis=1))])
 
 
-@lru_cache(maxsize=8)
-def _bearing_table(gear, mesh) -> tuple[np.ndarray, np.ndarray]:
+def bearing_table(drive: Drive) -> tuple[np.ndarray, np.ndarray]:
     """Polar angle (from the major axis) and radius of the rigid bearing's outer surface, the
-    deformed bore of MODEL.md 3 (the neutral curve less delta/2), over a quarter turn."""
-    r_in = gear.bore_diameter / 2
+    deformed bore of hdcad/MODEL.md 3 (the neutral curve less delta/2), over a quarter turn."""
+    r_in = drive.gear.bore_diameter / 2
     phi = np.linspace(-0.01, math.pi / 2 + 0.01, 4001)
     xy = np.stack([r_in * np.sin(phi), r_in * np.cos(phi)], axis=1)
-    moved = bore_position(Design("bearing", gear, mesh), xy)
+    moved = bore_position(drive, xy)
     beta = np.arctan2(moved[:, 0], moved[:, 1])
     if not np.all(np.diff(beta) > 0):
         raise RuntimeError("the deformed bore is not star-shaped about the axis")
     return beta, np.hypot(moved[:, 0], moved[:, 1])
 
 
-def bearing_radius(design: Design, beta: np.ndarray) -> np.ndarray:
+def bearing_radius(drive: Drive | Design, beta: np.ndarray) -> np.ndarray:
     """Radius (mm) of the rigid bearing's outer surface at polar angles beta (rad, from the major axis)."""
-    table_beta, table_r = _bearing_table(design.gear, design.mesh)
+    table_beta, table_r = bearing_table(Drive.of(drive))
     folded = np.abs((np.asarray(beta) + math.pi / 2) % math.pi - math.pi / 2)  # symmetric about both axes
     return np.interp(folded, table_beta, table_r)
 
@@ -285,126 +280,211 @@ def _faces_on(hexes: np.ndarray, elements: np.ndarray, on: np.ndarray) -> list[t
     return sorted(out)
 
 
-def run_cup(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM, free_cylinder: bool = False,
-            job: str = "cup") -> CupResult:  # fmt: skip
-    start = time.perf_counter()
-    geo = derive_one(design)
-    p = _profile(design, geo, free_cylinder)
-    layers = max(4, round(CUP_LAYERS * CUP_MESH_SIZE_MM / mesh_size))
-    nodes, hexes, in_sleeve = _mesh(p, mesh_size, layers)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    x, y, z = nodes.T
-    r = np.hypot(x, y)
-    tol = 1e-6
-    s = p.sizes
-    cup_el = np.flatnonzero(~in_sleeve)
-    sleeve_el = np.flatnonzero(in_sleeve)
-    is_cup = np.zeros(len(nodes), bool)
-    is_cup[np.unique(hexes[cup_el])] = True
-    sleeve = np.flatnonzero(~is_cup)
-    on_bore = is_cup & (np.abs(r - p.r_in) < tol) & (z <= p.cam_width + p.edge_zone + tol)
-    on_bearing = ~is_cup & (np.abs(r - p.r_in) < tol)
-    bore_faces = _faces_on(hexes, cup_el, on_bore)
-    bearing_faces = _faces_on(hexes, sleeve_el, on_bearing)
-    cup = np.flatnonzero(is_cup)
-    major = cup[np.abs(x[cup]) < tol]  # the y-z plane: ux = 0
-    minor = cup[np.abs(y[cup]) < tol]  # the x-z plane: uy = 0
-    if free_cylinder:
-        held = cup[np.abs(z[cup]) < tol]  # symmetry about the middle of a cylinder twice as long
-        held_line = "HELD, 3, 3, 0.0"
-    else:
-        held = cup[np.abs(r[cup] - s.hub_diameter / 2) < tol]  # the diaphragm's root on the hub
-        held_line = "HELD, 1, 3, 0.0"
-    # the sleeve moved onto the bearing: each node along its own radius, keeping its depth under the surface
-    beta = np.arctan2(x[sleeve], y[sleeve])
-    target = bearing_radius(design, beta) - edge_drop(z[sleeve], p.cam_width, s.bearing_edge_radius, not free_cylinder) - (p.r_in - r[sleeve])
-    grow = target / r[sleeve] - 1.0
-    mat = design.material
-    E = mat.E_gpa * 1e3
-    what = "free cylinder (rim only)" if free_cylinder else "cup (smooth rim)"
-    lines = [f"** hdcad: flexspline {what}, quarter, pressed onto the rigid bearing in frictionless contact", "*NODE, NSET=NALL"]
-    lines += node_lines(nodes)
-    lines += ["*ELEMENT, TYPE=C3D20R, ELSET=CUP"] + element_lines(hexes[cup_el])
-    lines += ["*ELEMENT, TYPE=C3D20R, ELSET=SLEEVE"] + element_lines(hexes[sleeve_el], len(cup_el) + 1)
-    number = np.empty(len(hexes), int)  # element numbers in the deck
-    number[cup_el] = np.arange(1, len(cup_el) + 1)
-    number[sleeve_el] = np.arange(len(cup_el) + 1, len(hexes) + 1)
-    for name, ids in (("HELD", held), ("MAJOR", major), ("MINOR", minor)):
-        lines += set_lines(f"*NSET, NSET={name}", ids + 1)
-    lines += ["*SURFACE, NAME=BORE, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bore_faces]
-    lines += ["*SURFACE, NAME=BEARING, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bearing_faces]
-    lines += [
-        "*MATERIAL, NAME=STEEL", "*ELASTIC", f"{E:.6g}, {mat.nu:.6g}",
-        "*SOLID SECTION, ELSET=CUP, MATERIAL=STEEL", "*SOLID SECTION, ELSET=SLEEVE, MATERIAL=STEEL",
-        "*SURFACE INTERACTION, NAME=BEARING", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
-        f"{PENALTY_E_PER_MM * E:.6g}",
-        "*CONTACT PAIR, INTERACTION=BEARING, TYPE=SURFACE TO SURFACE", "BORE, BEARING",
-        "*STEP, NLGEOM, INC=400", "*STATIC", "0.25, 1.0, 1e-5, 0.25",
-        "*BOUNDARY", held_line, "MAJOR, 1, 1, 0.0", "MINOR, 2, 2, 0.0",
-    ]  # fmt: skip
-    for n, g in zip(sleeve, grow):
-        lines += [f"{n + 1}, 1, 1, {x[n] * g:.12g}", f"{n + 1}, 2, 2, {y[n] * g:.12g}", f"{n + 1}, 3, 3, 0.0"]
-    lines += ["*NODE FILE", "U", "*EL FILE", "S", "*CONTACT FILE", "CSTR", "*END STEP", ""]
-    (out_dir / f"{job}.inp").write_text("\n".join(lines))
-    steps = read_frd_steps(run_ccx(out_dir, job), len(nodes))
-    last = steps.get(1.0, {})
-    if not {"DISP", "STRESS"} <= set(last) or np.isnan(last["STRESS"][cup]).any():
-        raise RuntimeError(f"{out_dir / job}.frd: the solve did not reach the cam's full displacement")
-    u, stress = last["DISP"], last["STRESS"]
-    vm = np.where(is_cup, von_mises(stress), 0.0)
-    worst = int(np.argmax(vm))
-    moved = nodes + u
-    b = np.arctan2(moved[:, 0], moved[:, 1])
-    tx, ty = np.cos(b), -np.sin(b)  # the hoop direction
-    hoop = stress[:, 0] * tx * tx + stress[:, 1] * ty * ty + 2 * stress[:, 3] * tx * ty
-    on_rim = is_cup & (z <= p.face_width + tol) & (r <= p.rim_out + tol)
-    end = cup[(np.abs(z[cup]) < tol) & (np.abs(r[cup] - p.rim_out) < tol) & (np.abs(x[cup]) < tol)]
-    radial = np.hypot(moved[:, 0], moved[:, 1]) - r
-    bore_major = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(x[cup]) < tol)]
-    at_end = bore_major[np.argmin(z[bore_major])]
-    at_edge = bore_major[np.argmin(np.abs(z[bore_major] - p.cam_width))]
-    pressure = np.nan_to_num(last.get("CONTACT", np.zeros((len(nodes), 4)))[:, 3])
-    touching = cup[(np.abs(r[cup] - p.r_in) < tol) & (pressure[cup] > 0.01 * max(pressure.max(), 1e-12))]
-    halves = (z[touching] < p.cam_width / 2, z[touching] >= p.cam_width / 2)
-    spans = []
-    for half in halves:  # the open half and the inner half of the bearing
-        b_half = np.degrees(np.abs(np.arctan2(x[touching[half]], y[touching[half]])))
-        spans.append((float(b_half.min()), float(b_half.max())) if len(b_half) else None)
-    warp = (None, None)
-    if not free_cylinder:
-        # The wall as an inextensional shell: radial w = A(z) cos 2 beta needs the axial u = -R A'(z) / 4 cos 2 beta
-        # (no axial, hoop or shear strain of the mid-surface). A' from the bore's ovalization where the wall
-        # starts and at the fold, against the axial warping of the diaphragm's edge.
-        def amplitude(values, at_z):
-            ring = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(z[cup] - at_z) < tol)]
-            on_major, on_minor = ring[np.abs(x[ring]) < tol], ring[np.abs(y[ring]) < tol]
-            return float((values[on_major].mean() - values[on_minor].mean()) / 2)
+@dataclass
+class _CupMesh:
+    """The quarter's mesh and where its parts are."""
 
-        wall_start, fold = p.cam_width + p.edge_zone, s.cup_length - s.diaphragm_thickness
-        slope = (amplitude(radial, fold) - amplitude(radial, wall_start)) / (fold - wall_start)
-        warp = (amplitude(u[:, 2], fold), -p.r_in * slope / 4)
-    return CupResult(
-        max_von_mises_mpa=float(vm[worst]),
-        location=_where(r[worst], z[worst], p),
-        location_rz=(float(r[worst]), float(z[worst])),
-        location_beta_deg=math.degrees(math.atan2(x[worst], y[worst])),
-        rim_hoop_mpa=float(np.abs(hoop[on_rim]).max()),
-        mid_hoop_mpa=float(np.abs(hoop[end]).max()),
-        ring_theory_mpa=float(ring_bending_stress(design.gear, geo, design.material)[0]),
-        major_radial_mm=(float(radial[at_end]), float(radial[at_edge])),
-        w0_mm=float(np.ravel(geo.w0)[0]),
-        contact_pressure_mpa=float(pressure.max()),
-        contact_beta_deg=tuple(spans),
-        warp_mm=warp,
-        free_cylinder=free_cylinder,
-        edge_radius_mm=s.bearing_edge_radius,
-        nodes=len(nodes),
-        elements=len(cup_el),
-        mesh_size_mm=mesh_size,
-        seconds=time.perf_counter() - start,
-        directory=out_dir,
-    )
+    profile: _Profile
+    nodes: np.ndarray  # (n, 3)
+    hexes: np.ndarray  # C3D20 connectivity, CalculiX order
+    in_sleeve: np.ndarray  # per element: the bearing's sleeve (else the cup)
+
+    TOL = 1e-6
+
+    @cached_property
+    def cup_elements(self) -> np.ndarray:
+        return np.flatnonzero(~self.in_sleeve)
+
+    @cached_property
+    def sleeve_elements(self) -> np.ndarray:
+        return np.flatnonzero(self.in_sleeve)
+
+    @cached_property
+    def is_cup(self) -> np.ndarray:
+        """Per node: the flexspline's (else the sleeve's)."""
+        out = np.zeros(len(self.nodes), bool)
+        out[np.unique(self.hexes[self.cup_elements])] = True
+        return out
+
+    @cached_property
+    def cup(self) -> np.ndarray:
+        return np.flatnonzero(self.is_cup)
+
+    @cached_property
+    def radius(self) -> np.ndarray:
+        return np.hypot(self.nodes[:, 0], self.nodes[:, 1])
+
+
+class CupStudy(Study):
+    """The 3D cup (option free_cylinder: the rim alone, the check against ring theory)."""
+
+    summary_key = "cup"
+    folder = "fem-cup"
+    job = "cup"
+    default_size = CUP_MESH_SIZE_MM
+    max_size = 4.0
+    size_meaning = "element size along the cup; 1/8 of it at the bearing's edges"
+
+    @property
+    def free_cylinder(self) -> bool:
+        return self.options.get("free_cylinder", False)
+
+    def describe(self) -> str:
+        return cup_model(self.drive.sizes.bearing_edge_radius, self.free_cylinder)
+
+    def mesh(self) -> _CupMesh:
+        p = _profile(self.drive, self.free_cylinder)
+        layers = max(4, round(CUP_LAYERS * CUP_MESH_SIZE_MM / self.mesh_size))
+        return _CupMesh(p, *_mesh(p, self.mesh_size, layers))
+
+    def deck(self, m: _CupMesh, folder: Path) -> None:
+        p, nodes, hexes, tol = m.profile, m.nodes, m.hexes, m.TOL
+        x, y, z = nodes.T
+        r = m.radius
+        s = p.sizes
+        cup_el, sleeve_el, cup = m.cup_elements, m.sleeve_elements, m.cup
+        sleeve = np.flatnonzero(~m.is_cup)
+        on_bore = m.is_cup & (np.abs(r - p.r_in) < tol) & (z <= p.cam_width + p.edge_zone + tol)
+        on_bearing = ~m.is_cup & (np.abs(r - p.r_in) < tol)
+        bore_faces = _faces_on(hexes, cup_el, on_bore)
+        bearing_faces = _faces_on(hexes, sleeve_el, on_bearing)
+        major = cup[np.abs(x[cup]) < tol]  # the y-z plane: ux = 0
+        minor = cup[np.abs(y[cup]) < tol]  # the x-z plane: uy = 0
+        if self.free_cylinder:
+            held = cup[np.abs(z[cup]) < tol]  # symmetry about the middle of a cylinder twice as long
+            held_line = "HELD, 3, 3, 0.0"
+        else:
+            held = cup[np.abs(r[cup] - s.hub_diameter / 2) < tol]  # the diaphragm's root on the hub
+            held_line = "HELD, 1, 3, 0.0"
+        # the sleeve moved onto the bearing: each node along its own radius, keeping its depth under the surface
+        beta = np.arctan2(x[sleeve], y[sleeve])
+        drop = edge_drop(z[sleeve], p.cam_width, s.bearing_edge_radius, not self.free_cylinder)
+        target = bearing_radius(self.drive, beta) - drop - (p.r_in - r[sleeve])
+        grow = target / r[sleeve] - 1.0
+        mat = self.drive.material
+        E = mat.E_gpa * 1e3
+        what = "free cylinder (rim only)" if self.free_cylinder else "cup (smooth rim)"
+        lines = [f"** hdcad: flexspline {what}, quarter, pressed onto the rigid bearing in frictionless contact",
+                 "*NODE, NSET=NALL"]  # fmt: skip
+        lines += node_lines(nodes)
+        lines += ["*ELEMENT, TYPE=C3D20R, ELSET=CUP"] + element_lines(hexes[cup_el])
+        lines += ["*ELEMENT, TYPE=C3D20R, ELSET=SLEEVE"] + element_lines(hexes[sleeve_el], len(cup_el) + 1)
+        number = np.empty(len(hexes), int)  # element numbers in the deck
+        number[cup_el] = np.arange(1, len(cup_el) + 1)
+        number[sleeve_el] = np.arange(len(cup_el) + 1, len(hexes) + 1)
+        for name, ids in (("HELD", held), ("MAJOR", major), ("MINOR", minor)):
+            lines += set_lines(f"*NSET, NSET={name}", ids + 1)
+        lines += ["*SURFACE, NAME=BORE, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bore_faces]
+        lines += ["*SURFACE, NAME=BEARING, TYPE=ELEMENT"] + [f"{number[e]}, S{k + 1}" for e, k in bearing_faces]
+        lines += [
+            "*MATERIAL, NAME=STEEL", "*ELASTIC", f"{E:.6g}, {mat.nu:.6g}",
+            "*SOLID SECTION, ELSET=CUP, MATERIAL=STEEL", "*SOLID SECTION, ELSET=SLEEVE, MATERIAL=STEEL",
+            "*SURFACE INTERACTION, NAME=BEARING", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
+            f"{PENALTY_E_PER_MM * E:.6g}",
+            "*CONTACT PAIR, INTERACTION=BEARING, TYPE=SURFACE TO SURFACE", "BORE, BEARING",
+            "*STEP, NLGEOM, INC=400", "*STATIC", "0.25, 1.0, 1e-5, 0.25",
+            "*BOUNDARY", held_line, "MAJOR, 1, 1, 0.0", "MINOR, 2, 2, 0.0",
+        ]  # fmt: skip
+        for n, g in zip(sleeve, grow):
+            lines += [f"{n + 1}, 1, 1, {x[n] * g:.12g}", f"{n + 1}, 2, 2, {y[n] * g:.12g}", f"{n + 1}, 3, 3, 0.0"]
+        lines += ["*NODE FILE", "U", "*EL FILE", "S", "*CONTACT FILE", "CSTR", "*END STEP", ""]
+        (folder / f"{self.job}.inp").write_text("\n".join(lines))
+
+    def solve(self, m: _CupMesh, folder: Path) -> dict:
+        steps = read_frd_steps(run_ccx(folder, self.job), len(m.nodes))
+        last = steps.get(1.0, {})
+        if not {"DISP", "STRESS"} <= set(last) or np.isnan(last["STRESS"][m.cup]).any():
+            raise RuntimeError(f"{folder / self.job}.frd: the solve did not reach the cam's full displacement")
+        return last
+
+    def result(self, m: _CupMesh, last: dict, folder: Path, seconds: float) -> CupResult:
+        p, nodes, tol, cup = m.profile, m.nodes, m.TOL, m.cup
+        x, y, z = nodes.T
+        r = m.radius
+        s = p.sizes
+        u, stress = last["DISP"], last["STRESS"]
+        vm = np.where(m.is_cup, von_mises(stress), 0.0)
+        worst = int(np.argmax(vm))
+        moved = nodes + u
+        b = np.arctan2(moved[:, 0], moved[:, 1])
+        tx, ty = np.cos(b), -np.sin(b)  # the hoop direction
+        hoop = stress[:, 0] * tx * tx + stress[:, 1] * ty * ty + 2 * stress[:, 3] * tx * ty
+        on_rim = m.is_cup & (z <= p.face_width + tol) & (r <= p.rim_out + tol)
+        end = cup[(np.abs(z[cup]) < tol) & (np.abs(r[cup] - p.rim_out) < tol) & (np.abs(x[cup]) < tol)]
+        radial = np.hypot(moved[:, 0], moved[:, 1]) - r
+        bore_major = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(x[cup]) < tol)]
+        at_end = bore_major[np.argmin(z[bore_major])]
+        at_edge = bore_major[np.argmin(np.abs(z[bore_major] - p.cam_width))]
+        pressure = np.nan_to_num(last.get("CONTACT", np.zeros((len(nodes), 4)))[:, 3])
+        touching = cup[(np.abs(r[cup] - p.r_in) < tol) & (pressure[cup] > 0.01 * max(pressure.max(), 1e-12))]
+        halves = (z[touching] < p.cam_width / 2, z[touching] >= p.cam_width / 2)
+        spans = []
+        for half in halves:  # the open half and the inner half of the bearing
+            b_half = np.degrees(np.abs(np.arctan2(x[touching[half]], y[touching[half]])))
+            spans.append((float(b_half.min()), float(b_half.max())) if len(b_half) else None)
+        warp = (None, None)
+        if not self.free_cylinder:
+            # The wall as an inextensional shell: radial w = A(z) cos 2 beta needs the axial u = -R A'(z) / 4 cos 2 beta
+            # (no axial, hoop or shear strain of the mid-surface). A' from the bore's ovalization where the wall
+            # starts and at the fold, against the axial warping of the diaphragm's edge.
+            def amplitude(values, at_z):
+                ring = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(z[cup] - at_z) < tol)]
+                on_major, on_minor = ring[np.abs(x[ring]) < tol], ring[np.abs(y[ring]) < tol]
+                return float((values[on_major].mean() - values[on_minor].mean()) / 2)
+
+            wall_start, fold = p.cam_width + p.edge_zone, s.cup_length - s.diaphragm_thickness
+            slope = (amplitude(radial, fold) - amplitude(radial, wall_start)) / (fold - wall_start)
+            warp = (amplitude(u[:, 2], fold), -p.r_in * slope / 4)
+        return CupResult(
+            max_von_mises_mpa=float(vm[worst]),
+            location=_where(r[worst], z[worst], p),
+            location_rz=(float(r[worst]), float(z[worst])),
+            location_beta_deg=math.degrees(math.atan2(x[worst], y[worst])),
+            rim_hoop_mpa=float(np.abs(hoop[on_rim]).max()),
+            mid_hoop_mpa=float(np.abs(hoop[end]).max()),
+            ring_theory_mpa=ring_theory_mpa(self.drive),
+            major_radial_mm=(float(radial[at_end]), float(radial[at_edge])),
+            w0_mm=self.drive.geometry.w0,
+            contact_pressure_mpa=float(pressure.max()),
+            contact_beta_deg=tuple(spans),
+            warp_mm=warp,
+            free_cylinder=self.free_cylinder,
+            edge_radius_mm=s.bearing_edge_radius,
+            nodes=len(nodes),
+            elements=len(m.cup_elements),
+            mesh_size_mm=self.mesh_size,
+            seconds=seconds,
+            directory=folder,
+        )
+
+    def lines(self, r: CupResult) -> list[str]:
+        rr, zz = r.location_rz
+        end, edge = r.major_radial_mm
+        where = "middle" if r.free_cylinder else "open end"
+        lines = [
+            f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements, {r.seconds:.0f} s",
+            f"  max von Mises {r.max_von_mises_mpa:.1f} MPa: {r.location} at radius {rr:.3f} mm, {zz:.3f} mm from the"
+            f" {where}, {abs(r.location_beta_deg):.1f} deg from the major axis",
+            f"  rim hoop stress up to {r.rim_hoop_mpa:.1f} MPa; {r.mid_hoop_mpa:.1f} MPa on the outer fibre at the"
+            f" {where} on the major axis; ring theory {r.ring_theory_mpa:.1f} MPa",
+            f"  bore on the major axis moved out {end * 1e3:.1f} um at the {where} and"
+            f" {edge * 1e3:.1f} um at the bearing's inner edge (w0 = {r.w0_mm * 1e3:.1f} um)",
+            f"  bearing contact: up to {r.contact_pressure_mpa:.1f} MPa; {_span(r.contact_beta_deg[0])} on the bearing's"
+            f" {'outer' if r.free_cylinder else 'open-end'} half, {_span(r.contact_beta_deg[1])} on its inner half",
+        ]  # fmt: skip
+        if not r.free_cylinder:
+            lines.append(f"  the diaphragm's edge warps axially by +-{abs(r.warp_mm[0]) * 1e3:.1f} um; the wall as an"
+                         f" inextensional shell (u = -R A'/4 for its ovalization A): {abs(r.warp_mm[1]) * 1e3:.1f} um")  # fmt: skip
+        return lines
+
+    def convergence_line(self, r: CupResult) -> str:
+        return (f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements: max von Mises {r.max_von_mises_mpa:.1f} MPa"
+                f" ({r.location}), rim hoop {r.rim_hoop_mpa:.1f} MPa, open-end hoop {r.mid_hoop_mpa:.1f} MPa;"
+                f" {r.seconds:.0f} s")  # fmt: skip
+
+
+def _span(span) -> str:
+    return "none" if span is None else f"from {span[0]:.1f} to {span[1]:.1f} deg from the major axis"
 
 
 def cup_model(edge_radius: float, free_cylinder: bool = False) -> str:
@@ -423,9 +503,3 @@ def _where(r, z, p: _Profile) -> str:
     if abs(z - fold) <= FOLD_ZONE_MM and r >= p.r_in - FOLD_ZONE_MM:
         return "diaphragm fold"
     return "wall" if r >= p.r_in - 1e-6 else "diaphragm"
-
-
-def run_cup_staged(design: Design, out_dir: Path, mesh_size: float = CUP_MESH_SIZE_MM,
-                   free_cylinder: bool = False) -> CupResult:  # fmt: skip
-    """run_cup into out_dir, whole or not at all."""
-    return staged(lambda stage: run_cup(design, stage, mesh_size, free_cylinder), out_dir)

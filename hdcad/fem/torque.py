@@ -32,18 +32,14 @@ the outlines and the mesh against the model.
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..model.design import Design, DesignError
-from ..model.geometry import derive_one
+from ..drive import Drive
+from ..model.design import DesignError
 from ..model.meshing import curves
-from ..model.outline import circular_spline_outline, flexspline_outline, tooth_cam_angles, tooth_placements
-from ..model.sizes import cad_sizes
-from ..model.stress import ring_bending_stress
 from .calculix import (
     element_lines,
     node_lines,
@@ -55,10 +51,14 @@ from .calculix import (
 )
 from .cam import bore_displacement, bore_turn_rate
 from .mesh import boundary_edges, mesh_surface, toothed_loop
-from .rim import json_line, staged, stress_location
+from .study import Study, json_line, ring_theory_mpa, stress_location
 
-#: Element size at the teeth (mm) of the loaded model; see the README for its convergence.
-TORQUE_MESH_SIZE_MM = 0.1
+#: Element size at the teeth (mm) of the loaded model (`make validate` runs its convergence).
+TORQUE_MESH_SIZE_MM = 0.2
+#: The loaded model, in one line.
+TORQUE_MODEL = ("whole ring, 2D plane strain over the face width, flexspline and circular spline teeth in "
+                "frictionless contact, bore held by the rigid cam and turned along it, circular spline clamped "
+                "outside, NLGEOM")  # fmt: skip
 #: Analytic no-load clearance (mm) under which a tooth pair gets contact surfaces.
 CONTACT_WINDOW_MM = 0.03
 #: Penalty slope of the contact pressure, in units of E per mm: 1000 MPa of pressure
@@ -103,7 +103,7 @@ class TorqueResult:
         return float(np.max(np.abs(np.subtract(self.clearance_fe_um, self.clearance_model_um))))
 
     def to_json(self) -> dict:
-        return json_line(self, self.torsional_stiffness_nm_per_rad, self.teeth_in_contact)
+        return json_line(self)
 
     def summary(self) -> dict:
         return {
@@ -152,33 +152,33 @@ class _Model:
     spaces: np.ndarray  # the circular-spline spaces facing them, and their neighbours
 
 
-def _window(design: Design, window: float):
+def _window(drive: Drive, window: float):
     """Flexspline teeth whose analytic no-load clearance g is under the window, their g (mm), and the
     circular-spline spaces they face at wave-generator angle 0 with one neighbour on each side."""
-    z2 = design.gear.z2
-    cam = tooth_cam_angles(design, 0.0)
+    z2 = drive.gear.z2
+    cam = drive.kinematics.tooth_cam_angles(0.0)
     folded = np.abs((cam + math.pi / 2) % math.pi - math.pi / 2)  # both lobes, both flanks: g is even
-    _, g = curves(design.gear, design.mesh.vector(), folded)
+    _, g = curves(drive.gear, drive.mesh.vector(), folded)
     teeth = np.flatnonzero(g[0] < window)
-    placed = tooth_placements(design, 0.0, cam)[teeth, :2]
+    placed = drive.kinematics.tooth_placements(0.0, cam)[teeth, :2]
     facing = _nearest(placed, z2)
     spaces = np.unique(np.concatenate([(facing + d) % z2 for d in (-1, 0, 1)]))
     return teeth, g[0][teeth], spaces
 
 
-def _build(design: Design, size: float, teeth: np.ndarray, spaces: np.ndarray) -> _Model:
-    g = derive_one(design)
-    r_bore = design.gear.bore_diameter / 2.0
-    rf1, rf2 = g.rf1, float(g.rf2[0])
-    r_out = cad_sizes(design).cs_outer_diameter / 2.0
+def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray) -> _Model:
+    g = drive.geometry
+    r_bore = drive.gear.bore_diameter / 2.0
+    rf1, rf2 = g.rf1, g.rf2
+    r_out = drive.sizes.cs_outer_diameter / 2.0
 
     def flexspline(occ):
-        rim = occ.addPlaneSurface([toothed_loop(occ, flexspline_outline(design))])
+        rim = occ.addPlaneSurface([toothed_loop(occ, drive.flexspline_outline)])
         ring, _ = occ.cut([(2, rim)], [(2, occ.addDisk(0, 0, 0, r_bore, r_bore))])
         return ring[0][1]
 
     def circular_spline(occ):
-        hole = occ.addPlaneSurface([toothed_loop(occ, circular_spline_outline(design))])
+        hole = occ.addPlaneSurface([toothed_loop(occ, drive.circular_spline_outline)])
         ring, _ = occ.cut([(2, occ.addDisk(0, 0, 0, r_out, r_out))], [(2, hole)])
         return ring[0][1]
 
@@ -186,14 +186,14 @@ def _build(design: Design, size: float, teeth: np.ndarray, spaces: np.ndarray) -
     # so that it keeps its bending at any h; growing outside the circular spline's roots (its
     # outer ring only holds the teeth)
     radius = "Sqrt(x * x + y * y)"
-    wall = min(size, design.gear.rim_thickness / 2)
+    wall = min(size, drive.gear.rim_thickness / 2)
     fs_field = f"{size} - {size - wall} * Max(0, Min(1, ({rf1} - {radius}) * 100))"
     cs_field = f"{size} + Max(0, {radius} - {rf2})"
     fs_nodes, fs_tri = mesh_surface(flexspline, fs_field, size, wall / 4)
     cs_nodes, cs_tri = mesh_surface(circular_spline, cs_field, max(size, (r_out - rf2) / 3), size / 4)
     fs_r, cs_r = np.hypot(*fs_nodes.T), np.hypot(*cs_nodes.T)
     tol = 1e-7 * r_out
-    z1 = design.gear.z1
+    z1 = drive.gear.z1
 
     def faces(nodes, tri, radii, keep_radius, numbers, z):
         edges = boundary_edges(tri)
@@ -203,7 +203,7 @@ def _build(design: Design, size: float, teeth: np.ndarray, spaces: np.ndarray) -
         return edges[keep]
 
     fs_faces = faces(fs_nodes, fs_tri, fs_r, lambda r: r.min(axis=1) > r_bore + 1e-3, teeth, z1)
-    cs_faces = faces(cs_nodes, cs_tri, cs_r, lambda r: r.max(axis=1) < r_out - 1e-3, spaces, design.gear.z2)
+    cs_faces = faces(cs_nodes, cs_tri, cs_r, lambda r: r.max(axis=1) < r_out - 1e-3, spaces, drive.gear.z2)
     return _Model(
         fs_nodes, fs_tri, cs_nodes, cs_tri,
         bore=np.flatnonzero(np.abs(fs_r - r_bore) < tol), outer=np.flatnonzero(np.abs(cs_r - r_out) < tol),
@@ -211,21 +211,20 @@ def _build(design: Design, size: float, teeth: np.ndarray, spaces: np.ndarray) -
     )  # fmt: skip
 
 
-def _touch_rotation(design: Design, g: np.ndarray) -> float:
+def _touch_rotation(drive: Drive, g: np.ndarray) -> float:
     """Output rotation (rad) that closes the smallest analytic clearance g (mm) TOUCH_FACTOR times over."""
-    r = derive_one(design).r
-    return TOUCH_FACTOR * float(g.min()) / (r * math.cos(math.radians(design.gear.alpha_deg)))
+    return TOUCH_FACTOR * float(g.min()) / (drive.geometry.r * math.cos(math.radians(drive.gear.alpha_deg)))
 
 
-def write_deck(path: Path, design: Design, model: _Model, torque_nm: float, touch: float) -> tuple[int, int]:
+def write_deck(path: Path, drive: Drive, model: _Model, torque_nm: float, touch: float) -> tuple[int, int]:
     """The CalculiX deck of the loaded model; returns the rotation node and the node count."""
     m = model
     n_fs, n_cs = len(m.fs_nodes), len(m.cs_nodes)
     rot, one = n_fs + n_cs + 1, n_fs + n_cs + 2  # the output rotation, and a node held at 1 for U
-    face_width = cad_sizes(design).face_width
-    mat = design.material
-    u = bore_displacement(design, m.fs_nodes[m.bore])
-    v = bore_turn_rate(design, m.fs_nodes[m.bore])
+    face_width = drive.sizes.face_width
+    mat = drive.material
+    u = bore_displacement(drive, m.fs_nodes[m.bore])
+    v = bore_turn_rate(drive, m.fs_nodes[m.bore])
     lines = ["** hdcad: flexspline ring against the circular spline under an output torque, plane strain",
              "*NODE, NSET=NALL"]  # fmt: skip
     lines += node_lines(m.fs_nodes) + node_lines(m.cs_nodes, n_fs + 1) + [f"{rot}, 0, 0", f"{one}, 0, 0"]
@@ -323,67 +322,152 @@ def _moment(xy, force) -> float:
     return float(np.sum(xy[:, 1] * force[:, 0] - xy[:, 0] * force[:, 1]))
 
 
-def run_torque(design: Design, out_dir: Path, torque_nm: float, mesh_size: float = TORQUE_MESH_SIZE_MM,
-               job: str = "torque", window: float = CONTACT_WINDOW_MM) -> TorqueResult:  # fmt: skip
-    """Mesh, write the deck into out_dir, run CalculiX, read back; the window widens while contact reaches its edge."""
-    if not torque_nm > 0:
-        raise DesignError(f"--torque = {torque_nm}: expected a positive torque (N m)")
-    start = time.perf_counter()
-    flexspline_outline(design)  # fused roots: a DesignError before any meshing
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    z1, z2 = design.gear.z1, design.gear.z2
-    while True:
-        teeth, g_model, spaces = _window(design, window)
-        model = _build(design, mesh_size, teeth, spaces)
-        touch = _touch_rotation(design, g_model)
-        rot, n_nodes = write_deck(out_dir / f"{job}.inp", design, model, torque_nm, touch)
-        frd = run_ccx(out_dir, job)
-        steps = read_frd_steps(frd, n_nodes)  # by time: step n ends at n
-        rotations = read_dat_node_values(out_dir / f"{job}.dat", rot)
-        if not ({1.0, 3.0, 4.0} <= set(steps) and {3.0, 4.0} <= set(rotations)
-                and "DISP" in steps[1.0] and "CONTACT" in steps[3.0] and {"DISP", "FORC", "STRESS", "CONTACT"} <= set(steps[4.0])):
-            raise RuntimeError(f"CalculiX left out results in {out_dir / job}.frd")  # fmt: skip
-        contact = [steps[t]["CONTACT"][: len(model.fs_nodes), 3] for t in (3.0, 4.0)]
-        in_contact = [_teeth_in_contact(model, p, z1) for p in contact]
-        runs = _runs(model.teeth, z1)
-        if not any(k in (run[0], run[-1]) for run in runs for k in in_contact[-1]) or len(model.teeth) == z1:
-            break
-        window *= 2  # contact reached the last windowed pair: widen and solve again
-    last = steps[4.0]
-    n_fs = len(model.fs_nodes)
-    u, rf, stress = last["DISP"][:, :2], last["FORC"][:, :2], last["STRESS"]
-    no_load = steps[1.0]["DISP"][:, :2]
-    clear = tooth_clearances(model, model.fs_nodes + no_load[:n_fs], model.cs_nodes + no_load[n_fs:], z1, z2)
-    vm = von_mises(stress[:n_fs])
-    worst = int(np.nanargmax(vm))
-    cs_outer = model.outer + n_fs
-    reaction = _moment(model.cs_nodes[model.outer] + u[cs_outer], rf[cs_outer]) / 1e3
-    r_half, r_full = float(rotations[3.0][0]), float(rotations[4.0][0])
-    return TorqueResult(
-        torque_nm=torque_nm,
-        rotation_rad=r_full,
-        half_rotation_rad=r_half,
-        torsional_stiffness_nm_per_rad=(torque_nm / 2) / (r_full - r_half),
-        teeth_in_contact=len(in_contact[1]),
-        teeth_in_contact_half=len(in_contact[0]),
-        contact_teeth=tuple(int(k) for k in in_contact[1]),
-        max_contact_pressure_mpa=float(np.nanmax(contact[1])),
-        max_von_mises_mpa=float(vm[worst]),
-        location=stress_location(design, model.fs_nodes[worst]),
-        location_xy=(float(model.fs_nodes[worst, 0]), float(model.fs_nodes[worst, 1])),
-        ring_theory_mpa=float(ring_bending_stress(design.gear, derive_one(design), design.material)[0]),
-        reaction_torque_nm=reaction,
-        clearance_teeth=tuple(int(k) for k in model.teeth),
-        clearance_fe_um=tuple(float(c) * 1e3 for c in clear),
-        clearance_model_um=tuple(float(c) * 1e3 for c in g_model),
-        window_mm=window,
-        nodes=n_nodes,
-        elements=len(model.fs_tri) + len(model.cs_tri),
-        mesh_size_mm=mesh_size,
-        seconds=time.perf_counter() - start,
-        directory=out_dir,
-    )
+@dataclass(frozen=True)
+class _Solved:
+    model: _Model
+    g_model: np.ndarray
+    window: float
+    steps: dict
+    rotations: dict
+    in_contact: list
+
+
+class TorqueStudy(Study):
+    """The whole ring under an output torque (option torque, N m)."""
+
+    summary_key = "torque"
+    folder = "fem-torque"
+    job = "torque"
+    default_size = TORQUE_MESH_SIZE_MM
+    max_size = 1.0
+    size_meaning = "element size at the teeth"
+
+    @property
+    def torque_nm(self) -> float:
+        return self.options["torque"]
+
+    def describe(self) -> str:
+        return TORQUE_MODEL
+
+    def validate(self) -> None:
+        if not self.torque_nm > 0:
+            raise DesignError(f"--torque = {self.torque_nm}: expected a positive torque (N m)")
+        self.drive.flexspline_outline  # fused roots: no outline to mesh
+
+    def mesh(self):
+        return None  # meshed inside solve: the contact window decides which faces are in contact
+
+    def deck(self, mesh, folder: Path) -> None:
+        pass  # written inside solve, once per contact window
+
+    def solve(self, mesh, folder: Path) -> _Solved:
+        """Mesh, deck and CalculiX; the contact window doubles while contact reaches its last pair."""
+        drive = self.drive
+        z1 = drive.gear.z1
+        window = CONTACT_WINDOW_MM
+        while True:
+            teeth, g_model, spaces = _window(drive, window)
+            model = _build(drive, self.mesh_size, teeth, spaces)
+            touch = _touch_rotation(drive, g_model)
+            rot, n_nodes = write_deck(folder / f"{self.job}.inp", drive, model, self.torque_nm, touch)
+            steps = read_frd_steps(run_ccx(folder, self.job), n_nodes)  # by time: step n ends at n
+            rotations = read_dat_node_values(folder / f"{self.job}.dat", rot)
+            if not ({1.0, 3.0, 4.0} <= set(steps) and {3.0, 4.0} <= set(rotations)
+                    and "DISP" in steps[1.0] and "CONTACT" in steps[3.0] and {"DISP", "FORC", "STRESS", "CONTACT"} <= set(steps[4.0])):
+                raise RuntimeError(f"CalculiX left out results in {folder / self.job}.frd")  # fmt: skip
+            contact = [steps[t]["CONTACT"][: len(model.fs_nodes), 3] for t in (3.0, 4.0)]
+            in_contact = [_teeth_in_contact(model, p, z1) for p in contact]
+            runs = _runs(model.teeth, z1)
+            if not any(k in (run[0], run[-1]) for run in runs for k in in_contact[-1]) or len(model.teeth) == z1:
+                return _Solved(model, g_model, window, steps, rotations, in_contact)
+            window *= 2  # contact reached the last windowed pair: widen and solve again
+
+    def result(self, mesh, solved: _Solved, folder: Path, seconds: float) -> TorqueResult:
+        drive, model, steps = self.drive, solved.model, solved.steps
+        z1, z2 = drive.gear.z1, drive.gear.z2
+        last = steps[4.0]
+        n_fs = len(model.fs_nodes)
+        u, rf, stress = last["DISP"][:, :2], last["FORC"][:, :2], last["STRESS"]
+        no_load = steps[1.0]["DISP"][:, :2]
+        clear = tooth_clearances(model, model.fs_nodes + no_load[:n_fs], model.cs_nodes + no_load[n_fs:], z1, z2)
+        vm = von_mises(stress[:n_fs])
+        worst = int(np.nanargmax(vm))
+        cs_outer = model.outer + n_fs
+        reaction = _moment(model.cs_nodes[model.outer] + u[cs_outer], rf[cs_outer]) / 1e3
+        r_half, r_full = float(solved.rotations[3.0][0]), float(solved.rotations[4.0][0])
+        contact_full = steps[4.0]["CONTACT"][:n_fs, 3]
+        return TorqueResult(
+            torque_nm=self.torque_nm,
+            rotation_rad=r_full,
+            half_rotation_rad=r_half,
+            torsional_stiffness_nm_per_rad=(self.torque_nm / 2) / (r_full - r_half),
+            teeth_in_contact=len(solved.in_contact[1]),
+            teeth_in_contact_half=len(solved.in_contact[0]),
+            contact_teeth=tuple(int(k) for k in solved.in_contact[1]),
+            max_contact_pressure_mpa=float(np.nanmax(contact_full)),
+            max_von_mises_mpa=float(vm[worst]),
+            location=stress_location(drive, model.fs_nodes[worst]),
+            location_xy=(float(model.fs_nodes[worst, 0]), float(model.fs_nodes[worst, 1])),
+            ring_theory_mpa=ring_theory_mpa(drive),
+            reaction_torque_nm=reaction,
+            clearance_teeth=tuple(int(k) for k in model.teeth),
+            clearance_fe_um=tuple(float(c) * 1e3 for c in clear),
+            clearance_model_um=tuple(float(c) * 1e3 for c in solved.g_model),
+            window_mm=solved.window,
+            nodes=n_fs + len(model.cs_nodes),
+            elements=len(model.fs_tri) + len(model.cs_tri),
+            mesh_size_mm=self.mesh_size,
+            seconds=seconds,
+            directory=folder,
+        )
+
+    def lines(self, r: TorqueResult) -> list[str]:
+        from .rim import from_major_axis
+
+        gear = self.drive.gear
+        ratio = gear.z1 / (gear.z2 - gear.z1)
+        x, y = r.location_xy
+        teeth = ", ".join(str(k) for k in r.contact_teeth)
+        return [
+            f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements, {r.seconds:.0f} s",
+            f"  output rotation {r.rotation_rad * 1e3:.4f} mrad at {r.torque_nm:g} N m, {r.half_rotation_rad * 1e3:.4f} mrad at"
+            f" {r.torque_nm / 2:g} N m: torsional stiffness {r.torsional_stiffness_nm_per_rad:.4g} Nm/rad (slope over the"
+            " upper half of the load; rim, teeth and circular spline, without the cup's twist)",
+            f"  tooth pairs in contact: {r.teeth_in_contact} of {gear.z1} ({100 * r.teeth_in_contact / gear.z1:.1f} %;"
+            f" {r.teeth_in_contact_half} at half the torque): teeth {teeth} (0 on the major axis)",
+            f"  max contact pressure {r.max_contact_pressure_mpa:.0f} MPa; max von Mises in the flexspline"
+            f" {r.max_von_mises_mpa:.1f} MPa ({r.location} at ({x:.3f}, {y:.3f}) mm, {from_major_axis(x, y):.2f} deg"
+            f" from the major axis); ring theory {r.ring_theory_mpa:.1f} MPa",
+            f"  reaction on the circular spline {abs(r.reaction_torque_nm):.3f} N m = {abs(r.reaction_torque_nm) / r.torque_nm:.4f} x the"
+            f" output torque (a frictionless drive: 1 + 1/{ratio:g} = {1 + 1 / ratio:.4f}, the cam taking T/{ratio:g})",
+            f"  no-load clearance on the meshes against the model's g, {len(r.clearance_teeth)} tooth pairs under"
+            f" {r.window_mm * 1e3:g} um: largest difference {r.clearance_error_um:.3f} um",
+        ]  # fmt: skip
+
+    def convergence_line(self, r: TorqueResult) -> str:
+        return (f"  h = {r.mesh_size_mm:g} mm, {r.elements} elements: stiffness {r.torsional_stiffness_nm_per_rad:.4g} Nm/rad,"
+                f" {r.teeth_in_contact} teeth in contact, max von Mises {r.max_von_mises_mpa:.1f} MPa ({r.location}),"
+                f" contact pressure {r.max_contact_pressure_mpa:.0f} MPa; {r.seconds:.0f} s")  # fmt: skip
+
+    def compare_with(self, other: Drive):
+        try:
+            other.flexspline_outline
+        except DesignError as err:
+            return None, self, f"{other.name} has no toothed outline ({err}): no loaded model to compare"
+        return self.with_drive(other), self, ""
+
+    def ratios(self, mine: TorqueResult, theirs: TorqueResult) -> dict:
+        from ..model import seed
+
+        return {"stiffness_ratio": mine.torsional_stiffness_nm_per_rad / theirs.torsional_stiffness_nm_per_rad,
+                "seed_ratio": seed.stiffness_ratio()}  # fmt: skip
+
+    def ratio_line(self, names, figures) -> str:
+        from ..model import seed
+
+        initial, optimized = seed.STIFFNESS_NM_PER_RAD
+        return (f"stiffness ratio {names[0]} / {names[1]}: {figures['stiffness_ratio']:.3f}; the seed's FEM: "
+                f"{optimized:.3g} / {initial:.3g} Nm/rad = {figures['seed_ratio']:.3f}")  # fmt: skip
 
 
 def _teeth_in_contact(model: _Model, pressure: np.ndarray, z1: int) -> list[int]:
@@ -406,8 +490,3 @@ def _runs(teeth: np.ndarray, z: int) -> list[list[int]]:
     if len(runs) > 1 and runs[0][0] == 0 and runs[-1][-1] == z - 1:
         runs[0] = runs.pop() + runs[0]
     return runs
-
-
-def run_torque_staged(design: Design, out_dir: Path, torque_nm: float, mesh_size: float = TORQUE_MESH_SIZE_MM) -> TorqueResult:
-    """run_torque into out_dir, whole or not at all."""
-    return staged(lambda stage: run_torque(design, stage, torque_nm, mesh_size), out_dir)

@@ -17,7 +17,8 @@ from .design import (
     write_design,
 )
 from .geometry import Geometry, derive, derive_one
-from .meshing import CONSTRAINTS, Evaluation, curves, evaluate
+from .constraints import CONSTRAINTS
+from .meshing import Evaluation, curves, evaluate
 
 __all__ = [
     "VARIABLES",

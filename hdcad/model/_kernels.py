@@ -171,6 +171,17 @@ def kinematics(p, theta):
     return rho_e, mu, rho, theta_d, cam_arc, neutral_arc, phi, mu - phi
 
 
+@nb.njit(cache=True)
+def kinematics_many(p, thetas, out):
+    """kinematics and placement at every cam angle: rows (rho_e, mu, rho, theta_d, cam_arc, neutral_arc, phi,
+    psi, tx, ty) of out (n, 10)."""
+    for k in range(thetas.size):
+        rho_e, mu, rho, theta_d, cam_arc, neutral_arc, phi, psi = kinematics(p, thetas[k])
+        _, tx, ty = placement(p, thetas[k])
+        out[k, 0], out[k, 1], out[k, 2], out[k, 3], out[k, 4] = rho_e, mu, rho, theta_d, cam_arc
+        out[k, 5], out[k, 6], out[k, 7], out[k, 8], out[k, 9] = neutral_arc, phi, psi, tx, ty
+
+
 # --------------------------------------------------------------------------- flank helpers
 
 

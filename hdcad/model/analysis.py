@@ -6,21 +6,11 @@ import math
 
 import numpy as np
 
+from .constraints import BY_NAME, CONSTRAINTS, active
 from .design import Design
 from .geometry import derive_one
-from .meshing import ANALYSIS_STEP_DEG, CONSTRAINT_UNITS, CONSTRAINTS, Evaluation, evaluate
+from .meshing import ANALYSIS_STEP_DEG, Evaluation, evaluate
 from .stress import ring_bending_stress, seed_stress
-
-#: What each constraint means (MODEL.md 6).
-CONSTRAINT_MEANING = {
-    "g1": "FS tip thickness - min tip",
-    "g2": "CS tip thickness - min tip",
-    "g3": "min clearance g over 0..90 deg - J0",
-    "g4": "working depth h0 - 1",
-    "g5": "clearance at the exit point - Jc",
-    "g6": "FS root space - min tip",
-    "g7": "CS root space - min tip",
-}
 
 
 def _finite_or_none(value, scale=1.0):
@@ -42,7 +32,7 @@ def _report(design: Design, ev: Evaluation) -> dict:
     g = ev.geometry
     crit = design.criteria
     cons = ev.constraints[0]
-    active = CONSTRAINTS if crit.root_constraints else CONSTRAINTS[:5]
+    names = {c.name for c in active(crit)}
     opt = design.optimizer
     F = float(ev.objective(opt.alpha, opt.beta)[0])
     return {
@@ -66,7 +56,7 @@ def _report(design: Design, ev: Evaluation) -> dict:
         "phi_a_step_deg": float(np.degrees(ev.phi_a_step[0])),
         "theta_exit_deg": _finite_or_none(np.degrees(ev.theta_exit[0])),
         "exit_clearance_um": _finite_or_none(ev.exit_clearance[0], 1e3),
-        "constraints": {name: _finite_or_none(cons[i]) for i, name in enumerate(CONSTRAINTS) if name in active},
+        "constraints": {c.name: _finite_or_none(cons[i]) for i, c in enumerate(CONSTRAINTS) if c.name in names},
         "feasible": bool(ev.feasible[0]),
         "stress_ring_mpa": float(ring_bending_stress(design.gear, g, design.material)[0]),
         "objective": {"alpha": opt.alpha, "beta": opt.beta, "F": F},
@@ -143,10 +133,10 @@ def summary_text(design: Design, report: dict) -> str:
         "Constraints (feasible when >= 0)",
     ]
     for name, value in report["constraints"].items():
-        unit = CONSTRAINT_UNITS[name]
+        row = BY_NAME[name]
         status = "pass" if value is not None and value >= 0 else "FAIL"
         shown = "-inf" if value is None else f"{value:+.4f}"
-        lines.append(f"  {name} = {shown:>10} {unit:<6} {status}   {CONSTRAINT_MEANING[name]}")
+        lines.append(f"  {name} = {shown:>10} {row.unit:<6} {status}   {row.expression}")
     if not crit.root_constraints:
         lines.append("  (g6, g7 switched off: criteria.root_constraints = false)")
     obj = report["objective"]

@@ -119,6 +119,16 @@ class Geometry(NamedTuple):
     cs_fused: np.ndarray
     invalid: np.ndarray  # (n,) object array: None, or the reason the outline cannot exist
 
+    def at(self, i: int = 0) -> "Geometry":
+        """Design i alone, every field a Python float (bool for the outline flags, str or None for invalid)."""
+        def pick(value):
+            if not isinstance(value, np.ndarray):
+                return float(value)
+            item = value[i]
+            return item if value.dtype == object else item.item()
+
+        return Geometry(*(pick(v) for v in self))
+
 
 def derive(gear: Gear, X) -> Geometry:
     """Derived geometry of MODEL.md section 2 for the designs in X (n, 6)."""

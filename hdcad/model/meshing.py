@@ -16,6 +16,7 @@ import numpy as np
 from scipy.special import ellipe
 
 from . import _kernels as kern
+from .constraints import active_mask, limits, scale_um
 from .design import Criteria, Gear
 from .geometry import Geometry, derive, half_angle
 
@@ -28,22 +29,6 @@ OPTIMIZER_STEP_DEG = 0.25
 #: Without curves, g is computed exactly only where its radial gap bound is
 #: below J0 + this margin (mm), so g_min is exact wherever it can decide g3.
 G_SKIP_MARGIN_MM = 0.05
-
-CONSTRAINTS = ("g1", "g2", "g3", "g4", "g5", "g6", "g7")
-#: Unit of each constraint value as reported.
-CONSTRAINT_UNITS = {"g1": "mm", "g2": "mm", "g3": "um", "g4": "module", "g5": "um", "g6": "mm", "g7": "mm"}
-
-
-def constraint_scale_um(module: float) -> np.ndarray:
-    """Factors that turn g1..g7 (CONSTRAINT_UNITS) into micrometres, the unit of the total violation."""
-    return np.array([1e3, 1e3, 1.0, 1e3 * module, 1.0, 1e3, 1e3])
-
-
-def constraint_limits(criteria: Criteria, module: float) -> np.ndarray:
-    """The limit each of g1..g7 compares with, in its unit (the scale of "active": a margin under 1 % of it)."""
-    tip = criteria.min_tip * module
-    return np.array([tip, tip, criteria.J0_um, 1.0, criteria.Jc_um, tip, tip])
-
 
 def theta_grid(step_deg: float) -> np.ndarray:
     """Cam angles 0..90 deg inclusive with at most the given step, in radians."""
@@ -132,7 +117,7 @@ class Evaluation(NamedTuple):
     exit_clearance: np.ndarray  # g(theta_x), mm (-inf if no exit point)
     g_min: np.ndarray  # min of g over [0, 90 deg], mm; without curves a lower bound where above J0 + G_SKIP_MARGIN_MM
     theta_g_min: np.ndarray  # rad
-    constraints: np.ndarray  # (n, 7) g1..g7 in CONSTRAINT_UNITS (NaN for invalid designs)
+    constraints: np.ndarray  # (n, 7) g1..g7 of constraints.CONSTRAINTS in their units (NaN for invalid designs)
     valid: np.ndarray  # bool: the tooth outlines exist
     feasible: np.ndarray  # bool: valid and every active constraint >= 0
     window_min: np.ndarray  # (n, len(windows)) min of g over each cam-angle window, mm
@@ -144,15 +129,14 @@ class Evaluation(NamedTuple):
     def violation(self, criteria: Criteria, module: float) -> np.ndarray:
         """Total constraint violation in micrometres (sum over the violated active constraints).
 
-        g1, g2, g6, g7 (mm) and g4 (modules) are converted to micrometres so that
-        the sum has one unit; a missing exit point (g5 = -inf) counts 1000 um and a
-        design whose outline cannot exist counts more than any valid design.
+        Each constraint is turned into micrometres by its row of the constraints
+        table (mm x 1000, modules x 1000 m); a missing exit point (g5 = -inf)
+        counts 1000 um and a design whose outline cannot exist counts more than
+        any valid design.
         """
-        g = self.constraints * constraint_scale_um(module)
+        g = self.constraints * scale_um(module)
         v = np.where(np.isneginf(g), 1e3, np.maximum(-np.nan_to_num(g, nan=0.0, neginf=0.0), 0.0))
-        if not criteria.root_constraints:
-            v = v[:, :5]
-        return np.where(self.valid, v.sum(axis=1), 1e9)
+        return np.where(self.valid, v[:, active_mask(criteria)].sum(axis=1), 1e9)
 
 
 def evaluate(
@@ -207,19 +191,14 @@ def evaluate(
         g_curves[rows] = sub_g
         window_min[rows] = sub_win
 
-    m = gear.module
-    min_tip = criteria.min_tip * m
-    cons = np.empty((n, 7))
-    cons[:, 0] = geometry.tip_thickness_fs - min_tip
-    cons[:, 1] = geometry.tip_thickness_cs - min_tip
-    cons[:, 2] = (out[:, kern.OUT_G_MIN] * 1e3) - criteria.J0_um
-    cons[:, 3] = geometry.h0 - 1.0
-    cons[:, 4] = (out[:, kern.OUT_EXIT_G] * 1e3) - criteria.Jc_um
-    cons[:, 5] = geometry.root_space_fs - min_tip
-    cons[:, 6] = geometry.root_space_cs - min_tip
+    # the limited quantities in the table's order and units, less their limits
+    quantities = np.column_stack([
+        geometry.tip_thickness_fs, geometry.tip_thickness_cs, out[:, kern.OUT_G_MIN] * 1e3, geometry.h0,
+        out[:, kern.OUT_EXIT_G] * 1e3, geometry.root_space_fs, geometry.root_space_cs,
+    ])  # fmt: skip
+    cons = quantities - limits(criteria, gear.module)
     cons[~valid] = np.nan
-    active = slice(0, 7) if criteria.root_constraints else slice(0, 5)
-    feasible = valid & np.all(cons[:, active] >= 0.0, axis=1)
+    feasible = valid & np.all(cons[:, active_mask(criteria)] >= 0.0, axis=1)
 
     return Evaluation(
         geometry=geometry,

@@ -26,7 +26,6 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass, replace
-from typing import NamedTuple
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
@@ -42,17 +41,6 @@ from pymoo.optimize import minimize
 from .design import ALGORITHMS, Design, DesignError, Mesh
 from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
 from .refine import refine
-
-#: The seed's weight cases (alpha_w, beta_w) and its reported results (MODEL.md 8).
-SEED_CASES = (
-    ("I", 1.0, 2.5, 12.5, 0.364, 339.7),
-    ("II", 1.0, 2.0, 13.5, 0.368, 342.9),
-    ("III", 1.0, 1.5, 16.5, 0.358, 320.1),
-    ("IV", 1.0, 1.0, 16.25, 0.356, 313.5),
-    ("V", 1.0, 0.5, 11.5, 0.388, 383.7),
-)
-SEED_INITIAL = ("initial", None, None, 9.25, 0.425, 457.7)
-
 
 class MeshingProblem(Problem):
     """Maximise F = alpha Phi_a - beta w0 (single objective) or (Phi_a, -w0) (two objectives)."""
@@ -274,58 +262,6 @@ def best_on_front(front: np.ndarray, alpha: float, beta: float) -> np.ndarray | 
     if not len(front):
         return None
     return front[np.argmax(alpha * front[:, 6] - beta * front[:, 7])]
-
-
-class Case(NamedTuple):
-    """One weight case of :func:`weight_cases`."""
-
-    label: str
-    alpha: float
-    beta: float
-    result: OptimizationResult  # the optimizer's design (refined from the front's where that was better)
-    front: np.ndarray | None  # the front's best row for these weights, or None for an empty front
-    front_F: float | None  # F of that row on the analysis grid
-
-
-class Cases(NamedTuple):
-    """The weight cases of the seed with one Pareto front of the same budget."""
-
-    cases: list
-    front: np.ndarray  # rows (x1..c, Phi_a deg, w0 mm) sorted by w0
-    largest_gap_deg: float  # largest difference in Phi_a between neighbouring front designs (0 for < 2)
-
-
-def weight_cases(design: Design, weights=None, seed: int | None = None, population: int | None = None,
-                 generations: int | None = None, algorithm: str | None = None,
-                 local_starts: int | None = None) -> Cases:  # fmt: skip
-    """Optimize each weight case (label, alpha, beta), the seed's five by default, next to a Pareto front.
-
-    One two-objective run serves every case: the best front design for a case's
-    weights is a check on the case's optimizer. Where it is better, with the
-    default algorithm, it seeds a last local refinement, so the optimizer's
-    design is never behind the front's.
-    """
-    weights = [(label, alpha, beta) for label, alpha, beta, *_ in SEED_CASES] if weights is None else weights
-    run = dict(seed=seed, population=population, generations=generations)
-    front = pareto_front(design, **run)
-    cases = []
-    for label, alpha, beta in weights:
-        result = optimize(design, alpha=alpha, beta=beta, algorithm=algorithm, local_starts=local_starts,
-                          progress=False, **run)  # fmt: skip
-        row = best_on_front(front, alpha, beta)
-        front_F = None
-        if row is not None:
-            ev = evaluate(design.gear, row[:6], design.criteria, ANALYSIS_STEP_DEG, keep_curves=False)
-            front_F = float(ev.objective(alpha, beta)[0]) if ev.feasible[0] else None
-            if result.algorithm == "default" and front_F is not None and (not result.feasible or front_F > result.F):
-                x, F, feasible, spent = local_optimum(design, row[None, :6], alpha, beta)
-                if (feasible, F) > (result.feasible, result.F):
-                    result = replace(result, mesh=Mesh.from_vector(x), F=F, feasible=feasible,
-                                     evaluations=result.evaluations + spent, front_seeded=True)  # fmt: skip
-        cases.append(Case(label, alpha, beta, result, row, front_F))
-    phi = np.sort(front[:, 6]) if len(front) else np.zeros(0)
-    gap = float(np.max(np.diff(phi))) if phi.size > 1 else 0.0
-    return Cases(cases, front, gap)
 
 
 def with_mesh(design: Design, result: OptimizationResult) -> Design:

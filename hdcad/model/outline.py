@@ -141,16 +141,21 @@ def _fillet(rb, K, root, rho, sign, inside_sign):
     return beta_c, math.hypot(fx, fy), (fx, fy), (x, y)
 
 
+def _geometry(design: Design, geometry: Geometry | None) -> Geometry:
+    """The design's geometry with float fields (derived here unless given)."""
+    return derive_one(design).at(0) if geometry is None else geometry
+
+
 def _check_buildable(design: Design, g: Geometry) -> None:
     where = f"[mesh] x1={design.mesh.x1} x2={design.mesh.x2} h1={design.mesh.h1} h2={design.mesh.h2}"
-    if g.fs_pointed[0]:
-        raise DesignError(f"{where}: FS tooth is pointed (tip thickness {g.tip_thickness_fs[0]:.4f} mm), cannot build")
-    if g.cs_pointed[0]:
-        raise DesignError(f"{where}: CS tooth is pointed (tip thickness {g.tip_thickness_cs[0]:.4f} mm), cannot build")
-    if g.fs_fused[0]:
-        raise DesignError(f"{where}: FS root is fused (root space {g.root_space_fs[0]:.4f} mm), cannot build")
-    if g.cs_fused[0]:
-        raise DesignError(f"{where}: CS root is fused (root space {g.root_space_cs[0]:.4f} mm), cannot build")
+    if g.fs_pointed:
+        raise DesignError(f"{where}: FS tooth is pointed (tip thickness {g.tip_thickness_fs:.4f} mm), cannot build")
+    if g.cs_pointed:
+        raise DesignError(f"{where}: CS tooth is pointed (tip thickness {g.tip_thickness_cs:.4f} mm), cannot build")
+    if g.fs_fused:
+        raise DesignError(f"{where}: FS root is fused (root space {g.root_space_fs:.4f} mm), cannot build")
+    if g.cs_fused:
+        raise DesignError(f"{where}: CS root is fused (root space {g.root_space_cs:.4f} mm), cannot build")
 
 
 def _fillet_radius(root_space, requested):
@@ -158,14 +163,18 @@ def _fillet_radius(root_space, requested):
     return max(min(requested, 0.45 * root_space), 0.0)
 
 
-def flexspline_outline(design: Design, fillet: float | None = None) -> RingOutline:
-    """External FS tooth ring (undeformed), one sector from beta = -pi/z1 to +pi/z1."""
-    g = derive_one(design)
+def flexspline_outline(design: Design, fillet: float | None = None, geometry: Geometry | None = None) -> RingOutline:
+    """External FS tooth ring (undeformed), one sector from beta = -pi/z1 to +pi/z1.
+
+    fillet: root fillet radius in modules (ROOT_FILLET if None); geometry: the
+    design's (Geometry.at form), derived here if None.
+    """
+    g = _geometry(design, geometry)
     _check_buildable(design, g)
     z = design.gear.z1
     m = design.gear.module
-    rb, K, rf, ra = g.rb1, float(g.K1[0]), g.rf1, float(g.ra1[0])
-    rho = _fillet_radius(float(g.root_space_fs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
+    rb, K, rf, ra = g.rb1, g.K1, g.rf1, g.ra1
+    rho = _fillet_radius(g.root_space_fs, (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)
     half_pitch = math.pi / z
     segs = []
@@ -196,14 +205,15 @@ def flexspline_outline(design: Design, fillet: float | None = None) -> RingOutli
     return RingOutline(z, tuple(segs), rho)
 
 
-def circular_spline_outline(design: Design, fillet: float | None = None) -> RingOutline:
-    """Internal CS tooth ring, one sector from beta = -pi/z2 (tooth centre) to +pi/z2."""
-    g = derive_one(design)
+def circular_spline_outline(design: Design, fillet: float | None = None,
+                            geometry: Geometry | None = None) -> RingOutline:  # fmt: skip
+    """Internal CS tooth ring, one sector from beta = -pi/z2 (tooth centre) to +pi/z2 (arguments as flexspline_outline)."""
+    g = _geometry(design, geometry)
     _check_buildable(design, g)
     z = design.gear.z2
     m = design.gear.module
-    rb, K, ra, rf = g.rb2, float(g.K2[0]), float(g.ra2[0]), float(g.rf2[0])
-    rho = _fillet_radius(float(g.root_space_cs[0]), (ROOT_FILLET if fillet is None else fillet) * m)
+    rb, K, ra, rf = g.rb2, g.K2, g.ra2, g.rf2
+    rho = _fillet_radius(g.root_space_cs, (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)  # space half-angle at the tip
     half_pitch = math.pi / z
     if rho > 0:
@@ -244,38 +254,6 @@ def _mirror_arc(arc: Arc) -> Arc:
     return Arc(-arc.cx, arc.cy, arc.radius, -arc.beta1, -arc.beta0)
 
 
-def tooth_cam_angles(design: Design, wg_angle: float = 0.0) -> np.ndarray:
-    """Cam angle theta (rad, in (-pi, pi]) of every FS tooth at a wave-generator angle (rad).
-
-    Tooth k, whose undeformed angle relative to the cam is 2 pi k/z1 - (1 + 2/z1)
-    wg_angle (the flexspline turns by -2/z1 of the cam with the circular spline
-    fixed), sits at the cam angle theta with s(theta)/r equal to it (MODEL.md 3).
-    """
-    from . import _kernels as kern
-    from .meshing import pack
-
-    g = derive_one(design)
-    p = pack(design.gear, g)[0]
-    z1 = design.gear.z1
-    r = g.r
-    thetas = np.empty(z1)
-    for k in range(z1):
-        rel = 2 * math.pi * k / z1 - (1.0 + 2.0 / z1) * wg_angle
-        rel = (rel + math.pi) % (2 * math.pi) - math.pi  # (-pi, pi]
-        target = rel * r
-
-        def arc(theta):
-            return kern.kinematics(p, theta)[5] - target
-
-        if abs(abs(rel) - math.pi) < 1e-12:
-            thetas[k] = math.pi  # the tooth opposite tooth 0, on the other end of the major axis
-        elif rel == 0.0:
-            thetas[k] = 0.0
-        else:  # s(theta) is odd and increasing on [-pi, pi]
-            thetas[k] = brentq(arc, -math.pi, math.pi, xtol=1e-14)
-    return thetas
-
-
 def rotate(points, angle: float) -> np.ndarray:
     """Points (..., 2) turned by a polar angle in the beta convention ((0, 1) goes to (sin a, cos a))."""
     points = np.asarray(points, dtype=float)
@@ -284,30 +262,7 @@ def rotate(points, angle: float) -> np.ndarray:
 
 
 def place(points, row, r: float) -> np.ndarray:
-    """Local FS tooth points (n, 2) placed by a tooth_placements row (x, y, axis)."""
+    """Local FS tooth points (n, 2) placed by a row (x, y, axis) of CamKinematics.tooth_placements."""
     x, y, axis = row
     local = np.asarray(points, dtype=float) - (0.0, r)
     return rotate(local, axis) + (x, y)
-
-
-def tooth_placements(design: Design, wg_angle: float = 0.0, cam_angles=None) -> np.ndarray:
-    """Global placement of every FS tooth on the cam at a wave-generator angle (rad).
-
-    Rigid teeth on the neutral curve (MODEL.md 3), at the cam angles of
-    tooth_cam_angles. Returns rows (x, y, axis angle) in the fixed frame: the
-    tooth's local point (0, r) goes to (x, y) and its axis to the polar angle
-    (beta convention) given, so a local point (x', y') lands at
-    (x, y) + rot(axis) (x', y' - r) (see place). The circular spline's space k stays
-    at 2 pi k/z2. cam_angles: tooth_cam_angles at this wave-generator angle, if known.
-    """
-    from . import _kernels as kern
-    from .meshing import pack
-
-    p = pack(design.gear, derive_one(design))[0]
-    thetas = tooth_cam_angles(design, wg_angle) if cam_angles is None else cam_angles
-    rows = np.empty((thetas.size, 3))
-    for k, theta in enumerate(thetas):
-        rho_e, mu, rho, theta_d, *_ = kern.kinematics(p, theta)
-        theta_n = mu - theta_d
-        rows[k] = (rho * math.sin(theta_n + wg_angle), rho * math.cos(theta_n + wg_angle), mu + wg_angle)
-    return rows

@@ -29,8 +29,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.optimize import linprog
 
+from . import constraints
 from .design import VARIABLES, Design
-from .meshing import ANALYSIS_STEP_DEG, CONSTRAINTS, OPTIMIZER_STEP_DEG, constraint_limits, constraint_scale_um, evaluate
+from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
 
 #: Forward-difference step of the linearization (design units). The run ends and
 #: window minima it differentiates are converged far below its effect on them.
@@ -90,10 +91,10 @@ class Refiner:
         self.step = theta_step_deg
         self.low, self.high = design.optimizer.bounds_arrays()
         self.span = np.where(self.high > self.low, self.high - self.low, 1.0)
-        self.scale = constraint_scale_um(design.gear.module)
-        n_active = 7 if design.criteria.root_constraints else 5
-        # g3 (index 2) enters through its window pieces
-        self.smooth = [i for i in range(n_active) if i != 2]
+        self.scale = constraints.scale_um(design.gear.module)
+        # g3 enters through its window pieces
+        mask = constraints.active_mask(design.criteria)
+        self.smooth = [i for i, c in enumerate(constraints.CONSTRAINTS) if mask[i] and c.name != "g3"]
         self.evaluations = 0
 
     def _evaluate(self, X, **kwargs):
@@ -269,11 +270,11 @@ def binding(design: Design, x, alpha: float, beta: float, theta_step_deg: float 
     ref = Refiner(design, alpha, beta, theta_step_deg)
     ev = evaluate(design.gear, x, design.criteria, theta_step_deg, keep_curves=False)
     margins = ev.constraints[0]
-    limits = constraint_limits(design.criteria, design.gear.module)
-    floor = constraint_scale_um(design.gear.module) ** -1  # 1 um in each constraint's unit
-    n_active = 7 if design.criteria.root_constraints else 5
-    active = [CONSTRAINTS[i] for i in range(n_active)
-              if np.isfinite(margins[i]) and margins[i] < ACTIVE_FRACTION * max(limits[i], floor[i])]  # fmt: skip
+    limits = constraints.limits(design.criteria, design.gear.module)
+    floor = 1.0 / constraints.scale_um(design.gear.module)  # 1 um in each constraint's unit, for a zero limit
+    mask = constraints.active_mask(design.criteria)
+    active = [c.name for i, c in enumerate(constraints.CONSTRAINTS)
+              if mask[i] and np.isfinite(margins[i]) and margins[i] < ACTIVE_FRACTION * max(limits[i], floor[i])]  # fmt: skip
     at_bounds = {}
     for i, name in enumerate(VARIABLES):
         if x[i] <= ref.low[i] + ON_BOUND * ref.span[i]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .design import Design, DesignError
-from .geometry import derive_one
+from .geometry import Geometry, derive_one
 from .outline import ROOT_FILLET
 
 
@@ -47,12 +47,12 @@ class CadSizes:
     )  # fmt: skip
 
 
-def cad_sizes(design: Design) -> CadSizes:
-    """The [cad] section of a design, defaults filled in and checked."""
+def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
+    """The [cad] section of a design, defaults filled in and checked (geometry: Geometry.at form, derived if None)."""
     gear = design.gear
     D = gear.bore_diameter
-    geo = derive_one(design)
-    rf2 = float(geo.rf2[0])
+    geo = derive_one(design).at(0) if geometry is None else geometry
+    rf2 = geo.rf2
     table = dict(design.extra.get("cad", {}))
     for key in table:
         if key not in CadSizes.KEYS:
@@ -116,12 +116,12 @@ def _check_sizes(design, geo, s: CadSizes):
         raise DesignError(f"cad.hub_diameter = {s.hub_diameter}: must be smaller than the bore {Db}")
     if not s.hub_thickness > s.diaphragm_thickness:
         raise DesignError(f"cad.hub_thickness = {s.hub_thickness}: must exceed the diaphragm {s.diaphragm_thickness}")
-    rf2 = float(geo.rf2[0])
+    rf2 = geo.rf2
     if not s.cs_outer_diameter / 2 > rf2 + s.cs_bolt_diameter:
         raise DesignError(f"cad.cs_outer_diameter = {s.cs_outer_diameter}: leaves no ring outside the root circle {2 * rf2:.3f}")
     if not (2 * rf2 + s.cs_bolt_diameter < s.cs_bolt_circle < s.cs_outer_diameter - s.cs_bolt_diameter):
         raise DesignError(f"cad.cs_bolt_circle = {s.cs_bolt_circle}: bolts must lie between the root circle and the outside")
-    b = float(geo.b[0])
+    b = geo.b
     if not s.cam_bore / 2 + s.keyway_depth < b - 0.5:
         raise DesignError(f"cad.cam_bore = {s.cam_bore}: bore and keyway leave no cam (minor semi-axis {b:.3f} mm)")
     if not s.bearing_edge_radius < min(s.cam_width, s.face_width) / 4:
