@@ -148,5 +148,7 @@ def summary_text(design: Design, report: dict) -> str:
         f" seed formula (C_sigma = 1.5) {extra['stress_seed_mpa']:.2f} MPa",
         "",
         f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj['F']:.4f}",
+        "",
+        "Every figure is defined in hdcad/MODEL.md (sections 2 to 7).",
     ]
     return "\n".join(lines)
