@@ -1,11 +1,14 @@
-# Two entry points: `make run` (the XB60 pipeline) and `make test`.
+# Three entry points: `make run` (the XB60 pipeline), `make test`, and `make validate`
+# (the convergence studies, the seed's comparisons and the seed's constraints).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 OUT := exports/xb60
+HD := $(BIN)/hdcad
+INITIAL := templates/xb60-initial.toml
 
-.PHONY: run test install system clean
+.PHONY: run test validate install system clean
 
 # Debian packages the tests use: FreeCAD validates the STEP files, Chromium loads
 # the report, CalculiX solves the FEM decks. Installed as root when missing.
@@ -27,33 +30,44 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
+# The XB60 drive: the seed's designs analysed, the optimum and the weight cases, the solids,
+# the mesh check, one solve of each FE model at its default mesh, the report and summary.md.
 run: $(STAMP) system
 	mkdir -p $(OUT)
-	$(BIN)/hdcad analyze templates/xb60-initial.toml --plot $(OUT)/initial.png > $(OUT)/initial.txt
-	$(BIN)/hdcad analyze templates/xb60-seed-optimum.toml --plot $(OUT)/seed-optimum.png > $(OUT)/seed-optimum.txt
-	$(BIN)/hdcad optimize templates/xb60-initial.toml -o $(OUT)/optimum.toml --json > $(OUT)/optimum.json
-	$(BIN)/hdcad analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
-	$(BIN)/hdcad optimize templates/xb60-initial.toml --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json \
-		> $(OUT)/cases.txt
-	$(BIN)/hdcad optimize templates/xb60-initial.toml --cases --no-root-constraints \
-		--pareto $(OUT)/pareto-seed-constraints.png > $(OUT)/cases-seed-constraints.txt
-	$(BIN)/hdcad build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
-	$(BIN)/hdcad check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
-	$(BIN)/hdcad fem $(OUT)/optimum.toml -o $(OUT)/fem --convergence --compare templates/xb60-initial.toml \
-		> $(OUT)/fem.txt
-	$(BIN)/hdcad fem $(OUT)/optimum.toml --torque 40 --mesh-size 0.2 -o $(OUT)/fem-torque --convergence \
-		--compare templates/xb60-initial.toml > $(OUT)/fem-torque.txt
-	$(BIN)/hdcad fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup --convergence --compare templates/xb60-initial.toml \
-		> $(OUT)/fem-cup.txt
-	cat $(OUT)/initial.txt $(OUT)/seed-optimum.txt $(OUT)/optimum.txt $(OUT)/cases.txt $(OUT)/cases-seed-constraints.txt \
-		$(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt $(OUT)/fem-cup.txt
-	$(BIN)/hdcad report $(OUT)/optimum.toml --compare templates/xb60-initial.toml --optimization $(OUT)/cases.json \
+	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt
+	$(HD) analyze templates/xb60-seed-optimum.toml --plot $(OUT)/seed-optimum.png > $(OUT)/seed-optimum.txt
+	$(HD) optimize $(INITIAL) -o $(OUT)/optimum.toml > $(OUT)/optimize.txt
+	$(HD) analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
+	$(HD) optimize $(INITIAL) --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json > $(OUT)/cases.txt
+	$(HD) build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
+	$(HD) check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
+	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt
+	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt
+	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
+	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
+		$(OUT)/fem-cup.txt
+	$(HD) report $(OUT)/optimum.toml --compare $(INITIAL) --optimization $(OUT)/cases.json \
 		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
-		-o $(OUT)/report.html
-	@echo "results in $(OUT)/; design review: $(OUT)/report.html"
+		-o $(OUT)/report.html --summary $(OUT)/summary.md
+	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
 test: $(STAMP) system
 	$(BIN)/python -m pytest -q
+
+# Longer studies on the optimum of `make run` (made first if missing), into exports/xb60/validate/.
+VAL := $(OUT)/validate
+validate: $(STAMP) system
+	test -f $(OUT)/optimum.toml || $(MAKE) run
+	mkdir -p $(VAL)
+	$(HD) optimize $(INITIAL) --cases --no-root-constraints --pareto $(VAL)/pareto-seed-constraints.png \
+		> $(VAL)/cases-seed-constraints.txt
+	$(HD) fem $(OUT)/optimum.toml -o $(VAL)/fem --convergence --compare $(INITIAL) > $(VAL)/fem.txt
+	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(VAL)/fem-torque --convergence --compare $(INITIAL) \
+		> $(VAL)/fem-torque.txt
+	$(HD) fem $(OUT)/optimum.toml --cup -o $(VAL)/fem-cup --convergence --compare $(INITIAL) > $(VAL)/fem-cup.txt
+	$(HD) fem $(OUT)/optimum.toml --cup --free-cylinder -o $(VAL)/fem-cylinder > $(VAL)/fem-cylinder.txt
+	cat $(VAL)/cases-seed-constraints.txt $(VAL)/fem.txt $(VAL)/fem-torque.txt $(VAL)/fem-cup.txt $(VAL)/fem-cylinder.txt
+	@echo "validation results in $(VAL)/"
 
 clean:
 	rm -rf $(VENV)

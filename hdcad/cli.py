@@ -136,6 +136,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="FEM results from hdcad fem (its summary.json); once per model")  # fmt: skip
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
+    p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
 
     p = sub.add_parser("fem", help="finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("file", type=Path)
@@ -265,15 +266,20 @@ def cmd_report(args) -> int:
 
     if args.output is not None and (args.output.is_dir() or args.output.suffix.lower() not in (".html", ".htm")):
         raise UsageError(f"-o = {args.output}: expected an .html file")
+    if args.summary is not None and (args.summary.is_dir() or args.summary.suffix.lower() != ".md"):
+        raise UsageError(f"--summary = {args.summary}: expected a .md file")
     drive = _drive(args.file)
     compare = _drive(args.compare) if args.compare is not None else None
-    from .report import build_report, load_fem, load_optimization
+    from .report import build_pages, load_fem, load_optimization
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
     fem = [load_fem(path) for path in args.fem or []]
     out = args.output or Path("exports") / drive.name / "report.html"
-    write_text_atomic(out, build_report(drive, compare, optimization, not args.no_check, not args.no_solids, fem))
-    print(f"report written to {out}")
+    html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem)
+    write_text_atomic(out, html)
+    if args.summary is not None:
+        write_text_atomic(args.summary, markdown)
+    print(f"report written to {out}" + (f", summary to {args.summary}" if args.summary is not None else ""))
     return 0
 
 

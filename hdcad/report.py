@@ -25,8 +25,9 @@ from .model.analysis import details
 from .model.constraints import BY_NAME
 from .model.design import Design, DesignError
 
-#: The page's Jinja2 template, shipped inside the package.
+#: The page's and the summary's Jinja2 templates, shipped inside the package.
 TEMPLATE = "report.html.j2"
+SUMMARY = "summary.md.j2"
 
 
 def _png(fig) -> str:
@@ -82,15 +83,20 @@ def _attempt(what: str, make, notes: list):
         return None
 
 
-def build_report(
+def build_report(drive: Drive | Design, *args, **kwargs) -> str:
+    """The HTML text of the report of one drive (arguments as build_pages)."""
+    return build_pages(drive, *args, **kwargs)[0]
+
+
+def build_pages(
     drive: Drive | Design,
     compare: Drive | Design | None = None,
     optimization: dict | None = None,
     check: bool = True,
     solids: bool = True,
     fem: list[dict] | dict | None = None,
-) -> str:
-    """The HTML text of the report of one drive."""
+) -> tuple[str, str]:
+    """The HTML design review of one drive and the Markdown summary of the same numbers."""
     import jinja2
 
     from .plots import backlash_figure, check_figure, closeup_figure, pareto_figure, ring_figure
@@ -122,9 +128,12 @@ def build_report(
     figures["ring"] = _attempt("whole-ring view", lambda: _png(ring_figure(drive)), notes)
 
     check_result = None
+    check_limits = None
     if check:
+        from .cad.check import AGREEMENT_UM, COMPARE_BELOW_UM
         from .cad.check import check as mesh_check
 
+        check_limits = {"agreement_um": AGREEMENT_UM, "below_um": COMPARE_BELOW_UM}
         check_result = _attempt("mesh interference check", lambda: mesh_check(drive), notes)
         if check_result is not None:
             figures["check"] = _png(
@@ -136,11 +145,11 @@ def build_report(
         views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
 
     env = jinja2.Environment(
-        loader=jinja2.PackageLoader("hdcad", "."), autoescape=jinja2.select_autoescape(["html", "j2"]),
+        loader=jinja2.PackageLoader("hdcad", "."), autoescape=jinja2.select_autoescape(["html", "html.j2"]),
         undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
     )  # fmt: skip
     env.filters["num"] = _num
-    return env.get_template(TEMPLATE).render(
+    context = dict(
         design=design,
         report=report,
         extra=extra,
@@ -152,11 +161,13 @@ def build_report(
         cases=cases,
         optimization=optimization,
         check=check_result,
+        check_limits=check_limits,
         fems=[fem] if isinstance(fem, dict) else list(fem or []),
         seed=seed,
         notes=notes,
         created=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),
     )
+    return env.get_template(TEMPLATE).render(**context), env.get_template(SUMMARY).render(**context)
 
 
 def _solid_views(drive: Drive) -> list[dict]:
