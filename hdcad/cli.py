@@ -77,82 +77,69 @@ def _angle_list(text):
     return values
 
 
+def _command(sub, name: str, what: str, json_output: bool = True):
+    """A subcommand that reads one design file (and prints JSON on request)."""
+    p = sub.add_parser(name, help=what)
+    p.add_argument("file", type=Path)
+    if json_output:
+        p.add_argument("--json", action="store_true", help="print one JSON object")
+    return p
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hdcad", description="Harmonic-drive meshing optimization and CAD.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     out = dict(type=Path, metavar="PATH")
 
-    p = sub.add_parser("analyze", help="meshing analysis of one design")
-    p.add_argument("file", type=Path)
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--theta-step", type=_positive("--theta-step", upper=1.0), default=0.05, metavar="DEG",
-                   help="cam-angle grid step (default 0.05)")  # fmt: skip
+    p = _command(sub, "analyze", "meshing analysis of one design")
+    p.add_argument("--theta-step", type=_positive("--theta-step", upper=1.0), default=0.05, metavar="DEG")
     p.add_argument("--plot", **out, help="plot c(theta) and g(theta) into a PNG")
 
-    p = sub.add_parser("optimize", help="optimization of the meshing parameters")
-    p.add_argument("file", type=Path)
-    p.add_argument("--algorithm", type=_algorithm, metavar="NAME",
-                   help="default (the GA, then a local refinement of its best designs) or seed (the GA alone)")  # fmt: skip
+    p = _command(sub, "optimize", "optimization of the meshing parameters")
+    p.add_argument("--algorithm", type=_algorithm, metavar="NAME", help="default (GA, then refinement) or seed (GA)")
     p.add_argument("--alpha", type=_number("--alpha"))
     p.add_argument("--beta", type=_number("--beta"))
     p.add_argument("--seed", type=int)
     p.add_argument("--population", type=_positive("--population", int))
     p.add_argument("--generations", type=_positive("--generations", int))
-    p.add_argument("--local-starts", type=_positive("--local-starts", int), metavar="N",
-                   help="distinct designs of the GA's last population the default algorithm refines")  # fmt: skip
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--local-starts", type=_positive("--local-starts", int), metavar="N", help="designs refined")
     p.add_argument("-o", "--output", **out, help="write the best design as a design file")
     p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
     p.add_argument("--pareto", **out, help="add a two-objective run and plot its front into a PNG")
     p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
     p.add_argument("--results", **out, help="with --cases: write the cases and the front as JSON (for hdcad report)")
 
-    p = sub.add_parser("build", help="solids of the design: STEP, STL and DXF")
-    p.add_argument("file", type=Path)
+    p = _command(sub, "build", "solids of the design: STEP, STL and DXF")
     p.add_argument("-o", "--output", **out, help="output folder (default exports/<design name>/)")
     p.add_argument("--format", default="step,stl", help="comma-separated: step, stl, dxf (default step,stl)")
-    p.add_argument("--stl-tolerance", type=_positive("--stl-tolerance"), default=1e-3, metavar="MM",
-                   help="STL chordal deflection (default 0.001)")  # fmt: skip
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--stl-tolerance", type=_positive("--stl-tolerance"), default=1e-3, metavar="MM")
 
-    p = sub.add_parser("check", help="interference check on the tessellated solids against the analytic clearance")
-    p.add_argument("file", type=Path)
-    p.add_argument("--thetas", type=_angle_list, metavar="DEG,DEG,...",
-                   help="cam angles to compare (default: every FS tooth of one lobe)")  # fmt: skip
-    p.add_argument("--wg-angle", type=_number("--wg-angle"), default=0.0, metavar="DEG",
-                   help="wave-generator angle of the tooth placement and whole-ring check (default 0)")  # fmt: skip
-    p.add_argument("--deflection", type=_positive("--deflection", upper=100.0), default=0.1, metavar="UM",
-                   help="linear deflection of the tessellation, um (default 0.1)")  # fmt: skip
-    p.add_argument("--json", action="store_true")
+    p = _command(sub, "check", "interference check on the tessellated solids against the analytic clearance")
+    p.add_argument("--thetas", type=_angle_list, metavar="DEG,...", help="cam angles (default: one lobe's teeth)")
+    p.add_argument("--wg-angle", type=_number("--wg-angle"), default=0.0, metavar="DEG", help="wave-generator angle")
+    p.add_argument("--deflection", type=_positive("--deflection", upper=100.0), default=0.1, metavar="UM")
     p.add_argument("--plot", **out, help="analytic curves with the mesh points, a PNG")
 
-    p = sub.add_parser("report", help="self-contained HTML design review of one design")
-    p.add_argument("file", type=Path)
+    p = _command(sub, "report", "self-contained HTML design review of one design", json_output=False)
     p.add_argument("-o", "--output", **out, help="output file (default exports/<design name>/report.html)")
     p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="a second design drawn against this one")
-    p.add_argument("--optimization", type=Path, metavar="CASES.json",
-                   help="weight cases and Pareto front from hdcad optimize --cases --results")  # fmt: skip
-    p.add_argument("--fem", type=Path, action="append", metavar="SUMMARY.json",
-                   help="FEM results from hdcad fem (its summary.json); once per model")  # fmt: skip
+    p.add_argument("--optimization", type=Path, metavar="CASES.json", help="from hdcad optimize --cases --results")
+    p.add_argument("--fem", type=Path, action="append", metavar="SUMMARY.json", help="hdcad fem's, once per model")
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
 
-    p = sub.add_parser("fem", help="finite-element stress of the flexspline (gmsh and CalculiX)")
-    p.add_argument("file", type=Path)
-    p.add_argument("--json", action="store_true")
+    p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",
                    help="element size: at the tooth roots (default 0.025), with --torque at the teeth (default 0.2),"
                         " with --cup along the cup (default 2)")  # fmt: skip
-    p.add_argument("--torque", type=_positive("--torque"), metavar="NM",
-                   help="output torque: the whole ring in contact with the circular spline")  # fmt: skip
+    p.add_argument("--torque", type=_positive("--torque"), metavar="NM", help="the whole ring under this torque")
     p.add_argument("--cup", action="store_true", help="the 3D cup pressed onto the rigid bearing in contact")
     p.add_argument("--free-cylinder", action="store_true", help="with --cup: the rim alone (the ring-theory check)")
     p.add_argument("--smooth", action="store_true", help="the rim without teeth (the ring-theory case)")
     p.add_argument("-o", "--output", **out, help="folder of the deck and results (default exports/<design name>/fem*/)")
     p.add_argument("--convergence", action="store_true", help="also at twice and half the mesh size")
-    p.add_argument("--compare", type=Path, metavar="OTHER.toml",
-                   help="the same model of a second design and the ratio next to the seed's")  # fmt: skip
+    p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="the same model of a second design")
     return parser
 
 
@@ -162,20 +149,16 @@ def _drive(path: Path):
     return Drive.from_file(path)
 
 
-def _not_a_folder(path: Path | None, what: str) -> None:
-    if path is not None and path.is_dir():
-        raise UsageError(f"{what} = {path}: is a folder")
-
-
-def _not_a_file(path: Path | None, what: str) -> None:
-    if path is not None and path.exists() and not path.is_dir():
-        raise UsageError(f"{what} = {path}: is a file, expected a folder")
+def _output(path: Path | None, what: str, folder: bool = False) -> None:
+    """Bad input before anything is made: a file where a folder is expected, or a folder where a file is."""
+    if path is not None and path.exists() and path.is_dir() != folder:
+        raise UsageError(f"{what} = {path}: is a {'file' if folder else 'folder'}")
 
 
 def cmd_analyze(args) -> int:
     from .model.analysis import analyze, summary_text
 
-    _not_a_folder(args.plot, "--plot")
+    _output(args.plot, "--plot")
     drive = _drive(args.file)
     report = analyze(drive.design, args.theta_step)
     if args.plot is not None:
@@ -190,7 +173,7 @@ def cmd_optimize(args) -> int:
     from .model.design import write_design, write_text_atomic
 
     for path, what in ((args.output, "-o"), (args.pareto, "--pareto"), (args.results, "--results")):
-        _not_a_folder(path, what)
+        _output(path, what)
     if args.results is not None and not args.cases:
         raise UsageError(f"--results = {args.results}: needs --cases")
     design = _drive(args.file).design
@@ -220,21 +203,19 @@ def cmd_optimize(args) -> int:
         points = [("optimum", best.report["phi_a_deg"], best.report["w0_mm"])]
         front = None
     if args.pareto is not None:
-        from .model import seed
         from .model.optimize import pareto_front
         from .plots import pareto_figure, save_atomic
 
         if front is None:
             front = pareto_front(design, seed=args.seed, population=args.population, generations=args.generations)
-        published = [(c.label, c.phi_a_deg, c.w0_mm) for c in (*seed.CASES, seed.INITIAL)]
-        save_atomic(pareto_figure(front, points, published, f"{design.name}: Pareto front"), args.pareto)
+        save_atomic(pareto_figure(front, points, title=f"{design.name}: Pareto front"), args.pareto)
         if not args.json:
             print(f"Pareto front: {len(front)} feasible non-dominated designs, plotted in {args.pareto}")
     return 0
 
 
 def cmd_build(args) -> int:
-    _not_a_file(args.output, "-o")
+    _output(args.output, "-o", folder=True)
     drive = _drive(args.file)
     from .cad.build import build
 
@@ -246,7 +227,7 @@ def cmd_build(args) -> int:
 
 def cmd_check(args) -> int:
     """Exit status 0 when the solids do not overlap anywhere in the whole-ring check, 1 when they do."""
-    _not_a_folder(args.plot, "--plot")
+    _output(args.plot, "--plot")
     drive = _drive(args.file)
     drive.require_solids()
     from .cad.check import check, summary_text
@@ -283,36 +264,16 @@ def cmd_report(args) -> int:
     return 0
 
 
-def _fem_study(args, drive):
-    """The study the fem options ask for; contradictory options are bad input."""
-    from .fem import CupStudy, RimStudy, TorqueStudy
-
-    if args.cup and args.torque is not None:
-        raise UsageError(f"--torque = {args.torque}: the 3D cup carries no torque (its rim has no teeth); leave out --cup")
-    if args.cup and args.smooth:
-        raise UsageError("--smooth: the 3D cup's rim is always smooth; leave out --smooth")
-    if args.free_cylinder and not args.cup:
-        raise UsageError("--free-cylinder: a variant of the 3D cup; give --cup too")
-    if args.free_cylinder and args.compare is not None:
-        raise UsageError(f"--compare = {args.compare}: the free cylinder is a check, not a design's cup; leave out one")
-    if args.torque is not None and args.smooth:
-        raise UsageError(f"--torque = {args.torque}: a smooth rim has no teeth to carry it; leave out --smooth")
+def cmd_fem(args) -> int:
+    _output(args.output, "-o", folder=True)
     if args.json and (args.compare is not None or args.convergence):
         raise UsageError("--json: prints one design's result; leave out --compare and --convergence")
-    if args.cup:
-        return CupStudy(drive, args.mesh_size, free_cylinder=args.free_cylinder)
-    if args.torque is not None:
-        return TorqueStudy(drive, args.mesh_size, torque=args.torque)
-    return RimStudy(drive, args.mesh_size, teeth=not args.smooth)
-
-
-def cmd_fem(args) -> int:
-    _not_a_file(args.output, "-o")
     drive = _drive(args.file)
-    study = _fem_study(args, drive)
-    other = _drive(args.compare) if args.compare is not None else None
-    from .fem import ccx_command, run_study
+    from .fem import ccx_command, run_study, study_for
 
+    study = study_for(drive, args.mesh_size, torque=args.torque, cup=args.cup, free_cylinder=args.free_cylinder,
+                      smooth=args.smooth, compare=args.compare is not None)  # fmt: skip
+    other = _drive(args.compare) if args.compare is not None else None
     study.validate()  # the design can have this model: said before any folder is made
     ccx_command()
     folder = "fem-cylinder" if args.free_cylinder else study.folder

@@ -74,14 +74,18 @@ def backlash_figure(curves, criteria, title: str = ""):
     return fig
 
 
-def pareto_figure(front, cases, seed_points, title: str = ""):
+def pareto_figure(front, cases, seed_points=None, title: str = ""):
     """Pareto front (Phi_a, w0) with our weight cases and the seed's points.
 
     Args:
         front: rows (..., Phi_a deg, w0 mm) of feasible non-dominated designs.
         cases: list of (label, Phi_a deg, w0 mm) of our single-objective runs.
-        seed_points: list of (label, Phi_a deg, w0 mm) from the seed's table.
+        seed_points: list of (label, Phi_a deg, w0 mm); None: the seed paper's cases and initial design.
     """
+    if seed_points is None:
+        from .model import seed
+
+        seed_points = [(c.label, c.phi_a_deg, c.w0_mm) for c in (*seed.CASES, seed.INITIAL)]
     fig, ax = _figure(figsize=(7, 4.8))
     if len(front):
         ax.plot(front[:, -2], front[:, -1], "o-", color="C0", ms=3, lw=1, label="Pareto front (this model)")

@@ -81,6 +81,9 @@ def _attempt(what: str, make, notes: list):
     except RuntimeError as err:  # a kernel or solver failure: said on the page, not hidden
         notes.append(f"{what}: failed ({err})")
         return None
+    except ImportError as err:  # installed without the CAD libraries
+        notes.append(f"{what}: needs the CAD libraries, pip install 'hdcad[cad]' ({err})")
+        return None
 
 
 def build_report(drive: Drive | Design, *args, **kwargs) -> str:
@@ -121,8 +124,7 @@ def build_pages(
         cases = optimization["cases"]
         front = np.array([[p["phi_a_deg"], p["w0_mm"]] for p in optimization["front"]]).reshape(-1, 2)
         ours = [(c["case"], c["phi_a_deg"], c["w0_mm"]) for c in cases]
-        seed_points = [(c.label, c.phi_a_deg, c.w0_mm) for c in (*seed.CASES, seed.INITIAL)]
-        figures["pareto"] = _png(pareto_figure(front, ours, seed_points, f"Pareto front ({optimization['constraints']})"))
+        figures["pareto"] = _png(pareto_figure(front, ours, title=f"Pareto front ({optimization['constraints']})"))
 
     figures["closeup"] = _attempt("close view of the tooth pairs", lambda: _png(closeup_figure(drive)), notes)
     figures["ring"] = _attempt("whole-ring view", lambda: _png(ring_figure(drive)), notes)

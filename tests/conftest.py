@@ -1,3 +1,5 @@
+import os
+import shutil
 import sys
 from pathlib import Path
 
@@ -29,6 +31,32 @@ OUTLINE_CASES = {
 }
 
 
+def tool(name: str) -> str:
+    """The path of a command a test needs. Missing: a failure where CI is set (CI installs every tool), a skip elsewhere."""
+    path = shutil.which(name)
+    if path is None:
+        message = f"{name} is not installed (make test installs it)"
+        if os.environ.get("CI"):
+            pytest.fail(message)
+        pytest.skip(message)
+    return path
+
+
+@pytest.fixture
+def ccx():
+    return tool("ccx")
+
+
+@pytest.fixture
+def freecadcmd():
+    return tool("freecadcmd")
+
+
+@pytest.fixture
+def chromium():
+    return tool("chromium")
+
+
 @pytest.fixture
 def xb60():
     return XB60
@@ -44,11 +72,9 @@ def torque_run(tmp_path_factory):
     """One loaded solve (hdcad fem --torque, coarse) of a feasible XB60 design through the command line:
     the design, the JSON line, the summary's "torque" entry, and the output folder (with summary.json)."""
     import json
-    import shutil
     import subprocess
 
-    if shutil.which("ccx") is None:
-        pytest.skip("CalculiX (ccx) is not installed")
+    tool("ccx")
     from hdcad.model import Mesh, load_design
     from hdcad.model.design import write_design
 

@@ -1,9 +1,7 @@
 """Solids against the analytic geometry: validity, volumes, radii, counts, exports and FreeCAD."""
 
 import math
-import shutil
 import subprocess
-import time
 
 import numpy as np
 import pytest
@@ -224,7 +222,6 @@ def test_unbuildable_designs_fail_before_cad(design):
         CircularSpline(bad)
 
 
-FREECAD = shutil.which("freecadcmd")
 FREECAD_SCRIPT = """
 import json, sys, Part
 out = {}
@@ -236,13 +233,12 @@ print("RESULT" + json.dumps(out))
 """
 
 
-@pytest.mark.skipif(FREECAD is None, reason="freecadcmd not installed (make test installs it)")
-def test_freecad_opens_every_step_as_valid_solids(drive, exported, tmp_path):
+def test_freecad_opens_every_step_as_valid_solids(drive, exported, tmp_path, freecadcmd):
     script = tmp_path / "check.py"
     names = ["flexspline", "circular_spline", "wave_generator", "assembly"]
     paths = ",".join(str(exported / f"{n}.step") for n in names)
     script.write_text(FREECAD_SCRIPT.replace("sys.argv[-1]", repr(paths)))
-    out = subprocess.run([FREECAD, str(script)], capture_output=True, text=True, timeout=600)
+    out = subprocess.run([freecadcmd, str(script)], capture_output=True, text=True, timeout=600)
     line = next(l for l in out.stdout.splitlines() if l.startswith("RESULT"))
     import json
 
@@ -257,13 +253,13 @@ def test_freecad_opens_every_step_as_valid_solids(drive, exported, tmp_path):
 
 
 def test_random_designs_build_valid_solids_or_fail_clearly():
-    """Designs over z1 = 60..300 and m = 0.2..1: a valid solid or a DesignError, within a time budget."""
+    """Eight drives drawn over z1 = 60..300 and m = 0.2..1, each with a feasible design: a valid solid or a
+    one-line DesignError for every part."""
     rng = np.random.default_rng(11)
-    budget = time.perf_counter() + 120.0
-    built = 0
     low = np.array([2.0, 2.0, 1.2, 1.2, 0.7, 0.1])
     high = np.array([3.0, 3.0, 2.2, 2.2, 1.3, 0.9])
-    while time.perf_counter() < budget and built < 12:
+    built = valid = 0
+    for _ in range(40):  # a fixed sequence of draws; drives without a feasible design in 300 are passed over
         z1 = int(rng.integers(60, 301))
         m = float(rng.choice([0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0]))
         Db = round(m * z1, 3)
@@ -281,21 +277,90 @@ def test_random_designs_build_valid_solids_or_fail_clearly():
                 assert str(err) and "\n" not in str(err)
                 continue
             assert part.is_valid, (design, cls.__name__)
+            valid += 1
         built += 1
-    assert built >= 4
+        if built == 8:
+            break
+    assert built == 8 and valid >= 12
 
 
-def test_cadquery_entry_point_gives_the_same_solids(design, drive):
+@pytest.mark.parametrize("entry, part", [("flexspline", "flexspline"), ("circular_spline", "circular_spline"),
+                                         ("wave_generator", "wave_generator"), ("deformed_rim", "deformed")])  # fmt: skip
+def test_every_cadquery_entry_gives_the_same_solid(design, drive, entry, part):
     import cadquery as cq
 
     from hdcad.cad import cq as hd_cq
 
-    wp = hd_cq.circular_spline(design)
+    wp = getattr(hd_cq, entry)(design)
     assert isinstance(wp, cq.Workplane)
-    solid = wp.val()
-    assert solid.isValid()
-    assert solid.Volume() == pytest.approx(drive.circular_spline.volume, rel=1e-9)
-    assert wp.faces(">Z").val().Center().z == pytest.approx(cad_sizes(design).face_width)
+    shape = wp.val()
+    assert shape.isValid()
+    assert shape.Volume() == pytest.approx(getattr(drive, part).volume, rel=1e-5)  # a compound sums less exactly
+    if entry in ("circular_spline", "wave_generator"):  # prisms of the face width (the cam's is the same)
+        assert wp.faces(">Z").val().Center().z == pytest.approx(cad_sizes(design).face_width)
+
+
+def _outline_distance(outline, points):
+    """Distance (mm) of points (n, 2) to the analytic tooth ring: each point folded into the sector of its tooth."""
+    from hdcad.model.outline import Arc, rotate
+
+    pitch = 2 * math.pi / outline.teeth
+    beta = np.arctan2(points[:, 0], points[:, 1])
+    folded = np.array([rotate(p, -k * pitch) for p, k in zip(points, np.round(beta / pitch))])
+    best = np.full(len(points), np.inf)
+    for seg in outline.segments:
+        if isinstance(seg, Arc):
+            rel = folded - (seg.cx, seg.cy)
+            ang = np.arctan2(rel[:, 0], rel[:, 1])
+            lo, hi = sorted((seg.beta0, seg.beta1))
+            on = (ang >= lo - 1e-9) & (ang <= hi + 1e-9)
+            d = np.where(on, np.abs(np.hypot(rel[:, 0], rel[:, 1]) - seg.radius), np.inf)
+        else:
+            r = np.hypot(folded[:, 0], folded[:, 1])
+            lo, hi = sorted((seg.r0, seg.r1))
+            side = np.sign(folded[:, 0]) == seg.side
+            d = np.where(side & (r >= lo - 1e-7) & (r <= hi + 1e-7), seg.distance(folded), np.inf)
+        best = np.minimum(best, d)
+    return best
+
+
+def test_dxf_profiles_read_back_on_the_analytic_outlines(design, drive, exported):
+    """ezdxf reads both profiles; every point of every entity lies on the exact outline within 0.1 um."""
+    import ezdxf
+
+    for name, outline in (("flexspline", drive.flexspline.outline), ("circular_spline", drive.circular_spline.outline)):
+        doc = ezdxf.readfile(exported / f"{name}_profile.dxf")
+        assert doc.units == ezdxf.units.MM
+        entities = list(doc.modelspace())
+        splines = [e for e in entities if e.dxftype() == "SPLINE"]
+        arcs = [e for e in entities if e.dxftype() == "ARC"]
+        flanks = sum(1 for seg in outline.segments if not hasattr(seg, "radius"))
+        assert len(splines) == flanks * outline.teeth
+        assert len(arcs) + len([e for e in entities if e.dxftype() == "LINE"]) >= (len(outline.segments) - flanks) * outline.teeth
+        points = []
+        for e in splines[:: max(1, len(splines) // 40)]:
+            points += [tuple(v)[:2] for v in e.construction_tool().points(np.linspace(0.0, e.construction_tool().max_t, 25))]
+        for e in arcs[:: max(1, len(arcs) // 40)]:  # counter-clockwise from the start angle to the end angle
+            sweep = (e.dxf.end_angle - e.dxf.start_angle) % 360.0
+            angles = e.dxf.start_angle + np.linspace(0.0, sweep, 9)
+            points += [tuple(v)[:2] for v in e.construction_tool().vertices(angles)]
+        distance = _outline_distance(outline, np.array(points))
+        assert np.isfinite(distance).all() and distance.max() < 1e-4, name
+
+
+def test_an_export_whose_writer_fails_leaves_no_files(drive, tmp_path, monkeypatch):
+    from hdcad.cad import build as build_module
+    from hdcad.model import DesignError as Error
+
+    def broken(part, path):
+        path.write_text("half a file")
+        raise Error(f"{path.name}: the DXF writer failed")
+
+    monkeypatch.setattr(build_module, "_write_dxf", broken)
+    out = tmp_path / "cad"
+    with pytest.raises(Error, match="DXF writer failed"):
+        export_set(drive, out, ("step", "stl", "dxf"))
+    assert not out.exists() and list(tmp_path.iterdir()) == []  # nothing, not even the staging folder
 
 
 def test_parts_work_in_builder_and_algebra_mode(design):

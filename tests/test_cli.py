@@ -98,7 +98,7 @@ BAD_FILES = [
     ("z2 = 152", "z2 = 153", r"gear\.z2 = 153"),
     ("module = 0.4", "module = -0.4", r"gear\.module = -0\.4"),
     ("module = 0.4", "modul = 0.4", r"gear\.modul = 0\.4"),
-    ("x1 = 3.225\n", "", r"mesh\.x1 is missing"),
+    ("x1 = 3.225 ", "", r"mesh\.x1 is missing"),
     ("x1 = [2.0, 5.0]", "x1 = [5.0, 2.0]", r"optimizer\.bounds\.x1 = \[5\.0, 2\.0\]: low > high"),
     ("bore_diameter = 60.0", "bore_diameter = 50.0", r"base circle rb1 = 28\.19\d* mm is not below the tip circle"),
     ("J0_um = 2.0", "J0_um = \"2\"", r"criteria\.J0_um = '2'"),
@@ -109,13 +109,20 @@ BAD_FILES = [
 ]
 
 
+#: Each command with the output it would write.
+OUTPUTS = {
+    "analyze": ("--plot", "plot.png"), "optimize": ("-o", "out.toml"), "build": ("-o", "cad"),
+    "check": ("--plot", "check.png"), "fem": ("-o", "fem"), "report": ("-o", "report.html"),
+}  # fmt: skip
+
+
 @pytest.mark.parametrize("old,new,pattern", BAD_FILES, ids=[b[2] for b in BAD_FILES])
-@pytest.mark.parametrize("command", ["analyze", "optimize"])
+@pytest.mark.parametrize("command", list(OUTPUTS))
 def test_bad_design_files(tmp_path, command, old, new, pattern):
+    """Every command reads a design file the same way: one line naming the key and the value, exit 2, nothing written."""
     path = _variant(tmp_path, old, new)
-    target = tmp_path / "out.toml" if command == "optimize" else tmp_path / "plot.png"
-    flag = "-o" if command == "optimize" else "--plot"
-    out = hdcad(command, path, flag, target)
+    flag, target = OUTPUTS[command]
+    out = hdcad(command, path, flag, tmp_path / target)
     assert out.returncode == 2
     assert out.stdout == ""
     lines = out.stderr.strip().splitlines()

@@ -2,7 +2,6 @@
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 
@@ -11,8 +10,7 @@ import pytest
 from conftest import OUTLINE_CASES, ROOT
 
 pytest.importorskip("gmsh")
-if shutil.which("ccx") is None:
-    pytest.skip("CalculiX (ccx) is not installed", allow_module_level=True)
+needs_ccx = pytest.mark.usefixtures("ccx")
 
 from hdcad import Drive  # noqa: E402
 from hdcad.fem import RimStudy, bore_displacement, read_frd  # noqa: E402
@@ -33,6 +31,7 @@ def run_fem(design, folder, size, teeth):
     return RimStudy(design, size, teeth=teeth).run(folder)
 
 
+@needs_ccx
 def test_smooth_rim_matches_ring_theory(design, tmp_path):
     r = run_fem(design, tmp_path, COARSE, teeth=False)
     # ring theory is the bending (hoop) stress E' delta/2 |kappa_N - 1/r|
@@ -52,6 +51,7 @@ def test_smooth_rim_matches_ring_theory(design, tmp_path):
     assert np.abs(u[sets["major"], 0]).max() < 1e-9 and np.abs(u[sets["minor"], 1]).max() < 1e-9
 
 
+@needs_ccx
 def test_larger_w0_gives_larger_stress(design, tmp_path):
     stresses = []
     for w in (0.8, 0.9858, 1.2):
@@ -63,15 +63,22 @@ def test_larger_w0_gives_larger_stress(design, tmp_path):
     np.testing.assert_allclose(fem / ring, fem[0] / ring[0], rtol=0.03)  # proportional, as ring theory says
 
 
+@needs_ccx
 def test_toothed_rim_concentrates_stress_at_the_tooth_root(design, tmp_path):
+    """The root is a notch in the bent rim's outer fibre, whose nominal stress is the ring theory's: the
+    concentration lies between a mild one and Inglis's 1 + 2 sqrt(depth / root radius), the factor of an
+    elliptical notch as deep as the tooth with the root fillet's radius, in tension (bending concentrates less)."""
     r = run_fem(design, tmp_path, COARSE, teeth=True)
     assert r.location == "tooth root"
-    assert r.max_von_mises_mpa > 1.5 * r.ring_theory_mpa
+    drive = Drive(design)
+    depth, rho = design.mesh.h1 * design.gear.module, drive.flexspline_outline.fillet_radius
+    assert 1.5 * r.ring_theory_mpa < r.max_von_mises_mpa < (1 + 2 * math.sqrt(depth / rho)) * r.ring_theory_mpa
     x, y = r.location_xy
     assert abs(math.degrees(math.atan2(x, y))) < 20 or abs(math.degrees(math.atan2(x, y)) - 90) < 20
     assert (tmp_path / "flexspline.inp").stat().st_size > 100_000 and (tmp_path / "flexspline.frd").exists()
 
 
+@needs_ccx
 def test_quarter_model_with_a_tooth_on_the_minor_axis(tmp_path):
     # z1 = 100: z1/2 is even, so a tooth (not a root space) sits on the minor axis
     gear, x = OUTLINE_CASES["FS flank starting at the base circle"]
@@ -106,6 +113,7 @@ def test_solver_failure_is_one_line_and_leaves_nothing(design, tmp_path):
     assert not (tmp_path / "fem").exists() and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
+@needs_ccx
 def test_fem_command_json(design, tmp_path):
     path = tmp_path / "feasible.toml"
     write_design(design, path)
@@ -130,3 +138,25 @@ def test_fem_bad_input(args, key, tmp_path):
     assert out.returncode == 2
     assert len(out.stderr.strip().splitlines()) == 1 and key in out.stderr
     assert not (tmp_path / "fem").exists()
+
+
+@needs_ccx
+def test_convergence_and_comparison_of_two_designs(design, tmp_path):
+    """hdcad fem --smooth --convergence --compare: the smooth rim at 2h, h and h/2 converges on ring theory,
+    and against a design with a larger w0 the stress ratio is ring theory's (the smooth rim is its ring)."""
+    other = design.with_mesh(Mesh(FEASIBLE.x1, FEASIBLE.x2, FEASIBLE.h1, FEASIBLE.h2, 1.2, FEASIBLE.c))
+    mine, theirs = tmp_path / "mine.toml", tmp_path / "other.toml"
+    write_design(design, mine)
+    write_design(other, theirs)
+    out = hdcad("fem", mine, "--smooth", "--mesh-size", 0.2, "--convergence", "--compare", theirs, "-o", tmp_path / "fem")
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "fem" / "summary.json").read_text())
+    rows = summary["convergence"]
+    assert [r["mesh_size_mm"] for r in rows] == [0.4, 0.2, 0.1]
+    errors = [abs(r["max_hoop_mpa"] / r["ring_theory_mpa"] - 1) for r in rows]
+    assert errors[-1] < 0.03 and errors[-1] <= errors[0] + 1e-3
+    compare = summary["compare"]
+    assert compare["design"] == "other" and compare["ratio"] < 1.0
+    assert compare["ratio"] == pytest.approx(compare["ring_theory_ratio"], rel=0.03)
+    assert compare["ring_theory_ratio"] == pytest.approx(summary["result"]["ring_theory_mpa"] / compare["ring_theory_mpa"])
+    assert compare["seed_ratio"] == pytest.approx(313.5 / 457.7)

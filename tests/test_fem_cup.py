@@ -3,14 +3,13 @@ against ring theory, and the command."""
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, tool
 
 pytest.importorskip("gmsh")
 
@@ -19,7 +18,7 @@ from hdcad.fem import cup  # noqa: E402
 from hdcad.model import Mesh, load_design  # noqa: E402
 from hdcad.model.design import write_design  # noqa: E402
 
-needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) is not installed")
+needs_ccx = pytest.mark.usefixtures("ccx")
 #: The coarse element size of these tests (mm along the cup).
 COARSE = 2.0
 #: Calculix C3D20 edges: corner pairs of the midside nodes 8..19.
@@ -85,8 +84,7 @@ def test_bearing_edges_are_rounded_to_the_corner_radius():
 @pytest.fixture(scope="module")
 def cylinders(design, tmp_path_factory):
     """The free cylinder at the seed's w0 and at 1.25 times it."""
-    if shutil.which("ccx") is None:
-        pytest.skip("CalculiX (ccx) is not installed")
+    tool("ccx")
     tmp = tmp_path_factory.mktemp("cylinder")
     x = design.mesh.vector()
     x[4] *= 1.25
@@ -117,8 +115,7 @@ def test_larger_w0_gives_a_larger_stress_in_proportion(cylinders):
 @pytest.fixture(scope="module")
 def cup_run(design, tmp_path_factory):
     """hdcad fem --cup --json at the coarse size: the JSON line, the summary, the folder."""
-    if shutil.which("ccx") is None:
-        pytest.skip("CalculiX (ccx) is not installed")
+    tool("ccx")
     tmp = tmp_path_factory.mktemp("cup")
     path = tmp / "initial.toml"
     write_design(design, path)

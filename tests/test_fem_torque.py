@@ -7,10 +7,7 @@ import pytest
 from conftest import TORQUE_NM as TORQUE
 
 pytest.importorskip("gmsh")
-import shutil  # noqa: E402
-
-if shutil.which("ccx") is None:
-    pytest.skip("CalculiX (ccx) is not installed", allow_module_level=True)
+pytestmark = pytest.mark.usefixtures("ccx")
 
 from hdcad.fem.calculix import read_dat_node_values, run_ccx  # noqa: E402
 from hdcad.fem.mesh import boundary_edges, mesh_surface  # noqa: E402
@@ -77,6 +74,18 @@ def test_json_contract(loaded):
     assert line["torsional_stiffness_nm_per_rad"] == summary["torsional_stiffness_nm_per_rad"]
 
 
+def test_stiffness_is_that_of_the_tooth_pairs_in_contact(loaded):
+    """An independent figure: ISO 6336-1's single stiffness of a steel spur tooth pair, c' = 14 N/(mm um) per
+    mm of face width, acting along the line of action at the base radius, for the pairs in contact between
+    half and full torque: K = n c' b rb^2. The FE rim, teeth and circular spline agree within a factor of 2."""
+    design, _, summary, _ = loaded
+    drive = Drive(design)
+    pairs = 0.5 * (summary["teeth_in_contact"] + summary["teeth_in_contact_half"])
+    per_pair = 14.0 * 1e3 * drive.sizes.face_width  # N/mm
+    estimate = pairs * per_pair * drive.geometry.rb1**2 / 1e3  # N m / rad
+    assert 0.5 < summary["torsional_stiffness_nm_per_rad"] / estimate < 2.0
+
+
 def test_no_load_clearance_on_the_meshes_is_the_model_g(loaded):
     """After the cam step, before any torque, the deformed meshes' clearance of every windowed
     tooth pair is MODEL.md 4's g of that tooth: the kinematics, outlines and meshes agree."""
@@ -126,22 +135,34 @@ def test_deck_and_results_are_written(loaded):
 
 
 def test_compare_runs_the_same_model_on_the_other_design(loaded, tmp_path):
-    """--compare under --torque: the other design through the same loaded model (here the same design
-    under another name, so the ratio is 1), and a design without an outline named with its reason."""
+    """--compare under --torque: the other design (a larger w0) through the same loaded model, its stiffness
+    that of its own run, and the ratio of the two next to the seed's."""
     import json
     import subprocess
     import sys
 
+    from hdcad.model import Mesh
     from hdcad.model.design import write_design
 
     design = loaded[0]
+    m = design.mesh
+    other_design = design.with_mesh(Mesh(m.x1, m.x2, m.h1, m.h2, m.w + 0.05, m.c))
     mine, other = tmp_path / "mine.toml", tmp_path / "other.toml"
     write_design(design, mine)
-    write_design(design, other)
-    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "fem", str(mine), "--torque", str(TORQUE), "--mesh-size", "0.4",
-                          "-o", str(tmp_path / "fem"), "--compare", str(other)], capture_output=True, text=True)  # fmt: skip
+    write_design(other_design, other)
+
+    def fem(*args):
+        return subprocess.run([sys.executable, "-m", "hdcad.cli", "fem", *map(str, args), "--torque", str(TORQUE),
+                               "--mesh-size", "0.4"], capture_output=True, text=True)  # fmt: skip
+
+    run = fem(mine, "-o", tmp_path / "fem", "--compare", other)
     assert run.returncode == 0, run.stderr
+    alone = fem(other, "--json", "-o", tmp_path / "alone")
+    assert alone.returncode == 0, alone.stderr
     summary = json.loads((tmp_path / "fem" / "summary.json").read_text())
-    assert summary["compare"]["stiffness_ratio"] == pytest.approx(1.0, abs=1e-9)
-    assert "stiffness ratio mine / other: 1.000" in run.stdout and "0.933" in run.stdout  # the seed: 3.34e4 / 3.58e4
+    theirs = json.loads(alone.stdout)["torsional_stiffness_nm_per_rad"]
+    assert summary["compare"]["torsional_stiffness_nm_per_rad"] == pytest.approx(theirs, rel=1e-9)
+    ratio = summary["torque"]["torsional_stiffness_nm_per_rad"] / theirs
+    assert summary["compare"]["stiffness_ratio"] == pytest.approx(ratio, rel=1e-9)
+    assert f"stiffness ratio mine / other: {ratio:.3f}" in run.stdout and "0.933" in run.stdout  # the seed: 3.34e4 / 3.58e4
     assert (tmp_path / "fem" / "other" / "torque.inp").exists()

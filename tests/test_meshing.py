@@ -178,6 +178,10 @@ def test_narrow_dip_of_g_is_found_on_the_coarse_grid():
     coarse = evaluate(XB60, x, Criteria(), 0.25)
     fine = evaluate(XB60, x, Criteria(), 0.01)
     assert coarse.g_min[0] == pytest.approx(fine.g_min[0], abs=2e-6)
-    # the dip near the exit (below J0), not the broad minimum near the major axis (just above J0)
-    assert math.degrees(coarse.theta_g_min[0]) == pytest.approx(52.705, abs=0.01)
+    # the dip near the exit (below J0), not the broad minimum near the major axis (just above J0):
+    # where a dense scan of g over both regions finds its minimum
+    scan = np.radians(np.arange(0.0, 90.0, 0.0005))
+    _, g = curves(XB60, x, scan)
+    assert math.degrees(coarse.theta_g_min[0]) == pytest.approx(math.degrees(scan[np.argmin(g[0])]), abs=0.002)
+    assert math.degrees(coarse.theta_g_min[0]) > 40.0 and g[0, scan < math.radians(40)].min() > g[0].min()
     assert coarse.constraints[0, 2] < 0.0

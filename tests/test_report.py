@@ -1,6 +1,7 @@
 """The design review report: content, inline images, failed constraints first, and a real browser."""
 
 import base64
+import os
 import json
 import re
 import shutil
@@ -37,7 +38,7 @@ def files(tmp_path_factory):
                 "--results", cases)
     assert run.returncode == 0, run.stderr
     fem = None
-    if shutil.which("ccx"):
+    if shutil.which("ccx") or os.environ.get("CI"):  # under CI the FE section is required
         run = hdcad("fem", feasible, "--mesh-size", "0.1", "-o", out / "fem", "--compare", INITIAL)
         assert run.returncode == 0, run.stderr
         fem = out / "fem" / "summary.json"
@@ -113,7 +114,8 @@ def test_infeasible_report_shows_failed_constraints_first(tmp_path):
     assert html.count("<img ") == 1 and "<svg" not in html
     path = tmp_path / "initial.html"
     run = hdcad("report", INITIAL, "-o", path)
-    assert run.returncode == 0, run.stderr and path.exists()
+    assert run.returncode == 0, run.stderr
+    assert path.exists() and "Design review: xb60-initial" in path.read_text()
 
 
 @pytest.mark.parametrize(
@@ -127,12 +129,8 @@ def test_report_bad_input_is_one_line_and_writes_nothing(args, key, tmp_path):
     assert not any(tmp_path.rglob("*.html"))
 
 
-CHROMIUM = shutil.which("chromium")
-
-
-@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")
 @pytest.mark.parametrize("width", [1280, 820])
-def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path):
+def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, chromium):
     sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
     import matplotlib.image
 
@@ -140,7 +138,7 @@ def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path):
              "--disable-sync", "--no-first-run"]  # fmt: skip
     shot = tmp_path / "report.png"
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=flags)
+        browser = p.chromium.launch(executable_path=chromium, args=flags)
         page = browser.new_page(viewport={"width": width, "height": 900})
         requests = []
         page.on("request", lambda r: requests.append(r.url))

@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from build123d import Axis, Compound, ExportDXF, Unit, export_step, export_stl
+from build123d import Axis, Compound, Unit, export_step, export_stl
 
 from ..drive import Drive
 from ..model.design import Design, DesignError
@@ -68,10 +68,50 @@ def _write_stl(shape, path, tolerance):
 
 
 def _write_dxf(part, path):
+    """The tooth ring's profile as DXF entities that are the solid's own curves: every flank the very
+    B-spline of the STEP file (degree, knots and poles), every arc an ARC, every line a LINE.
+
+    (build123d's ExportDXF lowers B-splines to degree 2, which moves an involute flank by about 0.2 um.)
+    """
+    import math
+
+    import ezdxf
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GeomAbs import GeomAbs_BSplineCurve, GeomAbs_Circle, GeomAbs_Line
+
     wire, _ = ring_wire(part.outline)
-    exporter = ExportDXF(unit=Unit.MM)
-    exporter.add_shape(wire)
-    exporter.write(str(path))
+    doc = ezdxf.new("R2010", units=ezdxf.units.MM)
+    msp = doc.modelspace()
+    for edge in wire.edges():
+        curve = BRepAdaptor_Curve(edge.wrapped)
+        first, last = curve.FirstParameter(), curve.LastParameter()
+        start, end = curve.Value(first), curve.Value(last)
+        kind = curve.GetType()
+        if kind == GeomAbs_Line:
+            msp.add_line((start.X(), start.Y()), (end.X(), end.Y()))
+        elif kind == GeomAbs_Circle:
+            circle = curve.Circle()
+            c = circle.Location()
+            a0 = math.degrees(math.atan2(start.Y() - c.Y(), start.X() - c.X()))
+            a1 = math.degrees(math.atan2(end.Y() - c.Y(), end.X() - c.X()))
+            if circle.Axis().Direction().Z() < 0:  # parameters run clockwise: DXF arcs run counter-clockwise
+                a0, a1 = a1, a0
+            msp.add_arc((c.X(), c.Y()), circle.Radius(), a0, a1)
+        elif kind == GeomAbs_BSplineCurve:
+            spline = curve.BSpline()
+            if abs(first - spline.FirstParameter()) > 1e-12 or abs(last - spline.LastParameter()) > 1e-12:
+                spline = spline.Copy()
+                spline.Segment(first, last)
+            poles = [(spline.Pole(i).X(), spline.Pole(i).Y(), 0.0) for i in range(1, spline.NbPoles() + 1)]
+            knots = [spline.Knot(i) for i in range(1, spline.NbKnots() + 1) for _ in range(spline.Multiplicity(i))]
+            if spline.IsRational():
+                weights = [spline.Weight(i) for i in range(1, spline.NbPoles() + 1)]
+                msp.add_rational_spline(poles, weights, degree=spline.Degree(), knots=knots)
+            else:
+                msp.add_open_spline(poles, degree=spline.Degree(), knots=knots)
+        else:
+            raise DesignError(f"{path.name}: an edge of kind {kind} has no DXF entity here")
+    doc.saveas(str(path))
 
 
 def export_set(drive: DriveSet, out_dir: Path, formats=("step", "stl"), stl_tolerance: float = 1e-3) -> list[Path]:
