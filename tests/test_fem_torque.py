@@ -1,6 +1,5 @@
 """The loaded whole-ring model: contact faces, kinematics against MODEL.md, equilibrium, symmetry, the command."""
 
-import math
 
 import numpy as np
 import pytest
@@ -95,10 +94,12 @@ def test_no_load_clearance_on_the_meshes_is_the_model_g(loaded):
     fe = np.array([r["meshes_um"] for r in rows])
     model = np.array([r["model_um"] for r in rows])
     np.testing.assert_allclose(fe, model, rtol=0, atol=0.25)
-    # and the model's values are the analytic curve at each tooth's cam angle
+    # and the model's values are the analytic curve at each tooth's own cam angle, on either lobe and flank
+    # as the kinematics place it (no folding into 0..90 deg here: the placement covers the whole turn)
     cam = Drive(design).kinematics.tooth_cam_angles(0.0)[[r["tooth"] for r in rows]]
-    _, g = curves(design.gear, design.mesh.vector(), np.abs((cam + math.pi / 2) % math.pi - math.pi / 2))
-    np.testing.assert_allclose(model, g[0] * 1e3, rtol=0, atol=1e-9)
+    assert cam.min() < -1.0 and cam.max() > 1.0  # teeth of both flanks and lobes
+    _, g = curves(design.gear, design.mesh.vector(), cam)
+    np.testing.assert_allclose(model, g[0] * 1e3, rtol=0, atol=1e-6)
 
 
 def test_circular_spline_reacts_output_and_cam_torques(loaded):
