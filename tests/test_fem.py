@@ -160,3 +160,18 @@ def test_convergence_and_comparison_of_two_designs(design, tmp_path):
     assert compare["ratio"] == pytest.approx(compare["ring_theory_ratio"], rel=0.03)
     assert compare["ring_theory_ratio"] == pytest.approx(summary["result"]["ring_theory_mpa"] / compare["ring_theory_mpa"])
     assert compare["seed_ratio"] == pytest.approx(313.5 / 457.7)
+
+
+def test_a_missing_solver_is_an_environment_failure(design, tmp_path):
+    """Without ccx on the PATH: one line naming it, exit status 1 (not bad input), nothing written."""
+    import os
+
+    path = tmp_path / "feasible.toml"
+    write_design(design, path)
+    bare = tmp_path / "bin"
+    bare.mkdir()
+    os.symlink(sys.executable, bare / "python")
+    out = hdcad("fem", path, "--smooth", "-o", tmp_path / "fem", env=dict(os.environ, PATH=str(bare)))
+    assert out.returncode == 1
+    assert len(out.stderr.strip().splitlines()) == 1 and "ccx" in out.stderr and "not installed" in out.stderr
+    assert not (tmp_path / "fem").exists()
