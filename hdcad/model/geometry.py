@@ -130,14 +130,19 @@ class Geometry(NamedTuple):
         return Geometry(*(pick(v) for v in self))
 
 
-def derive(gear: Gear, X) -> Geometry:
-    """Derived geometry of MODEL.md section 2 for the designs in X (n, 6)."""
+def derive(gear: Gear, X, rim_thickness=None) -> Geometry:
+    """Derived geometry of MODEL.md section 2 for the designs in X (n, 6).
+
+    rim_thickness: (n,) per design, mm, in place of the gear's (a manufactured
+    flexspline's root diameter, MODEL.md 9); then r, H and rf1 are arrays too.
+    """
     X = np.atleast_2d(np.asarray(X, dtype=float))
     x1, x2, h1, h2, w, c = X.T
     m, alpha, z1, z2 = gear.module, gear.alpha, gear.z1, gear.z2
+    delta = gear.rim_thickness if rim_thickness is None else np.asarray(rim_thickness, dtype=float)
     w0 = w * m
-    r = (gear.bore_diameter + gear.rim_thickness) / 2.0
-    H = gear.bearing_thickness + gear.rim_thickness / 2.0
+    r = (gear.bore_diameter + delta) / 2.0
+    H = gear.bearing_thickness + delta / 2.0
     rc = gear.bore_diameter / 2.0 - gear.bearing_thickness
     a = rc + w0
     b = solve_minor_axis(a, rc)
@@ -145,7 +150,7 @@ def derive(gear: Gear, X) -> Geometry:
 
     r1 = m * z1 / 2.0
     rb1 = r1 * np.cos(alpha)
-    rf1 = gear.bore_diameter / 2.0 + gear.rim_thickness
+    rf1 = gear.bore_diameter / 2.0 + delta
     ra1 = rf1 + h1 * m
     s1 = m * (np.pi / 2.0 + 2.0 * x1 * np.tan(alpha))
     K1 = s1 / (2.0 * r1) + inv_alpha

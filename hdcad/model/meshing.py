@@ -126,15 +126,17 @@ class Evaluation(NamedTuple):
         """F = alpha Phi_a[deg] - beta w0[mm] (MODEL.md 5)."""
         return alpha * np.degrees(self.phi_a) - beta * self.geometry.w0
 
-    def violation(self, criteria: Criteria, module: float) -> np.ndarray:
+    def violation(self, criteria: Criteria, module: float, margins=None) -> np.ndarray:
         """Total constraint violation in micrometres (sum over the violated active constraints).
 
         Each constraint is turned into micrometres by its row of the constraints
         table (mm x 1000, modules x 1000 m); a missing exit point (g5 = -inf)
         counts 1000 um and a design whose outline cannot exist counts more than
-        any valid design.
+        any valid design. margins (7,), in the constraints' units, asks g >= margin
+        instead of g >= 0 (a robust design's safety margins).
         """
-        g = self.constraints * scale_um(module)
+        shifted = self.constraints if margins is None else self.constraints - np.asarray(margins, dtype=float)
+        g = shifted * scale_um(module)
         v = np.where(np.isneginf(g), 1e3, np.maximum(-np.nan_to_num(g, nan=0.0, neginf=0.0), 0.0))
         return np.where(self.valid, v[:, active_mask(criteria)].sum(axis=1), 1e9)
 
@@ -146,16 +148,18 @@ def evaluate(
     theta_step_deg: float = ANALYSIS_STEP_DEG,
     keep_curves: bool = True,
     windows: np.ndarray | None = None,
+    rim_thickness: np.ndarray | None = None,
 ) -> Evaluation:
     """Evaluate the designs X (n, 6) on a cam-angle grid of the given step.
 
     windows, cam-angle intervals (lo, hi) in rad, (k, 2) for every design or
     (n, k, 2) per design (lo > hi: no window), asks for the minimum of g over
     each of them (Evaluation.window_min): the separate local minima of g whose
-    smallest one is g3, each a smooth function of the design.
+    smallest one is g3, each a smooth function of the design. rim_thickness
+    (n,) gives each design its own rim (geometry.derive).
     """
     X = np.atleast_2d(np.asarray(X, dtype=float))
-    geometry = derive(gear, X)
+    geometry = derive(gear, X, rim_thickness)
     n = X.shape[0]
     valid = np.array([reason is None for reason in geometry.invalid], dtype=bool)
     thetas = theta_grid(theta_step_deg)

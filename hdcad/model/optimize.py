@@ -205,16 +205,20 @@ def distinct_best(design: Design, pop, count: int) -> np.ndarray:
     return X[chosen]
 
 
-def local_optimum(design: Design, starts, alpha: float, beta: float) -> tuple[np.ndarray, float, bool, int]:
-    """The best local optimum reached from the starts: refined on the GA's grid, then on the analysis grid.
+def local_optimum(design: Design, starts, alpha: float, beta: float, margins=None,
+                  fine: bool = True) -> tuple[np.ndarray, float, bool, int]:  # fmt: skip
+    """The best local optimum reached from the starts: refined on the GA's grid, then on the analysis grid
+    (fine=False: the GA's grid only).
 
-    Returns the design vector, its F on the analysis grid, whether it is
-    feasible there, and the model evaluations spent.
+    Returns the design vector, its F, whether it is feasible (g >= margins), and the model evaluations spent.
     """
-    coarse = refine(design, starts, alpha, beta, OPTIMIZER_STEP_DEG)
+    coarse = refine(design, starts, alpha, beta, OPTIMIZER_STEP_DEG, margins=margins)
     best = min(range(len(coarse.F)), key=lambda i: (coarse.violation[i], -coarse.F[i]))
-    fine = refine(design, coarse.X[best], alpha, beta, ANALYSIS_STEP_DEG)
-    return fine.X[0], float(fine.F[0]), bool(fine.violation[0] == 0), coarse.evaluations + fine.evaluations
+    if not fine:
+        return coarse.X[best], float(coarse.F[best]), bool(coarse.violation[best] == 0), coarse.evaluations
+    polished = refine(design, coarse.X[best], alpha, beta, ANALYSIS_STEP_DEG, margins=margins)
+    return (polished.X[0], float(polished.F[0]), bool(polished.violation[0] == 0),
+            coarse.evaluations + polished.evaluations)  # fmt: skip
 
 
 def _confirmed_best(design: Design, pop, alpha: float, beta: float, candidates: int = 20):

@@ -82,9 +82,12 @@ class Refiner:
         design: gear data, criteria and bounds.
         alpha, beta: weights of F = alpha Phi_a[deg] - beta w0[mm].
         theta_step_deg: cam-angle grid of every evaluation.
+        margins: (7,) safety margins in the constraints' units: g >= margin instead of g >= 0.
     """
 
-    def __init__(self, design: Design, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG):
+    def __init__(self, design: Design, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
+                 margins=None):  # fmt: skip
+        self.margins = np.zeros(len(constraints.CONSTRAINTS)) if margins is None else np.asarray(margins, dtype=float)
         self.design = design
         self.alpha = alpha
         self.beta = beta
@@ -130,12 +133,13 @@ class Refiner:
         stencil = (X[:, None, :] + offsets[None]).reshape(-1, 6)
         ev = self._evaluate(stencil, keep_curves=False, windows=np.repeat(windows, 7, axis=0))
         F = np.where(ev.valid, np.nan_to_num(ev.objective(self.alpha, self.beta), nan=-np.inf), -np.inf)
-        cons = ev.constraints * self.scale
-        G = np.hstack([cons[:, self.smooth], ev.window_min * 1e3 - self.design.criteria.J0_um])
+        cons = (ev.constraints - self.margins) * self.scale
+        g3_limit = self.design.criteria.J0_um + self.margins[constraints.NAMES.index("g3")]
+        G = np.hstack([cons[:, self.smooth], ev.window_min * 1e3 - g3_limit])
         # an empty window holds +inf and never binds; -inf (no exit point) and NaN (no outline) are far violated
         G = np.nan_to_num(G, nan=-1e6, neginf=-1e6, posinf=1e6).reshape(k, 7, -1)
         F = F.reshape(k, 7)
-        violation = ev.violation(self.design.criteria, self.design.gear.module).reshape(k, 7)[:, 0]
+        violation = ev.violation(self.design.criteria, self.design.gear.module, self.margins).reshape(k, 7)[:, 0]
         # a stencil point without an outline (F = -inf, G = -1e6) gives a steep but finite slope
         with np.errstate(invalid="ignore"):
             dF = np.clip(np.nan_to_num((F[:, 1:] - F[:, :1]) / FD_STEP), -MAX_SLOPE, MAX_SLOPE)
@@ -176,7 +180,7 @@ def _better(violation_new, F_new, violation_old, F_old):
 
 
 def refine(design: Design, X0, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
-           max_iterations: int = 300) -> Refined:  # fmt: skip
+           max_iterations: int = 300, margins=None) -> Refined:  # fmt: skip
     """Refine every row of X0 (k, 6) to a local optimum of F on the constraint boundary.
 
     The starts advance in lockstep, so each iteration is one population call of
@@ -188,8 +192,9 @@ def refine(design: Design, X0, alpha: float, beta: float, theta_step_deg: float 
         alpha, beta: weights of F (Phi_a in deg, w0 in mm).
         theta_step_deg: cam-angle grid of the model.
         max_iterations: iterations at most.
+        margins: (7,) safety margins in the constraints' units (Refiner).
     """
-    ref = Refiner(design, alpha, beta, theta_step_deg)
+    ref = Refiner(design, alpha, beta, theta_step_deg, margins)
     X = np.clip(np.array(X0, dtype=float, ndmin=2), ref.low, ref.high)
     k = len(X)
     windows = ref.windows(X)
