@@ -105,9 +105,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--local-starts", type=_positive("--local-starts", int), metavar="N", help="designs refined")
     p.add_argument("-o", "--output", **out, help="write the best design as a design file")
     p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
+    p.add_argument("--robust", action="store_true", help="the robust optimum under the file's [tolerances]")
     p.add_argument("--pareto", **out, help="add a two-objective run and plot its front into a PNG")
     p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
     p.add_argument("--results", **out, help="with --cases: write the cases and the front as JSON (for hdcad report)")
+
+    p = _command(sub, "tolerance", "manufacturing tolerances: Monte Carlo yield, quantiles, sensitivities")
+    p.add_argument("--samples", type=_positive("--samples", int))
+    p.add_argument("--seed", type=int)
+    p.add_argument("--plot", **out, help="histograms and variance shares, a PNG")
 
     p = _command(sub, "build", "solids of the design: STEP, STL and DXF")
     p.add_argument("-o", "--output", **out, help="output folder (default exports/<design name>/)")
@@ -181,6 +187,8 @@ def cmd_optimize(args) -> int:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
     run = dict(population=args.population, generations=args.generations, algorithm=args.algorithm,
                local_starts=args.local_starts)  # fmt: skip
+    if args.robust:
+        return _robust(args, design, run)
     if args.cases:
         from .model.optimum import weight_cases
 
@@ -211,6 +219,39 @@ def cmd_optimize(args) -> int:
         save_atomic(pareto_figure(front, points, title=f"{design.name}: Pareto front"), args.pareto)
         if not args.json:
             print(f"Pareto front: {len(front)} feasible non-dominated designs, plotted in {args.pareto}")
+    return 0
+
+
+def _robust(args, design, run) -> int:
+    from .model.design import write_design
+    from .model.robust import robust_cases, robust_optimum
+
+    if args.pareto is not None or args.results is not None:
+        raise UsageError("--robust: leave out --pareto and --results")
+    if args.cases:
+        from .model.optimum import weight_cases
+
+        outcome = robust_cases(design, weight_cases(design, seed_number=args.seed, **run))
+        print(json.dumps(outcome.to_json()) if args.json else "\n".join(outcome.lines()))
+        return 0
+    result = robust_optimum(design, args.alpha, args.beta, seed=args.seed, **run)
+    if args.output is not None:
+        write_design(result.design, args.output)
+    print(json.dumps(result.to_json()) if args.json else "\n".join(result.lines()))
+    return 0
+
+
+def cmd_tolerance(args) -> int:
+    _output(args.plot, "--plot")
+    drive = _drive(args.file)
+    from .model.tolerance import analyze_tolerances
+
+    result = analyze_tolerances(drive.design, drive.design.tolerances, args.samples, args.seed)
+    if args.plot is not None:
+        from .plots import save_atomic, tolerance_figure
+
+        save_atomic(tolerance_figure(result, drive.analysis), args.plot)
+    print(json.dumps(result.to_json()) if args.json else "\n".join(result.lines()))
     return 0
 
 
@@ -283,8 +324,8 @@ def cmd_fem(args) -> int:
 
 
 COMMANDS = {
-    "analyze": cmd_analyze, "optimize": cmd_optimize, "build": cmd_build, "check": cmd_check, "report": cmd_report,
-    "fem": cmd_fem,
+    "analyze": cmd_analyze, "optimize": cmd_optimize, "tolerance": cmd_tolerance, "build": cmd_build,
+    "check": cmd_check, "report": cmd_report, "fem": cmd_fem,
 }  # fmt: skip
 
 

@@ -231,3 +231,45 @@ def ring_figure(drive, wg_angle_deg: float = 0.0, exaggeration: float = 6.0, tit
                  f" radial scale x{exaggeration:g} about ra2", fontsize=10)  # fmt: skip
     fig.tight_layout()
     return fig
+
+
+def tolerance_figure(analysis, nominal: dict, title: str = ""):
+    """Histograms of Phi_a and of the min clearance g over a tolerance sample, with the nominal values and
+    the limits, and the first-order variance shares of each tolerance.
+
+    Args:
+        analysis: a hdcad.model.tolerance.ToleranceAnalysis.
+        nominal: the design's own analysis (hdcad analyze's dict).
+    """
+    data = analysis.to_json()
+    s = analysis.samples
+    crit = analysis.design.criteria
+    fig, axes = _figure(1, 3, figsize=(13, 4.2))
+    ax = axes[0]
+    ax.hist(s.phi_a_deg, bins=60, color="C0", alpha=0.75)
+    ax.axvline(nominal["phi_a_deg"], color="k", lw=1.2, label=f"nominal {nominal['phi_a_deg']:.2f} deg")
+    ax.axvline(data["phi_a_deg"]["p05"], color="C3", ls="--", lw=1.0, label=f"5 % {data['phi_a_deg']['p05']:.2f} deg")
+    ax.set_xlabel("Phi_a (deg)")
+    ax.set_ylabel("samples")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    g = np.nan_to_num(s.min_clearance_um, nan=-1e3)
+    ax.hist(np.clip(g, -10, None), bins=60, color="C2", alpha=0.75)
+    g_nominal = nominal["constraints"]["g3"] + crit.J0_um
+    ax.axvline(g_nominal, color="k", lw=1.2, label=f"nominal {g_nominal:.2f} um")
+    ax.axvline(crit.J0_um, color="C3", lw=1.2, label=f"J0 = {crit.J0_um:g} um")
+    ax.set_xlabel("min clearance g (um)")
+    ax.legend(fontsize=8)
+    ax.set_title(f"yield {100 * data['yield']:.1f} % of {data['samples']} samples", fontsize=10)
+    ax = axes[2]
+    keys = analysis.tolerances.varying
+    y = np.arange(len(keys))
+    ax.barh(y - 0.2, [data["sensitivity"][k]["phi_a_share"] for k in keys], 0.4, color="C0", label="Phi_a")
+    ax.barh(y + 0.2, [data["sensitivity"][k]["min_clearance_share"] for k in keys], 0.4, color="C2", label="min g")
+    ax.set_yticks(y)
+    ax.set_yticklabels([k.replace("_um", "").replace("_", " ") for k in keys], fontsize=8)
+    ax.set_xlabel("share of the variance (first order)")
+    ax.legend(fontsize=8)
+    fig.suptitle(title or f"{analysis.design.name}: manufacturing tolerances", fontsize=11)
+    fig.tight_layout()
+    return fig

@@ -13,7 +13,7 @@ ANALYZE_KEYS = {
     "w0_mm", "a_mm", "b_mm", "ra1_mm", "rf1_mm", "ra2_mm", "rf2_mm", "h0",
     "tip_thickness_fs_mm", "tip_thickness_cs_mm", "root_space_fs_mm", "root_space_cs_mm",
     "theta_deg", "backlash_um", "clearance_um", "phi_a_deg", "phi_a_total_deg", "phi_a_step_deg",
-    "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective",
+    "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective", "inspection",
 }  # fmt: skip
 
 
@@ -106,12 +106,17 @@ BAD_FILES = [
     ("z1 = 150", "z1 = 150.5", r"gear\.z1 = 150\.5"),
     ('algorithm = "default"', 'algorithm = "fastest"', r"optimizer\.algorithm = 'fastest': expected one of 'default', 'seed'"),
     ("local_starts = 8", "local_starts = 0", r"optimizer\.local_starts = 0: expected at least 1"),
+    ("fs_tip_diameter_um = [-5.0, 5.0]", "fs_tip_diameter_um = [5.0, -5.0]",
+     r"tolerances\.fs_tip_diameter_um = \[5\.0, -5\.0\]: lower > upper"),
+    ("fs_tip_diameter_um = ", "fs_tip_diameter = ", r"tolerances\.fs_tip_diameter = \[-5\.0, 5\.0\]: unknown key"),
+    ("cs_space_width_um = [-3.0, 3.0]", 'cs_space_width_um = [-3.0, "3"]', r"tolerances\.cs_space_width_um = '3': expected a number"),
+    ("samples = 10000", "samples = 0", r"tolerances\.samples = 0: expected at least 1"),
 ]
 
 
 #: Each command with the output it would write.
 OUTPUTS = {
-    "analyze": ("--plot", "plot.png"), "optimize": ("-o", "out.toml"), "build": ("-o", "cad"),
+    "analyze": ("--plot", "plot.png"), "optimize": ("-o", "out.toml"), "tolerance": ("--plot", "t.png"), "build": ("-o", "cad"),
     "check": ("--plot", "check.png"), "fem": ("-o", "fem"), "report": ("-o", "report.html"),
 }  # fmt: skip
 
@@ -140,6 +145,10 @@ def test_bad_design_files(tmp_path, command, old, new, pattern):
         (("optimize", TEMPLATE, "--generations", "0"), r"--generations = 0: must be positive"),
         (("optimize", TEMPLATE, "--local-starts", "0"), r"--local-starts = 0: must be positive"),
         (("optimize", TEMPLATE, "--algorithm", "fastest"), r"--algorithm = 'fastest': expected one of default, seed"),
+        (("tolerance", TEMPLATE, "--samples", "0"), r"--samples = 0: must be positive"),
+        (("optimize", ROOT / "tests" / "benchmarks" / "xb60-feasible.toml", "--robust"),
+         r"\[tolerances\]: every interval is \[0, 0\]"),
+        (("optimize", TEMPLATE, "--robust", "--pareto", "p.png"), r"--robust: leave out --pareto"),
         (("analyze", "missing.toml"), r"missing\.toml: cannot read"),
         (("frobnicate",), r"invalid choice"),
     ],

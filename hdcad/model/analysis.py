@@ -9,6 +9,7 @@ import numpy as np
 from .constraints import BY_NAME, CONSTRAINTS, active
 from .design import Design
 from .geometry import derive_one
+from .inspection import inspection, inspection_lines
 from .meshing import ANALYSIS_STEP_DEG, Evaluation, evaluate
 from .stress import ring_bending_stress, seed_stress
 
@@ -60,6 +61,7 @@ def _report(design: Design, ev: Evaluation) -> dict:
         "feasible": bool(ev.feasible[0]),
         "stress_ring_mpa": float(ring_bending_stress(design.gear, g, design.material)[0]),
         "objective": {"alpha": opt.alpha, "beta": opt.beta, "F": F},
+        "inspection": inspection(design, g.at(0)),
     }
 
 
@@ -149,6 +151,8 @@ def summary_text(design: Design, report: dict) -> str:
         "",
         f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj['F']:.4f}",
         "",
-        "Every figure is defined in hdcad/MODEL.md (sections 2 to 7).",
+        *inspection_lines(report["inspection"]),
+        "",
+        "Every figure is defined in hdcad/MODEL.md (sections 2 to 9).",
     ]
     return "\n".join(lines)

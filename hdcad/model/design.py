@@ -97,6 +97,9 @@ class OptimizerSettings:
         algorithm: "default" (the GA, then a local refinement of its
             local_starts best distinct designs) or "seed" (the GA alone).
         local_starts: designs of the final population the default refines.
+        robust_quantile, robust_yield, robust_samples: `optimize --robust` maximises
+            this quantile of the delivered Phi_a at this yield, on a common sample
+            of this size (hdcad.model.robust).
     """
 
     population: int = 400
@@ -108,6 +111,9 @@ class OptimizerSettings:
     seed: int = 1
     algorithm: str = "default"
     local_starts: int = 8
+    robust_quantile: float = 0.05
+    robust_yield: float = 0.99
+    robust_samples: int = 1000
     bounds: dict = field(
         default_factory=lambda: {
             "x1": (2.0, 5.0),
@@ -123,6 +129,67 @@ class OptimizerSettings:
         low = np.array([self.bounds[name][0] for name in VARIABLES], dtype=float)
         high = np.array([self.bounds[name][1] for name in VARIABLES], dtype=float)
         return low, high
+
+
+#: The [tolerances] keys in the order of a deviation vector, with what deviates.
+TOLERANCE_KEYS = (
+    "fs_tooth_thickness_um",  # FS tooth thickness s1 on the reference circle
+    "cs_space_width_um",  # CS space width e2 on the reference circle
+    "fs_root_diameter_um",  # FS root diameter 2 rf1 (the bore fixed: the rim thickness changes)
+    "fs_tip_diameter_um",  # FS tip diameter 2 ra1
+    "cs_tip_diameter_um",  # CS tip (inner) diameter 2 ra2
+    "cs_root_diameter_um",  # CS root (outer) diameter 2 rf2
+    "radial_deformation_um",  # w0 on the major axis (cam, bearing and fit together)
+)
+DISTRIBUTIONS = ("normal", "uniform")
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """The [tolerances] section: an interval (um) per key, the distribution, the sample size and its seed."""
+
+    intervals: dict = field(default_factory=lambda: dict.fromkeys(TOLERANCE_KEYS, (0.0, 0.0)))
+    distribution: str = "normal"
+    samples: int = 10_000
+    seed: int = 1
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        low = np.array([self.intervals[k][0] for k in TOLERANCE_KEYS], dtype=float)
+        high = np.array([self.intervals[k][1] for k in TOLERANCE_KEYS], dtype=float)
+        return low, high
+
+    @property
+    def varying(self) -> list[str]:
+        """The keys whose interval has a width."""
+        low, high = self.bounds()
+        return [k for k, lo, hi in zip(TOLERANCE_KEYS, low, high) if hi > lo]
+
+    @property
+    def any(self) -> bool:
+        low, high = self.bounds()
+        return bool(np.any(low != 0) or np.any(high != 0))
+
+    def sample(self, n: int | None = None, seed: int | None = None) -> np.ndarray:
+        """n deviation vectors (n, 7) in um: each key independently, normal with its mean at the middle of its
+        interval and sigma a sixth of its width truncated to the interval, or uniform; [a, a] gives a."""
+        from scipy.stats import truncnorm
+
+        n = self.samples if n is None else n
+        # a generator per key, spawned from the seed: a key's draws do not depend on the other intervals
+        streams = np.random.SeedSequence(self.seed if seed is None else seed).spawn(len(TOLERANCE_KEYS))
+        low, high = self.bounds()
+        out = np.empty((n, len(TOLERANCE_KEYS)))
+        for j, stream in enumerate(streams):
+            rng = np.random.default_rng(stream)
+            if high[j] <= low[j]:
+                out[:, j] = low[j]
+            elif self.distribution == "uniform":
+                out[:, j] = rng.uniform(low[j], high[j], n)
+            else:
+                mid, sigma = 0.5 * (low[j] + high[j]), (high[j] - low[j]) / 6.0
+                out[:, j] = truncnorm.rvs(-3.0, 3.0, loc=mid, scale=sigma, size=n, random_state=rng)
+        return out
+
 
 
 @dataclass(frozen=True)
@@ -144,6 +211,7 @@ class Design:
     optimizer: OptimizerSettings = OptimizerSettings()
     material: Material = Material()
     extra: dict = field(default_factory=dict)  # sections owned by other parts (e.g. [cad])
+    tolerances: Tolerances = Tolerances()
 
     def with_mesh(self, mesh: Mesh) -> "Design":
         return replace(self, mesh=mesh)
@@ -158,7 +226,7 @@ _GEAR_TYPES = {
     "rim_thickness": float,
     "bearing_thickness": float,
 }
-_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material"}
+_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material", "tolerances"}
 #: Sections read by later stages (CAD, FEM, report); kept as they are.
 _PASSTHROUGH_SECTIONS = {"cad", "fem", "report"}
 
@@ -247,24 +315,50 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
             "seed": int,
             "algorithm": ALGORITHMS,
             "local_starts": int,
+            "robust_quantile": float,
+            "robust_yield": float,
+            "robust_samples": int,
         },
     )
     _check_keys("optimizer.bounds", bounds_table, list(VARIABLES))
     bounds = dict(OptimizerSettings().bounds)
     for key, pair in bounds_table.items():
-        where = f"optimizer.bounds.{key}"
-        if not isinstance(pair, list) or len(pair) != 2:
-            raise DesignError(f"{where} = {pair!r}: expected [low, high]")
-        low, high = (_number("optimizer.bounds", key, v) for v in pair)
-        if low > high:
-            raise DesignError(f"{where} = {pair!r}: low > high")
-        bounds[key] = (low, high)
+        bounds[key] = _interval("optimizer.bounds", key, pair, ("low", "high"))
     optimizer = replace(optimizer, bounds=bounds)
 
     extra = {k: v for k, v in data.items() if k in _PASSTHROUGH_SECTIONS}
-    design = Design(name, gear, mesh, criteria, optimizer, material, extra)
+    design = Design(name, gear, mesh, criteria, optimizer, material, extra, _tolerances(data.get("tolerances", {})))
     validate_design(design)
     return design
+
+
+def _interval(section: str, key: str, pair, names: tuple[str, str], unit: str = "") -> tuple[float, float]:
+    """A [low, high] pair of numbers, low <= high; else one line naming the key and the value."""
+    where = f"{section}.{key}"
+    if not isinstance(pair, list) or len(pair) != 2:
+        raise DesignError(f"{where} = {pair!r}: expected [{names[0]}, {names[1]}]{unit}")
+    low, high = (_number(section, key, v) for v in pair)
+    if low > high:
+        raise DesignError(f"{where} = {pair!r}: {names[0]} > {names[1]}")
+    return low, high
+
+
+def _tolerances(table) -> Tolerances:
+    """The [tolerances] section: intervals [lower, upper] in um, distribution, samples, seed."""
+    _check_keys("tolerances", table, list(TOLERANCE_KEYS) + ["distribution", "samples", "seed"])
+    intervals = dict(Tolerances().intervals)
+    for key in TOLERANCE_KEYS:
+        if key not in table:
+            continue
+        intervals[key] = _interval("tolerances", key, table[key], ("lower", "upper"), " in um")
+    distribution = table.get("distribution", "normal")
+    if distribution not in DISTRIBUTIONS:
+        raise DesignError(f"tolerances.distribution = {distribution!r}: expected one of {', '.join(map(repr, DISTRIBUTIONS))}")
+    samples = _number("tolerances", "samples", table.get("samples", 10_000), int)
+    if samples < 1:
+        raise DesignError(f"tolerances.samples = {samples}: expected at least 1")
+    seed = _number("tolerances", "seed", table.get("seed", 1), int)
+    return Tolerances(intervals, distribution, samples, seed)
 
 
 def validate_design(design: Design) -> None:
@@ -299,6 +393,12 @@ def validate_design(design: Design) -> None:
         raise DesignError(f"optimizer.generations = {o.generations}: expected at least 1")
     if o.local_starts < 1:
         raise DesignError(f"optimizer.local_starts = {o.local_starts}: expected at least 1")
+    if not 0 < o.robust_quantile < 0.5:
+        raise DesignError(f"optimizer.robust_quantile = {o.robust_quantile}: expected 0 < robust_quantile < 0.5")
+    if not 0.5 <= o.robust_yield < 1:
+        raise DesignError(f"optimizer.robust_yield = {o.robust_yield}: expected 0.5 <= robust_yield < 1")
+    if o.robust_samples < 100:
+        raise DesignError(f"optimizer.robust_samples = {o.robust_samples}: expected at least 100")
     for key in ("crossover", "mutation"):
         if not 0 <= getattr(o, key) <= 1:
             raise DesignError(f"optimizer.{key} = {getattr(o, key)}: expected a probability in [0, 1]")
@@ -339,6 +439,10 @@ def design_to_dict(design: Design) -> dict:
         "material": asdict(design.material),
     }
     data.update(design.extra)
+    t = design.tolerances
+    if t != Tolerances():
+        data["tolerances"] = {**{k: [float(v[0]), float(v[1])] for k, v in t.intervals.items()},
+                              "distribution": t.distribution, "samples": t.samples, "seed": t.seed}  # fmt: skip
     return data
 
 
@@ -378,6 +482,8 @@ __all__ = [
     "Criteria",
     "OptimizerSettings",
     "Material",
+    "Tolerances",
+    "TOLERANCE_KEYS",
     "Design",
     "design_from_dict",
     "validate_design",

@@ -1,0 +1,280 @@
+"""Robust optimization under manufacturing tolerances (hdcad/MODEL.md 9).
+
+The formulation (hdcad's choice; README, "Robust optimization"):
+
+    maximize   R(x) = alpha Q_q(delivered Phi_a) - beta w0(x)
+    subject to Y(x) >= y_search
+
+over one fixed sample of deviations drawn from the design's tolerances (common
+random numbers: the search sees a deterministic function). Q_q is the q-quantile
+(5 % by default) of the delivered meshing interval (0 where a manufactured
+drive fails an active constraint) and Y the yield. A yield met on the search's
+own sample overfits that sample, so the search asks for more than the target:
+y_search = target + RESERVE binomial standard errors of the target on the
+search's sample. The result is checked on an independent sample of
+CHECK_SAMPLES deviations.
+
+The yield is a count, a step function of x; the search uses a continuous
+equivalent, the (1 - y_search)-quantile of each sample's worst constraint
+margin in micrometres, M(x): it is >= 0 exactly when at least y_search of the
+sample meets every active constraint.
+
+The search removes one variable exactly. A thicker FS tooth (x1) lowers every
+clearance the tolerances threaten (g3, g5, g6: the FS solid only grows) and
+raises Phi_a (less backlash), while g2, g4 and g7 do not depend on it; so for the
+other five variables the best x1 is the largest one with M >= 0, found by
+regula falsi on M (monotone where the FS tip thickness g1 does not bind). R of
+that x1 is maximised over the five by a compass search (a poll of +-step along
+each of them, the step halved when no poll point is better by MIN_GAIN). A plain
+penalty search falls onto designs whose Phi_a is 0 (they meet any yield);
+this one stays on the yield's boundary, where Phi_a lives.
+
+It starts from the nominal optimum moved inwards by safety margins: each active
+constraint's drop at its START_QUANTILE over the sample, as margins of the
+nominal refinement (hdcad.model.refine), twice. Every robust evaluation of
+several designs is one population call of the model (designs x samples), so a
+distributed engine can take it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .constraints import active_mask, scale_um
+from .design import Design, Mesh
+from .meshing import OPTIMIZER_STEP_DEG
+from .optimize import local_optimum, optimize
+from .tolerance import Figures, evaluate_samples
+
+#: Binomial standard errors of the target added to the yield the search asks for on its own sample.
+RESERVE = 2.0
+#: Size of the independent sample of the check.
+CHECK_SAMPLES = 10_000
+#: Quantile of each constraint's drop over the sample that makes the safety margins of the start.
+START_QUANTILE = 0.005
+#: The compass search: first and smallest step (fractions of each range), and the gain in R a poll must beat.
+START_STEP, MIN_STEP, MIN_GAIN = 0.01, 2e-4, 1e-3
+#: The push of x1: half-width of its bracket about the last x1 (design units) and its regula-falsi steps.
+PUSH_BRACKET, PUSH_STEPS = 0.03, 5
+
+
+@dataclass(frozen=True)
+class RobustFigures:
+    """The robust figures of designs on one sample."""
+
+    R: np.ndarray  # alpha Q_q(delivered) - beta w0
+    quantile_deg: np.ndarray  # Q_q of the delivered Phi_a
+    yield_: np.ndarray
+    margin_um: np.ndarray  # the (1 - y_search)-quantile of each sample's worst margin, um (>= 0: yield met)
+
+
+class RobustProblem:
+    """The robust figures of a design on a fixed sample of deviations (common random numbers)."""
+
+    def __init__(self, design: Design, deviations: np.ndarray, alpha: float, beta: float, quantile: float,
+                 yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG):  # fmt: skip
+        self.design, self.deviations = design, deviations
+        self.alpha, self.beta, self.quantile, self.yield_search = alpha, beta, quantile, yield_search
+        self.step = theta_step_deg
+        self.mask = active_mask(design.criteria)
+        self.scale = scale_um(design.gear.module)
+        self.evaluations = 0
+
+    def figures(self, X) -> RobustFigures:
+        """Every design of X (k, 6) on the whole sample, in one call of the model."""
+        X = np.atleast_2d(X)
+        n = len(self.deviations)
+        ev = evaluate_samples(self.design, X, self.deviations, self.step)
+        self.evaluations += len(X) * n
+        delivered = ev.delivered_deg.reshape(len(X), n)
+        g = np.where(np.isneginf(ev.constraints), -1e3, np.nan_to_num(ev.constraints, nan=-1e3)) * self.scale
+        worst = g[:, self.mask].min(axis=1).reshape(len(X), n)
+        q = np.quantile(delivered, self.quantile, axis=1)
+        w0 = X[:, 4] * self.design.gear.module
+        return RobustFigures(self.alpha * q - self.beta * w0, q, ev.feasible.reshape(len(X), n).mean(axis=1),
+                             np.quantile(worst, 1.0 - self.yield_search, axis=1))  # fmt: skip
+
+    def drops(self, x) -> np.ndarray:
+        """Each active constraint's fall at START_QUANTILE of the sample, from its nominal value (units of g)."""
+        ev = evaluate_samples(self.design, x, np.vstack([np.zeros((1, 7)), self.deviations]), self.step)
+        cons = np.where(np.isneginf(ev.constraints), -1e3, ev.constraints)
+        low = np.nanquantile(cons[1:], START_QUANTILE, axis=0)
+        return np.where(self.mask, np.maximum(cons[0] - low, 0.0), 0.0)
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """A robust optimum with its nominal start and the independent check."""
+
+    design: Design  # the robust design's file
+    nominal_mesh: Mesh
+    search: dict  # its figures on the search's own sample
+    check: dict  # on the independent sample
+    settings: dict
+    evaluations: int
+    seconds: float
+
+    def to_json(self) -> dict:
+        return {"best": {k: getattr(self.design.mesh, k) for k in ("x1", "x2", "h1", "h2", "w", "c")},
+                "nominal_best": {k: getattr(self.nominal_mesh, k) for k in ("x1", "x2", "h1", "h2", "w", "c")},
+                "search": self.search, "check": self.check, "settings": self.settings,
+                "evaluations": self.evaluations, "seconds": self.seconds}  # fmt: skip
+
+    def lines(self) -> list[str]:
+        s, c, st = self.search, self.check, self.settings
+        m = self.design.mesh
+        ok = "meets" if c["yield_meets_target"] else "MISSES"
+        return [
+            f"hdcad optimize --robust {self.design.name}: maximise {st['alpha']} Q{100 * st['quantile']:g}(delivered Phi_a)"
+            f" - {st['beta']} w0 at a yield of at least {100 * st['yield_target']:g} % ({st['search_samples']} common"
+            f" samples, searched at {100 * st['yield_search']:.2f} %); {self.evaluations} evaluations in {self.seconds:.0f} s",
+            f"  best x1={m.x1:.4f} x2={m.x2:.4f} h1={m.h1:.4f} h2={m.h2:.4f} w={m.w:.4f} c={m.c:.4f}",
+            f"  on the search's sample: yield {100 * s['yield']:.2f} %, delivered Phi_a at {100 * st['quantile']:g} %"
+            f" {s['quantile_deg']:.3f} deg, R = {s['R']:.4f}",
+            f"  independent check, {c['samples']} samples: yield {100 * c['yield']:.2f} % (+-{100 * c['yield_se']:.2f} %)"
+            f" {ok} the target; delivered Phi_a at {100 * st['quantile']:g} % {c['quantile_deg']:.3f} deg; Phi_a median"
+            f" {c['phi_a_deg']['p50']:.3f} deg; nominal Phi_a {c['nominal_phi_a_deg']:.3f} deg, w0 {c['w0_mm']:.4f} mm",
+        ]  # fmt: skip
+
+
+def fit_push(problem: RobustProblem, Y: np.ndarray, guess: np.ndarray, low: float, high: float):
+    """For each row of Y (k, 5: x2, h1, h2, w, c) the largest x1 in [low, high] with M >= 0, and its figures.
+
+    Regula falsi on M(x1) from a bracket about the guess, every step one model call for all rows; a row
+    without M >= 0 anywhere in the bracket gets R = -inf.
+    """
+
+    def margin(x1):
+        f = problem.figures(np.column_stack([x1, Y]))
+        return f.margin_um, f
+
+    a = np.maximum(guess - PUSH_BRACKET, low)
+    b = np.minimum(guess + PUSH_BRACKET, high)
+    fa, _ = margin(a)
+    fb, _ = margin(b)
+    for _ in range(PUSH_STEPS):
+        t = np.where(fa > fb, a + fa * (b - a) / np.where(fa > fb, fa - fb, 1.0), 0.5 * (a + b))
+        t = np.clip(t, a + 0.02 * (b - a), b - 0.02 * (b - a))
+        ft, _ = margin(t)
+        inside = ft >= 0
+        a, fa = np.where(inside, t, a), np.where(inside, ft, fa)
+        b, fb = np.where(inside, b, t), np.where(inside, fb, ft)
+    x1 = np.where(fb >= 0, b, a)  # the whole bracket inside: its top
+    m, f = margin(x1)
+    return x1, np.where(m >= 0, f.R, -np.inf), f
+
+
+def robust_search(problem: RobustProblem, x0, low, high, budget_s: float = 240.0) -> np.ndarray:
+    """The compass search over (x2, h1, h2, w, c), x1 pushed to the yield's boundary (module docstring)."""
+    span = np.where(high > low, high - low, 1.0)
+    start = time.perf_counter()
+    x1, R, _ = fit_push(problem, x0[None, 1:], np.array([x0[0]]), low[0], high[0])
+    best_R, best_y, best_x1 = float(R[0]), x0[1:].copy(), float(x1[0])
+    step = START_STEP * span[1:]
+    while step.max() > MIN_STEP * span[1:].max() and time.perf_counter() - start < budget_s:
+        Y = np.clip(best_y + np.vstack([np.diag(step), -np.diag(step)]), low[1:], high[1:])
+        x1, R, _ = fit_push(problem, Y, np.full(len(Y), best_x1), low[0], high[0])
+        i = int(np.argmax(R))
+        if R[i] > best_R + MIN_GAIN:
+            best_R, best_y, best_x1 = float(R[i]), Y[i], float(x1[i])
+        else:
+            step = step / 2
+    return np.concatenate([[best_x1], best_y])
+
+
+def robust_optimum(design: Design, alpha: float | None = None, beta: float | None = None,
+                   quantile: float | None = None, yield_target: float | None = None, samples: int | None = None,
+                   sample_seed: int | None = None, nominal: Mesh | None = None,
+                   **optimizer_settings) -> RobustResult:  # fmt: skip
+    """The robust optimum of the module's formulation, with its independent check.
+
+    Args:
+        design: with its [tolerances]; every None from its [optimizer] (robust_quantile, robust_yield,
+            robust_samples) and [tolerances] (seed).
+        quantile: the delivered Phi_a's quantile maximised; yield_target: the yield required.
+        samples: the size of the search's common sample; sample_seed: its seed.
+        nominal: the nominal optimum to start from (found here by the default optimizer if None).
+        optimizer_settings: for that nominal run (seed, population, generations, ...).
+    """
+    from .design import DesignError
+
+    start = time.perf_counter()
+    opt = design.optimizer
+    alpha = opt.alpha if alpha is None else alpha
+    beta = opt.beta if beta is None else beta
+    quantile = opt.robust_quantile if quantile is None else quantile
+    yield_target = opt.robust_yield if yield_target is None else yield_target
+    samples = opt.robust_samples if samples is None else samples
+    tol = design.tolerances
+    if not tol.varying:
+        raise DesignError("[tolerances]: every interval is [0, 0]; a robust optimum needs the drawing's tolerances")
+    seed = tol.seed if sample_seed is None else sample_seed
+    evaluations = 0
+    if nominal is None:
+        result = optimize(design, alpha=alpha, beta=beta, progress=False, **optimizer_settings)
+        nominal, evaluations = result.mesh, result.evaluations
+    y_search = min(yield_target + RESERVE * math.sqrt(yield_target * (1 - yield_target) / samples), 1.0 - 1.0 / samples)
+    problem = RobustProblem(design, tol.sample(samples, seed), alpha, beta, quantile, y_search)
+    low, high = opt.bounds_arrays()
+    x = nominal.vector()
+    for _ in range(2):  # the start: the nominal optimum inside safety margins
+        x, *_, spent = local_optimum(design, x[None], alpha, beta, margins=problem.drops(x), fine=False)
+        evaluations += spent
+    x = robust_search(problem, x, low, high)
+    found = problem.figures(x)
+    search = {"yield": float(found.yield_[0]), "quantile_deg": float(found.quantile_deg[0]), "R": float(found.R[0]),
+              "yield_margin_um": float(found.margin_um[0])}  # fmt: skip
+    fresh = tol.sample(CHECK_SAMPLES, seed + 1_000_003)  # independent of the search's sample
+    check_eval = evaluate_samples(design, x, fresh, OPTIMIZER_STEP_DEG)
+    nominal_eval = evaluate_samples(design, x, np.zeros((1, 7)), OPTIMIZER_STEP_DEG)
+    y = float(check_eval.feasible.mean())
+    se = math.sqrt(max(yield_target * (1 - yield_target), 1e-12) / CHECK_SAMPLES)
+    check = {
+        "samples": CHECK_SAMPLES, "yield": y, "yield_se": se, "yield_meets_target": y >= yield_target - 2 * se,
+        "quantile_deg": float(np.quantile(check_eval.delivered_deg, quantile)),
+        "phi_a_deg": Figures.of(check_eval.phi_a_deg)._asdict(),
+        "delivered_phi_a_deg": Figures.of(check_eval.delivered_deg)._asdict(),
+        "nominal_phi_a_deg": float(nominal_eval.phi_a_deg[0]), "w0_mm": float(nominal_eval.w0_mm[0]),
+        "nominal_feasible": bool(nominal_eval.feasible[0]),
+    }  # fmt: skip
+    settings = {"alpha": alpha, "beta": beta, "quantile": quantile, "yield_target": yield_target,
+                "yield_search": y_search, "search_samples": samples, "seed": seed}  # fmt: skip
+    from dataclasses import replace
+
+    best = replace(design.with_mesh(Mesh.from_vector(x)), optimizer=replace(opt, alpha=alpha, beta=beta))
+    return RobustResult(best, nominal, search, check, settings, evaluations + problem.evaluations + CHECK_SAMPLES,
+                        time.perf_counter() - start)  # fmt: skip
+
+
+@dataclass(frozen=True)
+class RobustCases:
+    """The robust optimum of each weight case, from that case's nominal optimum."""
+
+    cases: list  # (label, RobustResult)
+
+    def to_json(self) -> list:
+        return [{"case": label, **r.to_json()} for label, r in self.cases]
+
+    def lines(self) -> list[str]:
+        st = self.cases[0][1].settings
+        q = f"{100 * st['quantile']:g} %"
+        lines = [f"Robust optimum of each weight case: delivered Phi_a at {q} at a yield of at least"
+                 f" {100 * st['yield_target']:g} %, checked on {CHECK_SAMPLES} independent samples",
+                 f"{'case':<5} {'beta':>5} | {'R':>7} {'Phi_a ' + q:>13} {'yield':>7} | {'nominal Phi_a':>13} {'w0 mm':>7}"
+                 " | x1 x2 h1 h2 w c"]  # fmt: skip
+        for label, r in self.cases:
+            c, m = r.check, r.design.mesh
+            lines.append(f"{label:<5} {r.settings['beta']:>5.1f} | {r.search['R']:>7.3f} {c['quantile_deg']:>13.3f}"
+                         f" {100 * c['yield']:>6.2f}% | {c['nominal_phi_a_deg']:>13.3f} {c['w0_mm']:>7.4f} |"
+                         f" {m.x1:.4f} {m.x2:.4f} {m.h1:.4f} {m.h2:.4f} {m.w:.4f} {m.c:.4f}")  # fmt: skip
+        return lines
+
+
+def robust_cases(design: Design, cases) -> RobustCases:
+    """The robust optimum of every case of hdcad.model.optimum.weight_cases, each from its nominal optimum."""
+    return RobustCases([(case.label, robust_optimum(design, case.alpha, case.beta, nominal=case.optimum.result.mesh))
+                        for case in cases.cases])  # fmt: skip
