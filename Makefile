@@ -30,8 +30,9 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The XB60 drive: the seed's designs analysed, the optimum and the weight cases, the solids,
-# the mesh check, one solve of each FE model at its default mesh, the report and summary.md.
+# The XB60 drive: the seed's designs analysed, the optimum and the weight cases, its tolerance
+# analysis and the robust optimum, the solids, the mesh check, one solve of each FE model at its
+# default mesh, the report and summary.md.
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt
@@ -39,16 +40,19 @@ run: $(STAMP) system
 	$(HD) optimize $(INITIAL) -o $(OUT)/optimum.toml > $(OUT)/optimize.txt
 	$(HD) analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
 	$(HD) optimize $(INITIAL) --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json > $(OUT)/cases.txt
+	$(HD) tolerance $(OUT)/optimum.toml --plot $(OUT)/tolerance.png > $(OUT)/tolerance.txt
+	$(HD) optimize $(INITIAL) --robust -o $(OUT)/robust.toml > $(OUT)/robust.txt
+	$(HD) tolerance $(OUT)/robust.toml --plot $(OUT)/tolerance-robust.png > $(OUT)/tolerance-robust.txt
 	$(HD) build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
 	$(HD) check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
 	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt
 	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt
 	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
-	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
+	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/tolerance.txt $(OUT)/robust.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
 		$(OUT)/fem-cup.txt
 	$(HD) report $(OUT)/optimum.toml --compare $(INITIAL) --optimization $(OUT)/cases.json \
 		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
-		-o $(OUT)/report.html --summary $(OUT)/summary.md
+		--robust $(OUT)/robust.toml -o $(OUT)/report.html --summary $(OUT)/summary.md
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
 test: $(STAMP) system

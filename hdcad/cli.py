@@ -134,6 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
+    p.add_argument("--robust", type=Path, metavar="ROBUST.toml", help="a robust optimum beside this design")
 
     p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",
@@ -292,12 +293,13 @@ def cmd_report(args) -> int:
         raise UsageError(f"--summary = {args.summary}: expected a .md file")
     drive = _drive(args.file)
     compare = _drive(args.compare) if args.compare is not None else None
+    robust = _drive(args.robust) if args.robust is not None else None
     from .report import build_pages, load_fem, load_optimization
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
     fem = [load_fem(path) for path in args.fem or []]
     out = args.output or Path("exports") / drive.name / "report.html"
-    html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem)
+    html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem, robust)
     write_text_atomic(out, html)
     if args.summary is not None:
         write_text_atomic(args.summary, markdown)

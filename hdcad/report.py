@@ -98,8 +98,13 @@ def build_pages(
     check: bool = True,
     solids: bool = True,
     fem: list[dict] | dict | None = None,
+    robust: Drive | Design | None = None,
 ) -> tuple[str, str]:
-    """The HTML design review of one drive and the Markdown summary of the same numbers."""
+    """The HTML design review of one drive and the Markdown summary of the same numbers.
+
+    With [tolerances] in the drive's design the page has a tolerance section, and with robust (a robust
+    optimum's design) the two side by side.
+    """
     import jinja2
 
     from .plots import backlash_figure, check_figure, closeup_figure, pareto_figure, ring_figure
@@ -142,6 +147,16 @@ def build_pages(
                 check_figure(report, design.criteria, check_result.theta_deg, check_result.mesh_um,
                              f"{drive.name}: clearance on the meshes (points) and analytic (lines)")
             )  # fmt: skip
+    tolerance = None
+    if design.tolerances.varying:
+        from .model.tolerance import analyze_tolerances
+        from .plots import tolerance_figure
+
+        tolerance = []
+        for label, d in [("this design", drive)] + ([("robust optimum", Drive.of(robust))] if robust is not None else []):
+            result = analyze_tolerances(d.design, design.tolerances)
+            tolerance.append({"label": label, "name": d.name, "figures": result.to_json(), "report": d.analysis,
+                              "png": _png(tolerance_figure(result, d.analysis, f"{d.name}: manufacturing tolerances"))})  # fmt: skip
     views = []
     if solids:
         views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
@@ -165,6 +180,8 @@ def build_pages(
         check=check_result,
         check_limits=check_limits,
         fems=[fem] if isinstance(fem, dict) else list(fem or []),
+        tolerance=tolerance,
+        inspection=report["inspection"],
         seed=seed,
         notes=notes,
         created=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"),

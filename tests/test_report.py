@@ -68,8 +68,8 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
     assert not re.search(r'(src|href)="(?!data:)', html)
     assert "<link" not in html and "<script" not in html and "url(" not in html
     images = _inline_images(html)
-    # c/g against the initial design, close view, whole ring, mesh check, Pareto front
-    assert len(images) == 5
+    # c/g against the initial design, close view, whole ring, mesh check, tolerances, Pareto front
+    assert len(images) == 6
     for src in images:
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
@@ -87,6 +87,12 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
         assert f"{case['ga']['F']:.3f}" in html  # the seed's GA beside the default
         assert f"{case['seed']['fem_stress_mpa']:.1f}" in html  # the seed's table beside ours
     assert "mesh interference check" not in html  # no "not available" note for a buildable design
+    # the tolerance section: the yield of this design under the template's example tolerances
+    from hdcad.model.tolerance import analyze_tolerances
+
+    tol = analyze_tolerances(design, design.tolerances)
+    assert 'id="tolerance"' in html and f"{100 * tol.yield_:.2f} %" in html
+    assert 'id="inspection"' in html and f"{report['inspection']['flexspline']['over_balls_mm']:.4f}" in html
     assert "0.5 µm" in html and "teeth within Jm" in html
     if files[3] is not None:  # the FEM section, with the seed's ratio beside ours
         fem = json.loads(files[3].read_text())
@@ -111,12 +117,33 @@ def test_infeasible_report_shows_failed_constraints_first(tmp_path):
     assert [row["passed"] for row in rows] == sorted(row["passed"] for row in rows)
     # an outline with fused roots has no solid: said, not drawn
     assert "views of the solids: not available" in html and "fused" in html
-    assert html.count("<img ") == 1 and "<svg" not in html
+    # the c/g plot and the tolerance figure only (the template carries example tolerances; none is delivered)
+    assert html.count("<img ") == 2 and "<svg" not in html
+    assert 'id="tolerance"' in html and "0.00 %" in html
     path = tmp_path / "initial.html"
     run = hdcad("report", INITIAL, "-o", path)
     assert run.returncode == 0, run.stderr
     assert path.exists() and "Design review: xb60-initial" in path.read_text()
 
+
+
+def test_tolerance_section_sets_the_robust_optimum_beside_the_design():
+    from hdcad import Drive
+    from hdcad.model.tolerance import analyze_tolerances
+    from hdcad.report import build_pages
+
+    design = load_design(INITIAL).with_mesh(FEASIBLE)
+    # a design moved away from g3's limit stands in for a robust optimum
+    from dataclasses import replace
+
+    robust = design.with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 + 0.05))
+    html, markdown = build_pages(Drive(design), check=False, solids=False, robust=Drive(robust))
+    section = html[html.index('id="tolerance"'):html.index('id="inspection"')]
+    assert "this design" in section and "robust optimum" in section
+    for d in (design, robust):
+        tol = analyze_tolerances(d, design.tolerances)
+        assert f"{100 * tol.yield_:.2f} %" in section
+    assert section.count("<img ") == 2  # one figure per design
 
 @pytest.mark.parametrize(
     "args, key",
@@ -157,7 +184,7 @@ def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, ch
         browser.close()
     assert all(url.startswith(("file:", "data:")) for url in requests)
     assert layout["scroll"] <= layout["inner"]  # nothing overflows the page sideways
-    assert len(layout["images"]) == 5 and len(layout["svgs"]) == 3
+    assert len(layout["images"]) == 6 and len(layout["svgs"]) == 3
     for loaded, left, right, w in layout["images"]:
         assert loaded and left >= 0 and right <= width and w > 0.5 * min(width, 1100) - 60
     for left, right, height in layout["svgs"]:
