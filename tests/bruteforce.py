@@ -89,8 +89,17 @@ class Reference:
         psi = mu - self.z1 * s / (self.z2 * r)
         return psi, rho, theta_d, s
 
+    def turned_placement(self, u, delta):
+        """(psi, rho, theta_d, s) of the FS tooth of undeformed angle u (|u| <= pi/2) with the flexspline turned
+        by delta at the output: at the cam angle of neutral arc r (u + delta), in the CS frame z1 u / z2."""
+        target = self.r * (u + delta)
+        theta = brentq(lambda t: self.placement(t)[3] - target, -math.pi / 2 - 0.2, math.pi / 2 + 0.2, xtol=1e-15)
+        psi, rho, theta_d, s = self.placement(theta)
+        mu = psi + self.z1 * s / (self.z2 * self.r)
+        return mu - self.z1 * u / self.z2, rho, theta_d, s
+
     def to_cs(self, theta, pts):
-        psi, rho, theta_d, _ = self.placement(theta)
+        psi, rho, theta_d, _ = self.placement(theta) if not isinstance(theta, tuple) else theta
         x, y = pts[:, 0], pts[:, 1]
         X = x * math.cos(psi) + y * math.sin(psi) + rho * math.sin(psi - theta_d) - self.r * math.sin(psi)
         Y = -x * math.sin(psi) + y * math.cos(psi) + rho * math.cos(psi - theta_d) - self.r * math.cos(psi)
@@ -153,7 +162,7 @@ class Reference:
         return (R >= self.ra2) & ((R >= self.rf2) | (off >= self.eta2(R)))
 
     def _local(self, theta, P):
-        psi, rho, theta_d, _ = self.placement(theta)
+        psi, rho, theta_d, _ = self.placement(theta) if not isinstance(theta, tuple) else theta
         X = P[:, 0] - (rho * math.sin(psi - theta_d) - self.r * math.sin(psi))
         Y = P[:, 1] - (rho * math.cos(psi - theta_d) - self.r * math.cos(psi))
         return np.column_stack([X * math.cos(psi) - Y * math.sin(psi), X * math.sin(psi) + Y * math.cos(psi)])
@@ -191,7 +200,10 @@ class Reference:
 
     # --- the measures of MODEL.md 4
     def clearance(self, theta, spacing=1e-4):
-        """g(theta) in mm: dense outlines, point-to-polyline distances, signs by the solids."""
+        """g(theta) in mm: dense outlines, point-to-polyline distances, signs by the solids.
+
+        theta: a cam angle, or a placement tuple (psi, rho, theta_d, s) such as turned_placement gives.
+        """
         fs_local = self.fs_pieces(spacing)
         fs_cs = [self.to_cs(theta, pc) for pc in fs_local]
         cs = self.cs_pieces(spacing)

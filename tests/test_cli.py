@@ -13,7 +13,7 @@ ANALYZE_KEYS = {
     "w0_mm", "a_mm", "b_mm", "ra1_mm", "rf1_mm", "ra2_mm", "rf2_mm", "h0",
     "tip_thickness_fs_mm", "tip_thickness_cs_mm", "root_space_fs_mm", "root_space_cs_mm",
     "theta_deg", "backlash_um", "clearance_um", "phi_a_deg", "phi_a_total_deg", "phi_a_step_deg",
-    "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective", "inspection",
+    "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective", "inspection", "angular_backlash",
 }  # fmt: skip
 
 

@@ -89,6 +89,14 @@ def placement_arc(p, st, ct, cam_arc):
     used through their unit vectors, and psi - theta_d = theta_N - phi, so only
     mu and phi need trigonometry.
     """
+    mu, smu, cmu, nx, ny = _neutral_point(p, st, ct)
+    phi = p[Z1] * (cam_arc + p[H] * mu) / (p[Z2] * p[R_NEUTRAL])
+    return _in_cs_frame(p, mu, smu, cmu, nx, ny, phi)
+
+
+@nb.njit(cache=True, inline="always")
+def _neutral_point(p, st, ct):
+    """MODEL.md 3.1-3.3: the cam normal's direction mu (and its sine, cosine) and the neutral point."""
     a = p[A]
     b = p[B]
     H_ = p[H]
@@ -101,10 +109,14 @@ def placement_arc(p, st, ct, cam_arc):
     g = math.sqrt(gx * gx + gy * gy)
     smu = gx / g
     cmu = gy / g
-    nx = px + H_ * smu
-    ny = py + H_ * cmu
+    return mu, smu, cmu, px + H_ * smu, py + H_ * cmu
+
+
+@nb.njit(cache=True, inline="always")
+def _in_cs_frame(p, mu, smu, cmu, nx, ny, phi):
+    """MODEL.md 3.6-3.7: (psi, cos psi, sin psi, tx, ty) of the tooth at the neutral point (nx, ny) with axis mu,
+    in the CS frame turned by phi."""
     r = p[R_NEUTRAL]
-    phi = p[Z1] * (cam_arc + H_ * mu) / (p[Z2] * r)
     sphi = math.sin(phi)
     cphi = math.cos(phi)
     spsi = smu * cphi - cmu * sphi  # psi = mu - phi
@@ -978,3 +990,188 @@ def curves_at(params, thetas, c_out, g_out):
             psi, cpsi, spsi, tx, ty = placement_sc(p, math.sin(thetas[k]), math.cos(thetas[k]))
             c_out[i, k] = backlash_placed(p, cpsi, spsi, tx, ty)
             g_out[i, k] = clearance_placed(p, psi, cpsi, spsi, tx, ty)
+
+
+# --------------------------------------------------------------------------- angular backlash
+
+
+@nb.njit(cache=True)
+def neutral_arc(p, theta):
+    """MODEL.md 3.5: the neutral arc length s = Se + H mu at cam angle theta (|theta| < pi)."""
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    mu = _neutral_point(p, st, ct)[0]
+    return cam_arc_length(p, st, ct) + p[H] * mu
+
+
+@nb.njit(cache=True)
+def cam_angle_at_neutral_arc(p, s):
+    """The cam angle whose neutral arc length is s (|s| < pi r), by the secant method to 1e-15 rad.
+
+    s(theta) is smooth, odd and increasing with ds/dtheta within a few per cent of
+    r, so from s / r and a step of slope r the secant converges in four or five
+    evaluations.
+    """
+    r = p[R_NEUTRAL]
+    t0 = s / r
+    f0 = neutral_arc(p, t0) - s
+    t1 = t0 - f0 / r
+    for _ in range(50):
+        if t1 == t0:
+            break
+        f1 = neutral_arc(p, t1) - s
+        if f1 == 0.0 or f1 == f0:
+            break
+        t2 = t1 - f1 * (t1 - t0) / (f1 - f0)
+        t0, f0, t1 = t1, f1, t2
+        if abs(t1 - t0) <= 1e-15:
+            break
+    return t1
+
+
+@nb.njit(cache=True)
+def turned_clearance(p, u, phi, delta):
+    """g of the FS tooth of undeformed angle u (rad, relative to the cam) with the flexspline turned by delta,
+    against the CS space frame phi it sits in at delta = 0 (hdcad/MODEL.md 4, angular backlash)."""
+    theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * (u + delta))
+    st = math.sin(theta)
+    ct = math.cos(theta)
+    mu, smu, cmu, nx, ny = _neutral_point(p, st, ct)
+    psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, phi)
+    return clearance_placed(p, psi, cpsi, spsi, tx, ty)
+
+
+# Layout of the angular backlash results: the turn closing a clearance in each
+# direction (rad, both >= 0), the teeth that close, the smallest clearance at rest (mm).
+ANG_PLUS, ANG_MINUS, ANG_TOOTH_PLUS, ANG_TOOTH_MINUS, ANG_REST = range(5)
+NANG = 5
+#: A tooth counts as closed at a clearance of 1e-8 mm: the turn is then within
+#: 1e-8 mm / (dg/d delta) of the root, under 1e-3 arcsec.
+CONTACT_MM = 1e-8
+
+
+@nb.njit(cache=True)
+def _first_contact(p, u, phi, sign, g0, lipschitz, limit):
+    """The smallest turn d in (0, limit) with g(sign d) = 0, or limit if there is none.
+
+    Sphere tracing: |dg/d delta| <= lipschitz, so a step of g / lipschitz cannot
+    pass the first root; a secant step that lands beyond the root is kept as the
+    bracket of an Illinois search, one that lands short is a new safe point.
+    """
+    d = 0.0
+    g = g0
+    d_prev = -1.0
+    g_prev = 0.0
+    for _ in range(400):
+        if g <= CONTACT_MM:
+            return d
+        nxt = d + g / lipschitz
+        if d_prev >= 0.0 and g_prev > g:
+            secant = d + g * (d - d_prev) / (g_prev - g)
+            if secant > nxt:
+                nxt = min(secant, limit)
+        if nxt >= limit:
+            nxt = limit
+        g_nxt = turned_clearance(p, u, phi, sign * nxt)
+        if g_nxt < 0.0:
+            # bracket [d, nxt]: Illinois regula falsi on g
+            lo, hi, f_lo, f_hi = d, nxt, g, g_nxt
+            side = 0
+            for _ in range(200):
+                mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+                if not (lo < mid < hi):
+                    mid = 0.5 * (lo + hi)
+                f_mid = turned_clearance(p, u, phi, sign * mid)
+                if f_mid < 0.0:
+                    hi, f_hi = mid, f_mid
+                    if side == -1:
+                        f_lo *= 0.5
+                    side = -1
+                else:
+                    lo, f_lo = mid, f_mid
+                    if side == 1:
+                        f_hi *= 0.5
+                    side = 1
+                if f_mid <= CONTACT_MM and f_mid >= 0.0 or hi - lo < 1e-13:
+                    return lo
+            return lo
+        if nxt >= limit:
+            return limit
+        d_prev, g_prev = d, g
+        d, g = nxt, g_nxt
+    return d
+
+
+@nb.njit(cache=True)
+def angular_backlash(p, wg, lipschitz, out):
+    """The flexspline turns that close the smallest clearance at wave-generator angle wg (hdcad/MODEL.md 4).
+
+    Every FS tooth k sits at the undeformed angle u = 2 pi k/z1 - (1 + 2/z1) wg,
+    folded into [-pi/2, pi/2) (the two lobes are alike), in the CS space frame
+    phi = z1 u / z2. Teeth are tried in the order of a lower bound of their
+    clearance at rest (radial_gap), and one whose clearance exceeds lipschitz
+    times the best turn so far cannot close first. NaN where the teeth overlap at
+    rest; a turn of half an FS pitch is the limit (a tooth that passes it would
+    change spaces).
+    """
+    z1 = int(p[Z1])
+    limit = math.pi / z1
+    # with z1 even, tooth k + z1/2 folds onto tooth k (its u is larger by pi): the first half is every tooth
+    if z1 % 2 == 0:
+        z1 //= 2
+    u = np.empty(z1)
+    phi = np.empty(z1)
+    place = np.empty((z1, 5))
+    bound = np.empty(z1)  # a lower bound of each tooth's clearance at rest
+    for k in range(z1):
+        uk = 2.0 * math.pi * k / p[Z1] - (1.0 + 2.0 / p[Z1]) * wg
+        uk -= math.pi * math.floor(uk / math.pi + 0.5)
+        u[k] = uk
+        phi[k] = p[Z1] * uk / p[Z2]
+        theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * uk)
+        mu, smu, cmu, nx, ny = _neutral_point(p, math.sin(theta), math.cos(theta))
+        psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, phi[k])
+        place[k, 0], place[k, 1], place[k, 2], place[k, 3], place[k, 4] = psi, cpsi, spsi, tx, ty
+        bound[k] = radial_gap(p, cpsi, spsi, tx, ty)
+    order = np.argsort(bound)
+    g0 = np.full(z1, NAN)  # exact clearance at rest, computed where a bound cannot decide
+    rest = INF
+    for j in range(z1):
+        k = order[j]
+        if bound[k] >= rest:
+            break
+        g0[k] = clearance_placed(p, place[k, 0], place[k, 1], place[k, 2], place[k, 3], place[k, 4])
+        rest = min(rest, g0[k])
+    out[ANG_REST] = rest
+    if not rest > 0.0:
+        out[ANG_PLUS] = NAN
+        out[ANG_MINUS] = NAN
+        out[ANG_TOOTH_PLUS] = -1
+        out[ANG_TOOTH_MINUS] = -1
+        return
+    for direction in range(2):
+        sign = 1.0 if direction == 0 else -1.0
+        best = limit
+        tooth = -1
+        for j in range(z1):
+            k = order[j]
+            if bound[k] >= lipschitz * best:
+                break
+            if g0[k] != g0[k]:
+                g0[k] = clearance_placed(p, place[k, 0], place[k, 1], place[k, 2], place[k, 3], place[k, 4])
+            if g0[k] >= lipschitz * best:
+                continue
+            d = _first_contact(p, u[k], phi[k], sign, g0[k], lipschitz, best)
+            if d < best:
+                best = d
+                tooth = k
+        out[ANG_PLUS + direction] = best if tooth >= 0 else NAN
+        out[ANG_TOOTH_PLUS + direction] = tooth
+
+
+@nb.njit(cache=True, parallel=True)
+def angular_backlash_population(params, lipschitz, wg_angles, out):
+    """angular_backlash of every design (rows of params) at every wave-generator angle: out (n, k, NANG)."""
+    for i in nb.prange(params.shape[0]):
+        for j in range(wg_angles.size):
+            angular_backlash(params[i], wg_angles[j], lipschitz[i], out[i, j])

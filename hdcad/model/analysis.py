@@ -9,6 +9,7 @@ import numpy as np
 from .constraints import BY_NAME, CONSTRAINTS, active
 from .design import Design
 from .geometry import derive_one
+from .angular import angular_backlash, angular_lines
 from .inspection import inspection, inspection_lines
 from .meshing import ANALYSIS_STEP_DEG, Evaluation, evaluate
 from .stress import ring_bending_stress, seed_stress
@@ -62,6 +63,7 @@ def _report(design: Design, ev: Evaluation) -> dict:
         "stress_ring_mpa": float(ring_bending_stress(design.gear, g, design.material)[0]),
         "objective": {"alpha": opt.alpha, "beta": opt.beta, "F": F},
         "inspection": inspection(design, g.at(0)),
+        "angular_backlash": angular_backlash(design, geometry=g).to_json(),
     }
 
 
@@ -150,6 +152,8 @@ def summary_text(design: Design, report: dict) -> str:
         f" seed formula (C_sigma = 1.5) {extra['stress_seed_mpa']:.2f} MPa",
         "",
         f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj['F']:.4f}",
+        "",
+        *angular_lines(report["angular_backlash"]),
         "",
         *inspection_lines(report["inspection"]),
         "",

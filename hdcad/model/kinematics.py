@@ -102,6 +102,27 @@ class CamKinematics:
                                    xtol=1e-14)  # fmt: skip
         return thetas
 
+    def turned_cam_angles(self, wg_angle: float, turn: float) -> np.ndarray:
+        """Cam angle (rad) of every FS tooth at a wave-generator angle with the flexspline turned by turn (rad).
+
+        The teeth move along the neutral curve, cam and circular spline held (hdcad/MODEL.md 4, angular
+        backlash): tooth k's neutral arc length is r (2 pi k/z1 - (1 + 2/z1) wg_angle + turn). The arc is
+        inverted by the model's own Newton iteration, on the lobe folded into [-pi/2, pi/2) (the cam is
+        symmetric under a half turn, s(theta + pi) = s(theta) + pi r).
+        """
+        z1 = self.gear.z1
+        u = 2 * np.pi * np.arange(z1) / z1 - (1.0 + 2.0 / z1) * wg_angle + turn
+        lobe = np.pi * np.floor(u / np.pi + 0.5)
+        folded = np.array([kern.cam_angle_at_neutral_arc(self._params, self.r * v) for v in u - lobe])
+        return (folded + lobe + np.pi) % (2 * np.pi) - np.pi
+
+    @property
+    def tip_ray(self) -> tuple[np.ndarray, np.ndarray]:
+        """The FS right flank's tip point and its outward flank normal, in the tooth's local frame (MODEL.md 4, c)."""
+        p = self._params
+        return (np.array([p[kern.FS_HI_X], p[kern.FS_HI_Y]]),
+                np.array([p[kern.TIP_NORMAL_X], p[kern.TIP_NORMAL_Y]]))  # fmt: skip
+
     def tooth_placements(self, wg_angle: float = 0.0, cam_angles=None) -> np.ndarray:
         """Placement of every FS tooth on the cam at a wave-generator angle (rad), in the fixed frame.
 

@@ -19,6 +19,11 @@ from .meshing import OPTIMIZER_STEP_DEG, evaluate
 
 #: Quantiles reported of every figure.
 QUANTILES = (0.05, 0.50, 0.95)
+#: The angular backlash (hdcad/MODEL.md 4) is evaluated on the first ANGULAR_SAMPLES samples, each at
+#: ANGULAR_WG_ANGLES wave-generator angles over one pitch of the tooth pattern (its largest is the sample's
+#: figure): it costs about five times the rest of the model per sample.
+ANGULAR_SAMPLES = 2000
+ANGULAR_WG_ANGLES = 4
 
 
 def perturb(design: Design, X, deviations) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +120,7 @@ class ToleranceAnalysis:
     samples: SampleEvaluation
     seed: int
     seconds: float
+    angular_arcsec: np.ndarray | None = None  # largest angular backlash of each of the first samples (NaN: overlap)
 
     @property
     def n(self) -> int:
@@ -157,8 +163,18 @@ class ToleranceAnalysis:
             "sensitivity": {k: {"phi_a_share": phi_share[k], "min_clearance_share": g_share[k]} for k in KEYS},
             "r2": {"phi_a": r2_phi, "min_clearance": r2_g},
             "worst": self.worst(),
+            "angular_backlash_arcsec": self._angular_json(),
             "seconds": self.seconds,
         }
+
+    def _angular_json(self) -> dict | None:
+        if self.angular_arcsec is None:
+            return None
+        a = self.angular_arcsec
+        defined = a[np.isfinite(a)]
+        figures = Figures.of(defined)._asdict() if defined.size else dict.fromkeys(Figures._fields)
+        return {**figures, "samples": int(a.size), "wg_angles": ANGULAR_WG_ANGLES,
+                "overlapping": float(np.mean(~np.isfinite(a)))}  # fmt: skip
 
     def lines(self) -> list[str]:
         j = self.to_json()
@@ -179,19 +195,45 @@ class ToleranceAnalysis:
         for k in self.tolerances.varying:
             v = j["sensitivity"][k]
             lines.append(f"    {k:<24} Phi_a {100 * v['phi_a_share']:5.1f} %   min g {100 * v['min_clearance_share']:5.1f} %")
+        a = j["angular_backlash_arcsec"]
+        if a is not None and a["p05"] is not None:
+            lines.append(f"  {'ang. backlash, arcsec':<22} 5 % {a['p05']:8.3f}   50 % {a['p50']:8.3f}   95 % {a['p95']:8.3f}"
+                         f"   mean {a['mean']:8.3f}   std {a['std']:7.3f}   (largest over {a['wg_angles']} wave-generator"
+                         f" angles, first {a['samples']} samples; {100 * a['overlapping']:.1f} % overlap at rest)")  # fmt: skip
         w = j["worst"]
         devs = ", ".join(f"{k} {v:+.2f}" for k, v in w["deviations_um"].items() if v)
         lines.append(f"  worst sample: min g {w['min_clearance_um']:.3f} um at {devs or 'no deviation'}")
         return lines
 
 
+def angular_samples(design: Design, deviations) -> np.ndarray:
+    """The largest angular backlash (arcsec, over ANGULAR_WG_ANGLES wave-generator angles) of each manufactured
+    design; NaN where its teeth overlap at rest or its outline cannot exist."""
+    from .angular import ARCSEC, angular_backlash_population, lipschitz, pattern_pitch_deg
+    from .geometry import derive
+    from .meshing import pack
+
+    Xp, delta = perturb(design, design.mesh.vector(), deviations)
+    geometry = derive(design.gear, Xp, delta)
+    valid = np.array([reason is None for reason in geometry.invalid], dtype=bool)
+    out = np.full(len(Xp), np.nan)
+    if valid.any():
+        angles = np.arange(ANGULAR_WG_ANGLES) * pattern_pitch_deg(design.gear.z2) / ANGULAR_WG_ANGLES
+        bounds = np.broadcast_to(lipschitz(geometry, design.gear.z1), valid.shape)
+        turns = angular_backlash_population(pack(design.gear, geometry)[valid], bounds[valid], angles)
+        out[valid] = (turns[:, :, 0] + turns[:, :, 1]).max(axis=1) * ARCSEC
+    return out
+
+
 def analyze_tolerances(design: Design, tolerances: Tolerances, samples: int | None = None, seed: int | None = None,
-                       theta_step_deg: float = OPTIMIZER_STEP_DEG) -> ToleranceAnalysis:  # fmt: skip
-    """MODEL.md 9's tolerance analysis of a design: yield, quantiles, sensitivities, the worst sample."""
+                       theta_step_deg: float = OPTIMIZER_STEP_DEG, angular: bool = True) -> ToleranceAnalysis:  # fmt: skip
+    """MODEL.md 9's tolerance analysis of a design: yield, quantiles, sensitivities, the worst sample, and
+    (angular) the angular backlash's quantiles over the first ANGULAR_SAMPLES samples."""
     import time
 
     start = time.perf_counter()
     seed = tolerances.seed if seed is None else seed
     deviations = tolerances.sample(samples, seed)
     evaluated = evaluate_samples(design, design.mesh.vector(), deviations, theta_step_deg)
-    return ToleranceAnalysis(design, tolerances, evaluated, seed, time.perf_counter() - start)
+    turns = angular_samples(design, deviations[:ANGULAR_SAMPLES]) if angular else None
+    return ToleranceAnalysis(design, tolerances, evaluated, seed, time.perf_counter() - start, turns)
