@@ -125,6 +125,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--wg-angle", type=_number("--wg-angle"), default=0.0, metavar="DEG", help="wave-generator angle")
     p.add_argument("--deflection", type=_positive("--deflection", upper=100.0), default=0.1, metavar="UM")
     p.add_argument("--plot", **out, help="analytic curves with the mesh points, a PNG")
+    p.add_argument("--no-angular", action="store_true", help="leave out the angular backlash on the solids")
 
     p = _command(sub, "report", "self-contained HTML design review of one design", json_output=False)
     p.add_argument("-o", "--output", **out, help="output file (default exports/<design name>/report.html)")
@@ -274,12 +275,12 @@ def cmd_check(args) -> int:
     drive.require_solids()
     from .cad.check import check, summary_text
 
-    result = check(drive, args.thetas, args.wg_angle, args.deflection * 1e-3)
+    result = check(drive, args.thetas, args.wg_angle, args.deflection * 1e-3, angular=not args.no_angular)
     if args.plot is not None:
         from .plots import check_figure, save_atomic
 
         title = f"{drive.name}: mesh check (deflection {args.deflection:g} um)"
-        save_atomic(check_figure(drive.analysis, drive.criteria, result.theta_deg, result.mesh_um, title), args.plot)
+        save_atomic(check_figure(drive.analysis, drive.criteria, result, title), args.plot)
     print(json.dumps(result.to_json()) if args.json else f"hdcad check {drive.name}\n{summary_text(result, drive)}")
     return 1 if result.overlapping else 0
 

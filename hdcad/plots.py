@@ -106,17 +106,32 @@ def pareto_figure(front, cases, seed_points=None, title: str = ""):
     return fig
 
 
-def check_figure(report, criteria, theta_deg, mesh_um, title: str = ""):
-    """Analytic c(theta) and g(theta) with the clearance measured on the meshes as points.
+def check_figure(report, criteria, result, title: str = ""):
+    """Analytic c(theta) and g(theta) with c and g measured on the meshes as points, and (where the check
+    measured it) the angular backlash of the model and of the solids over the wave-generator angle.
 
     Args:
         report: analysis report dict of the design (model.analysis.analyze).
-        theta_deg, mesh_um: the mesh check's cam angles and clearances.
+        result: the mesh check (hdcad.cad.check.CheckResult).
     """
     fig = backlash_figure([("analytic", report)], criteria, title or "Mesh check against the analytic clearance")
     ax = fig.axes[0]
-    ax.plot(theta_deg, mesh_um, "o", ms=4, mfc="none", color="C1", label="g measured on the meshes (trimesh)")
+    ax.plot(result.theta_deg, result.mesh_um, "o", ms=4, mfc="none", color="C1", label="g measured on the meshes (fcl)")
+    if result.backlash_mesh_um is not None:
+        ax.plot(result.theta_deg, result.backlash_mesh_um, "s", ms=4, mfc="none", color="C0",
+                label="c by ray casting on the meshes")  # fmt: skip
     ax.legend(fontsize=8, loc="upper left")
+    if result.angular is not None:
+        a = result.angular
+        fig.set_size_inches(fig.get_size_inches()[0], fig.get_size_inches()[1] * 1.45)
+        ax.set_position([0.1, 0.42, 0.85, 0.5])
+        ax2 = fig.add_axes([0.1, 0.07, 0.85, 0.25])
+        ax2.plot(a.model.wg_angle_deg, a.model.total_arcsec, "-", color="C2", label="model")
+        ax2.plot(a.model.wg_angle_deg, a.total_arcsec, "o", ms=4, mfc="none", color="C3", label="solids (fcl)")
+        ax2.set_xlabel("wave-generator angle (deg), one pitch of the tooth pattern")
+        ax2.set_ylabel("angular backlash (arcsec)")
+        ax2.grid(alpha=0.3)
+        ax2.legend(fontsize=8)
     return fig
 
 

@@ -144,8 +144,8 @@ def build_pages(
         check_result = _attempt("mesh interference check", lambda: mesh_check(drive), notes)
         if check_result is not None:
             figures["check"] = _png(
-                check_figure(report, design.criteria, check_result.theta_deg, check_result.mesh_um,
-                             f"{drive.name}: clearance on the meshes (points) and analytic (lines)")
+                check_figure(report, design.criteria, check_result,
+                             f"{drive.name}: c and g on the meshes (points) and analytic (lines)")
             )  # fmt: skip
     tolerance = None
     if design.tolerances.varying:

@@ -109,7 +109,10 @@ def test_check_command_json_plot_and_exit_status(base, tmp_path):
     out = hdcad("check", design_file, "--thetas", "10,57.5", "--json", "--plot", png)
     assert out.returncode == 1, out.stderr  # the whole-ring check finds overlapping solids
     data = json.loads(out.stdout)
-    assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio"}
+    assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio", "backlash_points",
+                         "backlash_max_abs_diff_um", "backlash_passed", "angular_backlash"}  # fmt: skip
+    # the teeth overlap at rest: no angular backlash, on the model or the solids
+    assert data["angular_backlash"]["model_largest_arcsec"] is None and not data["angular_backlash"]["passed"]
     assert [p["theta_deg"] for p in data["points"]] == [10.0, 57.5]
     assert set(data["points"][0]) == {"theta_deg", "analytic_um", "mesh_um"}
     assert data["points"][1]["mesh_um"] < 0 and data["passed"] is True

@@ -14,6 +14,14 @@ and measures, on the meshes:
   (trimesh.proximity.signed_distance) of the boundary vertices of each mesh,
   lifted to mid face width, into the other mesh.
 
+- the tip-normal backlash c: a ray from the FS tooth's tip point along its flank
+  normal (MODEL.md 4), cast both ways with trimesh against the CS sector, the hit
+  on the right space flank nearest the tip point;
+- the angular backlash (MODEL.md 4): the FS ring, every tooth placed by the
+  kinematics with the flexspline turned at the output, turned each way until fcl
+  reports first contact with the CS, by bisection to 0.1 arcsec, on a finer
+  tessellation (0.02 um).
+
 The solids are straight prisms, so at mid face width these are the distances of
 the 2D outlines; the mesh value differs from the analytic g only by the flank
 B-splines' deviation (under 0.05 um) and the tessellation's chords (under the
@@ -32,6 +40,7 @@ from build123d import Location, Polyline, Solid, extrude, make_face
 
 from ..drive import Drive
 from ..model import curves
+from ..model.angular import ARCSEC, AngularBacklash, angular_backlash, lipschitz
 from ..model.design import Design
 from .parts import CircularSpline, tooth_solid
 
@@ -42,6 +51,12 @@ ANGULAR_DEFLECTION = 0.02
 #: wherever the clearance is below COMPARE_BELOW_UM.
 AGREEMENT_UM = 0.5
 COMPARE_BELOW_UM = 50.0
+#: The angular backlash on the solids agrees with the model's within the larger of these.
+ANGULAR_AGREEMENT_REL = 0.02
+ANGULAR_AGREEMENT_ARCSEC = 1.0
+#: Tessellation of the angular backlash's solids, and the margin (mm) of its pruning.
+BACKLASH_DEFLECTION_MM = 2e-5
+PRUNE_MARGIN_MM = 1e-3
 #: Circular-spline pitches on each side of the tooth space kept in the sector.
 SECTOR_PITCHES = 3
 #: Wave-generator angles of the whole-ring check, as fractions of the FS tooth
@@ -112,6 +127,8 @@ class ToothPair:
         self._manager = trimesh.collision.CollisionManager()
         self._manager.add_object("circular_spline", self.sector)
         self._tooth_radius = float(np.max(np.linalg.norm(self._tooth_points[:, :2], axis=1)))
+        self._rays = trimesh.ray.ray_triangle.RayMeshIntersector(self.sector)
+        self._tooth_manager = None
 
     @property
     def triangles(self) -> int:
@@ -132,10 +149,43 @@ class ToothPair:
             depth = max(depth, trimesh.proximity.signed_distance(placed, near).max())
         return -float(depth), True
 
+    def touches(self, M: np.ndarray) -> bool:
+        """Whether the tooth placed by M touches or overlaps the sector (fcl, the tooth's BVH built once)."""
+        if self._tooth_manager is None:
+            self._tooth_manager = trimesh.collision.CollisionManager()
+            self._tooth_manager.add_object("tooth", self.tooth)
+        self._tooth_manager.set_transform("tooth", M)
+        return bool(self._manager.in_collision_other(self._tooth_manager))
+
+    def tip_backlash(self, M: np.ndarray) -> float:
+        """c (mm) on the meshes: a ray from the FS tooth's tip point along its flank normal, placed by M, cast
+        both ways at mid face width against the CS sector; the hit on the right space flank of smallest |t|
+        (NaN: none)."""
+        tip, normal = self.drive.kinematics.tip_ray
+        origin = trimesh.transform_points(np.array([[tip[0], tip[1], 0.5 * self.drive.sizes.face_width]]), M)[0]
+        direction = np.array([*(M[:2, :2] @ normal), 0.0])
+        hits, _, faces = self._rays.intersects_location(np.array([origin, origin]), np.array([direction, -direction]),
+                                                        multiple_hits=True)  # fmt: skip
+        # the CS right space flank over its real outline (MODEL.md 4): side walls of the central space at x > 0
+        # between the flank's end radii; no slack at the lower end, where the chords of the tip arc lie just
+        # inside its radius
+        g = self.drive.geometry
+        radius, angle = np.hypot(hits[:, 0], hits[:, 1]), np.arctan2(hits[:, 0], hits[:, 1])
+        flank = ((np.abs(self.sector.face_normals[faces, 2]) < 0.5) & (angle > 0) & (angle < math.pi / self.drive.gear.z2)
+                 & (radius >= max(g.ra2_eff, g.rb2)) & (radius <= g.rf2_eff + 2 * self.deflection_mm))  # fmt: skip
+        if not flank.any():
+            return math.nan
+        t = (hits[flank] - origin) @ direction
+        return float(t[np.argmin(np.abs(t))])
+
+    def placement(self, theta: float) -> np.ndarray:
+        """The transform of the FS tooth of cam angle theta (rad) into its CS space's frame (MODEL.md 3)."""
+        k = self.drive.kinematics.at(theta)
+        return _rotation(float(k.psi), float(k.tx), float(k.ty))
+
     def at_theta(self, theta: float) -> tuple[float, bool]:
         """The FS tooth of cam angle theta (rad) against its CS space, as in hdcad/MODEL.md 4."""
-        k = self.drive.kinematics.at(theta)
-        return self.clearance(_rotation(float(k.psi), float(k.tx), float(k.ty)))
+        return self.clearance(self.placement(theta))
 
 
 @dataclass(frozen=True)
@@ -146,6 +196,7 @@ class RingCheck:
     cam_angle_deg: np.ndarray  # cam angle of every FS tooth
     clearance_um: np.ndarray  # mesh clearance of every FS tooth against its CS neighbours
     overlapping: tuple  # (FS tooth, CS tooth space) pairs whose solids overlap
+    transforms: np.ndarray = field(repr=False, default=None)  # (z1, 4, 4): each tooth in the sector's frame
 
     def in_contact(self, jm_um: float) -> int:
         return int(np.sum(self.clearance_um <= jm_um))
@@ -164,6 +215,14 @@ class CheckResult:
     deflection_mm: float
     triangles: int
     seconds: float
+    backlash_analytic_um: np.ndarray = None  # c at theta_deg, analytic and by the ray cast on the meshes
+    backlash_mesh_um: np.ndarray = None
+    backlash_max_abs_diff_um: float = math.nan  # where either is below COMPARE_BELOW_UM (inf: one undefined)
+    angular: SolidBacklash | None = None  # the angular backlash on the solids beside the model's
+
+    @property
+    def backlash_passed(self) -> bool:
+        return bool(self.backlash_max_abs_diff_um <= AGREEMENT_UM)
 
     @property
     def overlapping(self) -> bool:
@@ -179,7 +238,29 @@ class CheckResult:
             "passed": self.passed,
             "teeth_in_contact": self.teeth_in_contact,
             "contact_ratio": self.contact_ratio,
+            "backlash_points": [
+                {"theta_deg": float(t), "analytic_um": _finite(a), "mesh_um": _finite(m)}
+                for t, a, m in zip(self.theta_deg, self.backlash_analytic_um, self.backlash_mesh_um)
+            ],
+            "backlash_max_abs_diff_um": _finite(self.backlash_max_abs_diff_um),
+            "backlash_passed": self.backlash_passed,
+            "angular_backlash": self.angular.to_json() if self.angular is not None else None,
         }
+
+
+def _finite(value) -> float | None:
+    return float(value) if np.isfinite(value) else None
+
+
+def _in_sector(row, r: float, z2: int, space: int | None = None) -> tuple[np.ndarray, int]:
+    """The transform of a tooth placed at row (x, y, axis) in the fixed frame into the sector's frame (its CS
+    space on +Y), and that space (the nearest one unless given)."""
+    x, y, axis = row
+    if space is None:
+        space = round(math.atan2(x, y) * z2 / (2 * math.pi))
+    M = _rotation(axis)
+    M[:2, 3] = np.array([x, y]) - M[:2, :2] @ np.array([0.0, r])
+    return _rotation(-2 * math.pi * space / z2) @ M, space
 
 
 def ring_check(pair: ToothPair, wg_angle_deg: float) -> RingCheck:
@@ -189,21 +270,126 @@ def ring_check(pair: ToothPair, wg_angle_deg: float) -> RingCheck:
     wg = math.radians(wg_angle_deg)
     cam_angles = drive.kinematics.tooth_cam_angles(wg)
     rows = drive.kinematics.tooth_placements(wg, cam_angles)
-    r = drive.geometry.r
     clear = np.empty(len(rows))
+    transforms = np.empty((len(rows), 4, 4))
     overlapping = []
-    for k, (x, y, axis) in enumerate(rows):
-        space = round(math.atan2(x, y) * z2 / (2 * math.pi))
-        beta = 2 * math.pi * space / z2
-        # tooth in the fixed frame (its local (0, r) at (x, y)), then turned back so
-        # that its CS space is on +Y
-        M = _rotation(axis)
-        M[:2, 3] = np.array([x, y]) - M[:2, :2] @ np.array([0.0, r])
-        value, overlap = pair.clearance(_rotation(-beta) @ M)
+    for k, row in enumerate(rows):
+        transforms[k], space = _in_sector(row, drive.geometry.r, z2)
+        value, overlap = pair.clearance(transforms[k])
         clear[k] = value * 1e3
         if overlap:
             overlapping.append((k, space % z2))
-    return RingCheck(wg_angle_deg, np.degrees(cam_angles), clear, tuple(overlapping))
+    return RingCheck(wg_angle_deg, np.degrees(cam_angles), clear, tuple(overlapping), transforms)
+
+
+@dataclass(frozen=True)
+class SolidBacklash:
+    """The angular backlash measured on the solids beside the model's, at each wave-generator angle."""
+
+    model: AngularBacklash
+    plus_arcsec: np.ndarray
+    minus_arcsec: np.ndarray
+    deflection_mm: float
+    seconds: float
+
+    @property
+    def total_arcsec(self) -> np.ndarray:
+        return self.plus_arcsec + self.minus_arcsec
+
+    @property
+    def largest_arcsec(self) -> float:
+        return float(np.max(self.total_arcsec))
+
+    @property
+    def max_abs_diff_arcsec(self) -> float:
+        return float(np.max(np.abs(self.total_arcsec - self.model.total_arcsec)))
+
+    @property
+    def passed(self) -> bool:
+        """Model and solids agree within ANGULAR_AGREEMENT at every angle, in each direction and in total."""
+        ok = True
+        for solid, model in ((self.plus_arcsec, self.model.plus_arcsec), (self.minus_arcsec, self.model.minus_arcsec),
+                             (self.total_arcsec, self.model.total_arcsec)):  # fmt: skip
+            limit = np.maximum(ANGULAR_AGREEMENT_REL * np.abs(model), ANGULAR_AGREEMENT_ARCSEC)
+            ok = ok and bool(np.all(np.abs(solid - model) <= limit))
+        return ok
+
+    def to_json(self) -> dict:
+        return {
+            "points": [
+                {"wg_angle_deg": float(a), "model_arcsec": _finite(m), "solid_arcsec": _finite(s),
+                 "model_plus_arcsec": _finite(mp), "solid_plus_arcsec": _finite(sp),
+                 "model_minus_arcsec": _finite(mm), "solid_minus_arcsec": _finite(sm)}
+                for a, m, s, mp, sp, mm, sm in zip(self.model.wg_angle_deg, self.model.total_arcsec,
+                                                   self.total_arcsec, self.model.plus_arcsec, self.plus_arcsec,
+                                                   self.model.minus_arcsec, self.minus_arcsec)
+            ],  # fmt: skip
+            "model_largest_arcsec": _finite(self.model.largest_arcsec),
+            "solid_largest_arcsec": _finite(self.largest_arcsec),
+            "max_abs_diff_arcsec": _finite(self.max_abs_diff_arcsec),
+            "passed": self.passed,
+        }
+
+
+def _ring_touches(pair: ToothPair, wg: float, turn: float, spaces: np.ndarray, rest_mm: np.ndarray,
+                  bound: float) -> bool:  # fmt: skip
+    """Whether any tooth of the FS ring turned by turn (rad) at wave-generator angle wg (rad) touches the CS (fcl).
+
+    Teeth are tried nearest first; a tooth whose clearance at rest (rest_mm) exceeds bound |turn| plus
+    PRUNE_MARGIN_MM cannot have closed (bound: the model's Lipschitz bound of the clearance in the turn).
+    """
+    kin = pair.drive.kinematics
+    rows = kin.tooth_placements(wg, kin.turned_cam_angles(wg, turn))
+    r, z2 = pair.drive.geometry.r, pair.drive.gear.z2
+    order = np.argsort(rest_mm)
+    order = order[rest_mm[order] <= bound * abs(turn) + PRUNE_MARGIN_MM]
+    return any(pair.touches(_in_sector(rows[k], r, z2, int(spaces[k]))[0]) for k in order)
+
+
+def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection_mm: float = BACKLASH_DEFLECTION_MM,
+                           resolution_arcsec: float = 0.1) -> SolidBacklash:  # fmt: skip
+    """The turns of the placed FS ring (meshes) that first touch the CS, in each direction, by bisection.
+
+    At each wave-generator angle (default: the model's, over one pitch of the tooth
+    pattern) the ring at rest must be apart; each direction is bracketed from the
+    model's turn and bisected on fcl's collision test until the bracket is under
+    resolution_arcsec. The tessellation is finer than the clearance check's: a chord
+    error of 0.1 um is about 1 arcsec of turn.
+    """
+    start = time.perf_counter()
+    drive = Drive.of(drive)
+    pair = ToothPair(drive, deflection_mm)
+    model = angular_backlash(drive.design, wg_angles_deg, drive._geometry)
+    plus, minus = np.full(len(model.wg_angle_deg), math.nan), np.full(len(model.wg_angle_deg), math.nan)
+    limit = math.pi / drive.gear.z1
+    bound = float(lipschitz(drive._geometry, drive.gear.z1)[0])
+    kin = drive.kinematics
+    for i, angle in enumerate(model.wg_angle_deg):
+        wg = math.radians(angle)
+        cams = kin.tooth_cam_angles(wg)
+        spaces = np.array([_in_sector(row, drive.geometry.r, drive.gear.z2)[1] for row in kin.tooth_placements(wg, cams)])
+        rest = curves(drive.gear, drive.mesh.vector(), cams)[1][0]
+
+        def touches(turn):
+            return _ring_touches(pair, wg, turn, spaces, rest, bound)
+
+        if touches(0.0):
+            continue  # overlapping at rest: no backlash
+        for sign, guess, out in ((1.0, model.plus_arcsec[i], plus), (-1.0, model.minus_arcsec[i], minus)):
+            lo = 0.0
+            hi = min((1.1 * guess + 1.0) / ARCSEC, limit) if np.isfinite(guess) else limit
+            while not touches(sign * hi):
+                if hi >= limit:
+                    break
+                lo, hi = hi, min(2.0 * hi, limit)
+            while (hi - lo) * ARCSEC > resolution_arcsec:
+                mid = 0.5 * (lo + hi)
+                if touches(sign * mid):
+                    hi = mid
+                else:
+                    lo = mid
+            out[i] = 0.5 * (lo + hi) * ARCSEC
+    return SolidBacklash(model, plus, minus, deflection_mm, time.perf_counter() - start)
 
 
 def check(
@@ -212,8 +398,11 @@ def check(
     wg_angle_deg: float = 0.0,
     deflection_mm: float = MESH_DEFLECTION_MM,
     ring_angles_deg=None,
+    angular: bool = True,
+    angular_wg_deg=None,
 ) -> CheckResult:
-    """Mesh clearance against the analytic g at the sampled cam angles, and the whole-ring check.
+    """Mesh clearance and tip-normal backlash against the analytic g and c at the sampled cam angles, the
+    whole-ring check, and (angular) the angular backlash on the solids against the model's.
 
     thetas_deg None: every FS tooth of one lobe (cam angle 0 to 90 deg) at the
     wave-generator angle, measured in the whole-ring placement. ring_angles_deg
@@ -234,11 +423,16 @@ def check(
         lobe = lobe[np.argsort(main.cam_angle_deg[lobe])]
         theta = main.cam_angle_deg[lobe]
         mesh_um = main.clearance_um[lobe]
+        transforms = main.transforms[lobe]
     else:
         theta = np.asarray(thetas_deg, dtype=float)
-        mesh_um = np.array([pair.at_theta(math.radians(t))[0] * 1e3 for t in theta])
-    _, g = curves(gear, drive.mesh.vector(), np.radians(theta))
+        transforms = [pair.placement(math.radians(t)) for t in theta]
+        mesh_um = np.array([pair.clearance(M)[0] * 1e3 for M in transforms])
+    c, g = curves(gear, drive.mesh.vector(), np.radians(theta))
     analytic_um = g[0] * 1e3
+    c_analytic = c[0] * 1e3
+    c_mesh = np.array([pair.tip_backlash(M) * 1e3 for M in transforms])
+    c_max = _largest_difference(c_analytic, c_mesh)
     compared = (analytic_um < COMPARE_BELOW_UM) | (mesh_um < COMPARE_BELOW_UM)
     diff = np.abs(mesh_um - analytic_um)[compared]
     max_diff = float(diff.max()) if diff.size else 0.0
@@ -255,7 +449,20 @@ def check(
         deflection_mm=deflection_mm,
         triangles=pair.triangles,
         seconds=time.perf_counter() - start,
+        backlash_analytic_um=c_analytic,
+        backlash_mesh_um=c_mesh,
+        backlash_max_abs_diff_um=c_max,
+        angular=solid_angular_backlash(drive, wg_angles_deg=angular_wg_deg) if angular else None,
     )
+
+
+def _largest_difference(analytic_um: np.ndarray, mesh_um: np.ndarray) -> float:
+    """Largest |mesh - analytic| where either is below COMPARE_BELOW_UM; inf where one of them is undefined
+    there (the ray missed the flank the model hits, or the other way round); 0 where nothing is compared."""
+    a = np.where(np.isfinite(analytic_um), analytic_um, np.inf)
+    m = np.where(np.isfinite(mesh_um), mesh_um, np.inf)
+    compared = (a < COMPARE_BELOW_UM) | (m < COMPARE_BELOW_UM)
+    return float(np.abs(m[compared] - a[compared]).max()) if compared.any() else 0.0
 
 
 def summary_text(result: CheckResult, drive: Drive | Design) -> str:
@@ -290,6 +497,31 @@ def summary_text(result: CheckResult, drive: Drive | Design) -> str:
         else:
             text += " no overlap"
         lines.append(text)
+    if result.backlash_analytic_um is not None:
+        lines.append(f"tip-normal backlash c by ray casting on the meshes (um): largest difference where either is"
+                     f" below {COMPARE_BELOW_UM:g} um {result.backlash_max_abs_diff_um:.3f} um (limit {AGREEMENT_UM} um)"
+                     f" -> {'PASS' if result.backlash_passed else 'FAIL'}")  # fmt: skip
+    if result.angular is not None:
+        lines += angular_lines(result.angular)
     lines.append("geometry: REJECTED (solids overlap)" if result.overlapping else "geometry: accepted (no overlap)")
     lines.append(f"{result.seconds:.1f} s")
     return "\n".join(lines)
+
+
+def angular_lines(result: SolidBacklash) -> list[str]:
+    """The angular backlash, model against solids, as text lines."""
+    model = result.model
+    lines = [
+        f"angular backlash at the output (arcsec), model against the solids turned until fcl reports contact"
+        f" (deflection {result.deflection_mm * 1e3:.2f} um, bisection to 0.1 arcsec):",
+        f"{'wg deg':>8} {'model +':>8} {'solid +':>8} {'model -':>8} {'solid -':>8} {'model':>8} {'solid':>8}",
+    ]
+    for row in zip(model.wg_angle_deg, model.plus_arcsec, result.plus_arcsec, model.minus_arcsec, result.minus_arcsec,
+                   model.total_arcsec, result.total_arcsec):  # fmt: skip
+        lines.append(" ".join(f"{v:8.3f}" for v in row))
+    lines.append(
+        f"largest: model {model.largest_arcsec:.2f}, solids {result.largest_arcsec:.2f} arcsec; largest difference"
+        f" {result.max_abs_diff_arcsec:.2f} arcsec (limit {100 * ANGULAR_AGREEMENT_REL:g} % or"
+        f" {ANGULAR_AGREEMENT_ARCSEC:g} arcsec) -> {'PASS' if result.passed else 'FAIL'}; {result.seconds:.1f} s"
+    )
+    return lines

@@ -10,7 +10,7 @@ tolerances:
 - the robust optimum of `hdcad optimize --robust` (case III): its wall time, its
   figures on its own common sample and on the independent 10,000;
 - the reference: scipy's differential evolution on the same common random numbers
-  over the five variables other than x1, each candidate's x1 pushed to the yield's
+  over the five variables other than x1 (its first member the nominal optimum), each candidate's x1 pushed to the yield's
   boundary (hdcad.model.robust.fit_push), then its design checked on the same
   independent sample; and the robust optimum's shortfall from it in the delivered
   Phi_a at 5 % (target: within 2 %).
@@ -74,8 +74,16 @@ def main() -> None:
         _, R, _ = fit_push(problem, Y, np.full(len(Y), guess), low[0], high[0])
         return np.where(np.isfinite(R), -R, 1e3)
 
+    # A population from Sobol points over the bounds alone falls onto designs whose Phi_a is 0 (they meet any
+    # yield; R about -0.4) and never finds the narrow ridge: the population holds the nominal optimum's five
+    # variables (not the robust search's result), the rest Sobol points.
+    from scipy.stats import qmc
+
+    count = 10 * 5
+    init = low[1:] + qmc.Sobol(5, seed=5).random(count) * (high[1:] - low[1:])
+    init[0] = nominal.mesh.vector()[1:]
     de = differential_evolution(reduced, list(zip(low[1:], high[1:])), popsize=10, maxiter=args.generations, tol=0.0,
-                                seed=5, vectorized=True, updating="deferred", polish=False, init="sobol",
+                                seed=5, vectorized=True, updating="deferred", polish=False, init=init,
                                 mutation=(0.5, 1.0), recombination=0.9)  # fmt: skip
     x1, R, _ = fit_push(problem, de.x[None], np.array([guess]), low[0], high[0])
     x = np.concatenate([x1, de.x])
@@ -87,7 +95,7 @@ def main() -> None:
           f" {100 * check.feasible.mean():.2f} %, delivered Phi_a at 5 % {q_ref:.3f} deg", flush=True)  # fmt: skip
     q = robust.check["quantile_deg"]
     print(f"robust optimum against the reference, delivered Phi_a at 5 % on the independent sample: {q:.3f} against"
-          f" {q_ref:.3f} deg, shortfall {100 * (q_ref - q) / q_ref:+.2f} % (target: under 2 %)")  # fmt: skip
+          f" {q_ref:.3f} deg, shortfall {100 * (q_ref - q) / max(q_ref, 1e-12):+.2f} % (target: under 2 %)")  # fmt: skip
 
 
 if __name__ == "__main__":
