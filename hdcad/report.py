@@ -68,6 +68,7 @@ def _summary(design: Design, report: dict, extra: dict) -> dict:
         "F": report["objective"]["F"],
         "feasible": report["feasible"],
         "failed": [name for name, v in report["constraints"].items() if v is None or v < 0],
+        "angular_backlash_arcsec": report["angular_backlash"]["largest_arcsec"],
     }
 
 

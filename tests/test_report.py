@@ -94,6 +94,11 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
     assert 'id="tolerance"' in html and f"{100 * tol.yield_:.2f} %" in html
     assert 'id="inspection"' in html and f"{report['inspection']['flexspline']['over_balls_mm']:.4f}" in html
     assert "0.5 µm" in html and "teeth within Jm" in html
+    # the angular backlash: the model's in the design table, and model and solids in the check section
+    largest = report["angular_backlash"]["largest_arcsec"]
+    assert f"{largest:.2f}" in html[:html.index('id="check"')]
+    angular = html[html.index('id="angular"'):]
+    assert f"{largest:.2f} arcsec" in angular and "pass" in angular.split("</p>")[0]
     if files[3] is not None:  # the FEM section, with the seed's ratio beside ours
         fem = json.loads(files[3].read_text())
         assert f"{fem['result']['max_von_mises_mpa']:.1f} MPa" in html
@@ -136,14 +141,19 @@ def test_tolerance_section_sets_the_robust_optimum_beside_the_design():
     # a design moved away from g3's limit stands in for a robust optimum
     from dataclasses import replace
 
-    robust = design.with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 + 0.05))
+    robust = design.with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 - 0.01))  # a thinner FS tooth: more clearance
     html, markdown = build_pages(Drive(design), check=False, solids=False, robust=Drive(robust))
     section = html[html.index('id="tolerance"'):html.index('id="inspection"')]
     assert "this design" in section and "robust optimum" in section
     for d in (design, robust):
         tol = analyze_tolerances(d, design.tolerances)
-        assert f"{100 * tol.yield_:.2f} %" in section
+        ang = tol.to_json()["angular_backlash_arcsec"]
+        for text in (section, markdown):
+            assert f"{100 * tol.yield_:.2f} %" in text
+            assert f"{ang['p50']:.2f}" in text and f"{ang['p95']:.2f}" in text
     assert section.count("<img ") == 2  # one figure per design
+    largest = Drive(design).analysis["angular_backlash"]["largest_arcsec"]
+    assert f"Angular backlash at the output, no load: {largest:.2f} arcsec" in markdown
 
 @pytest.mark.parametrize(
     "args, key",
