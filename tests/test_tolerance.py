@@ -87,6 +87,18 @@ def test_yield_equals_a_plain_loop_over_perturbed_designs(design):
     assert np.array_equal(a.samples.feasible, one_by_one)
     assert a.yield_ == pytest.approx(np.mean(one_by_one))
     assert 0.0 < a.yield_ < 1.0  # the example tolerances put this design on the edge of feasibility
+    # the angular backlash of each sample: the largest at the same wave-generator angles, design by design
+    from hdcad.model.angular import angular_backlash, pattern_pitch_deg
+    from hdcad.model.tolerance import ANGULAR_WG_ANGLES
+
+    angles = np.arange(ANGULAR_WG_ANGLES) * pattern_pitch_deg(design.gear.z2) / ANGULAR_WG_ANGLES
+    assert len(a.angular_arcsec) == 120
+    for i in range(0, 120, 10):
+        gear = Gear(**{**design.gear.__dict__, "rim_thickness": float(delta[i])})
+        one = replace(design, gear=gear).with_mesh(Mesh(*X[i]))
+        direct = angular_backlash(one, angles, derive(gear, X[i][None]))
+        assert a.angular_arcsec[i] == pytest.approx(direct.largest_arcsec, abs=1e-9) or (
+            np.isnan(a.angular_arcsec[i]) and np.isnan(direct.largest_arcsec))
 
 
 def test_variance_shares_of_a_linear_toy_case():
@@ -183,6 +195,9 @@ def test_tolerance_command_json_and_plot(design, tmp_path):
     assert set(data["sensitivity"]["fs_tooth_thickness_um"]) == {"phi_a_share", "min_clearance_share"}
     assert data["delivered_phi_a_deg"]["p05"] <= data["phi_a_deg"]["p05"]
     assert set(data["worst"]["deviations_um"]) == set(TOLERANCE_KEYS)
+    angular = data["angular_backlash_arcsec"]
+    assert angular["samples"] == 1000 and angular["wg_angles"] == 4
+    assert 0 < angular["p05"] < angular["p50"] < angular["p95"] and 0 <= angular["overlapping"] < 0.05
     assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
 
 

@@ -22,7 +22,7 @@ QUANTILES = (0.05, 0.50, 0.95)
 #: The angular backlash (hdcad/MODEL.md 4) is evaluated on the first ANGULAR_SAMPLES samples, each at
 #: ANGULAR_WG_ANGLES wave-generator angles over one pitch of the tooth pattern (its largest is the sample's
 #: figure): it costs about five times the rest of the model per sample.
-ANGULAR_SAMPLES = 2000
+ANGULAR_SAMPLES = 1000
 ANGULAR_WG_ANGLES = 4
 
 

@@ -28,7 +28,7 @@ from scipy.optimize import differential_evolution
 
 from hdcad.model import evaluate, load_design
 from hdcad.model.robust import CHECK_SAMPLES, RobustProblem, fit_push, robust_optimum
-from hdcad.model.tolerance import analyze_tolerances, evaluate_samples
+from hdcad.model.tolerance import ANGULAR_SAMPLES, analyze_tolerances, evaluate_samples
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--generations", type=int, default=20)
+    parser.add_argument("--no-reference", action="store_true", help="the rates only")
     args = parser.parse_args()
     from hdcad.model.optimize import optimize
 
@@ -44,19 +45,24 @@ def main() -> None:
     design = template.with_mesh(nominal.mesh)
 
     analyze_tolerances(design, design.tolerances, 500)  # compile or load the kernels
-    rates, nominal_rates = [], []
+    rates, model_rates, nominal_rates = [], [], []
     X = np.tile(design.mesh.vector(), (10_000, 1)) + np.random.default_rng(0).normal(0, 1e-3, (10_000, 6))
     for _ in range(3):
         a = analyze_tolerances(design, design.tolerances, 10_000)
         rates.append(a.n / a.seconds)
+        model_rates.append(a.n / analyze_tolerances(design, design.tolerances, 10_000, angular=False).seconds)
         start = time.perf_counter()
         evaluate(design.gear, X, design.criteria, 0.25, keep_curves=False)
         nominal_rates.append(len(X) / (time.perf_counter() - start))
-    print(f"tolerance analysis: {statistics.median(rates):,.0f} samples/s (10,000 samples, median of 3; target 5,000);"
-          f" the nominal model in the same run: {statistics.median(nominal_rates):,.0f} designs/s", flush=True)  # fmt: skip
+    print(f"tolerance analysis: {statistics.median(rates):,.0f} samples/s with the angular backlash of the first"
+          f" {ANGULAR_SAMPLES:,}, {statistics.median(model_rates):,.0f} samples/s without (10,000 samples, median of 3;"
+          f" target 5,000); the nominal model in the same run: {statistics.median(nominal_rates):,.0f} designs/s",
+          flush=True)  # fmt: skip
     print(f"  yield of the nominal optimum {100 * a.yield_:.2f} %, delivered Phi_a at 5 %"
           f" {np.quantile(a.samples.delivered_deg, 0.05):.3f} deg", flush=True)  # fmt: skip
 
+    if args.no_reference:
+        return
     start = time.perf_counter()
     robust = robust_optimum(design, nominal=nominal.mesh)
     print(f"robust optimum in {time.perf_counter() - start:.0f} s (the nominal optimum given):", flush=True)
