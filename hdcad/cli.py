@@ -137,6 +137,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
     p.add_argument("--robust", type=Path, metavar="ROBUST.toml", help="a robust optimum beside this design")
 
+    p = _command(sub, "sweep", "a product-line sweep: one optimization per point, on Dask distributed")
+    p.add_argument("-o", "--output", **out, help="output folder (default exports/<sweep name>/)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing cluster, e.g. tcp://HOST:8786")
+    p.add_argument("--workers", type=_positive("--workers", int), metavar="N", help="embedded cluster's workers")
+
     p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",
                    help="element size: at the tooth roots (default 0.025), with --torque at the teeth (default 0.2),"
@@ -285,6 +290,18 @@ def cmd_check(args) -> int:
     return 1 if result.overlapping else 0
 
 
+def cmd_sweep(args) -> int:
+    _output(args.output, "-o", folder=True)
+    if args.scheduler is not None and args.workers is not None:
+        raise UsageError("--workers: the cluster at --scheduler has its own workers")
+    from .sweep import load_sweep, run_sweep
+
+    sweep = load_sweep(args.file)
+    outcome = run_sweep(sweep, args.output or Path("exports") / sweep.name, args.scheduler, args.workers)
+    print(json.dumps(outcome.to_json()) if args.json else "\n".join(outcome.lines()))
+    return 0
+
+
 def cmd_report(args) -> int:
     from .model.design import write_text_atomic
 
@@ -328,7 +345,7 @@ def cmd_fem(args) -> int:
 
 COMMANDS = {
     "analyze": cmd_analyze, "optimize": cmd_optimize, "tolerance": cmd_tolerance, "build": cmd_build,
-    "check": cmd_check, "report": cmd_report, "fem": cmd_fem,
+    "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem,
 }  # fmt: skip
 
 

@@ -1,0 +1,242 @@
+"""Product-line sweeps on Dask distributed: a real scheduler and workers, lost workers, interrupted sweeps,
+the product line's rules, the tables and the page, bad input."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+from conftest import ROOT
+
+from hdcad.model import load_design
+from hdcad.sweep import load_sweep
+
+DASK = Path(sys.executable).with_name("dask")
+#: 2 sizes x 2 weight cases, a short GA, no tolerances: about ten seconds a point here.
+SMALL = """
+[sweep]
+name = "small"
+base = "{base}"
+weights = [[1.0, 1.5], [1.0, 0.5]]
+seeds = [{seed}]
+population = 24
+generations = 4
+local_starts = 1
+[sweep.tolerances.none]
+
+[[sweep.sizes]]
+name = "xb60"
+
+[[sweep.sizes]]
+name = "r50"
+z1 = 100
+z2 = 102
+module = 0.5
+bore_diameter = 50.0
+rim_thickness = 0.25
+bearing_thickness = 1.25
+"""
+NUMBERS = ("x1", "x2", "h1", "h2", "w", "c", "phi_a_deg", "w0_mm", "F", "feasible", "g3")
+
+
+def sweep_file(folder: Path, seed: int = 3) -> Path:
+    path = folder / "small.toml"
+    path.write_text(SMALL.format(base=ROOT / "templates" / "xb60-initial.toml", seed=seed))
+    return path
+
+
+def hdcad(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True, **kwargs)
+
+
+class Cluster:
+    """A `dask scheduler` and `dask worker` processes on localhost."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+        self.file = folder / "scheduler.json"
+        self.scheduler = subprocess.Popen([DASK, "scheduler", "--scheduler-file", self.file, "--port", "0",
+                                           "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+        deadline = time.time() + 60
+        while not self.file.exists():
+            assert time.time() < deadline, "the scheduler did not start"
+            time.sleep(0.2)
+        time.sleep(0.5)
+        self.address = json.loads(self.file.read_text())["address"]
+        self.workers = []
+
+    def add_worker(self):
+        worker = subprocess.Popen([DASK, "worker", "--scheduler-file", self.file, "--nthreads", "1", "--nworkers", "1",
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True)  # fmt: skip
+        self.workers.append(worker)
+        return worker
+
+    def wait_for(self, n: int):
+        from distributed import Client
+
+        with Client(self.address, timeout=30) as client:
+            client.wait_for_workers(n, timeout=120)
+            return len(client.scheduler_info()["workers"])
+
+    def close(self):
+        for p in [*self.workers, self.scheduler]:
+            if p.poll() is None:
+                p.terminate()
+        for p in [*self.workers, self.scheduler]:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    c = Cluster(tmp_path_factory.mktemp("cluster"))
+    c.add_worker()
+    c.add_worker()
+    assert c.wait_for(2) == 2
+    yield c
+    c.close()
+
+
+@pytest.fixture(scope="module")
+def embedded(tmp_path_factory):
+    """The small sweep on the embedded LocalCluster (the default engine)."""
+    folder = tmp_path_factory.mktemp("embedded")
+    run = hdcad("sweep", sweep_file(folder), "-o", folder / "out", "--json")
+    assert run.returncode == 0, run.stderr
+    return folder / "out", json.loads(run.stdout)
+
+
+def test_embedded_default_writes_every_point_the_tables_and_the_page(embedded):
+    out, data = embedded
+    assert data["points"] == 4 and data["computed"] == 4 and data["skipped"] == 0
+    rows = data["rows"]
+    assert {r["size"] for r in rows} == {"xb60", "r50"} and {(r["alpha"], r["beta"]) for r in rows} == {(1.0, 1.5), (1.0, 0.5)}
+    table = pq.read_table(out / "results.parquet").to_pylist()
+    assert [r["key"] for r in table] == [r["key"] for r in rows]
+    csv = (out / "results.csv").read_text().splitlines()
+    assert len(csv) == 5 and csv[0].startswith('"key","name","size"')
+    page = (out / "index.html").read_text()
+    for r in rows:
+        # each row's design file holds its optimum, and the page links to it
+        design = load_design(out / r["design_file"])
+        assert design.mesh.x1 == pytest.approx(r["x1"]) and design.gear.z1 == r["z1"]
+        assert f'href="{r["design_file"]}"' in page
+        assert table[rows.index(r)]["F"] == pytest.approx(r["F"])
+        assert r["F"] == pytest.approx(r["alpha"] * r["phi_a_deg"] - r["beta"] * r["w0_mm"])
+    assert page.count("data:image/png;base64,") == 2
+
+
+def test_an_existing_cluster_gives_the_numbers_of_the_embedded_default(cluster, embedded, tmp_path):
+    run = hdcad("sweep", sweep_file(tmp_path), "-o", tmp_path / "out", "--scheduler", cluster.address, "--json")
+    assert run.returncode == 0, run.stderr
+    rows = {r["key"]: r for r in json.loads(run.stdout)["rows"]}
+    for r in embedded[1]["rows"]:
+        assert {k: rows[r["key"]][k] for k in NUMBERS} == {k: r[k] for k in NUMBERS}
+
+
+def test_a_lost_worker_loses_no_point(cluster, tmp_path):
+    run = subprocess.Popen([sys.executable, "-m", "hdcad.cli", "sweep", sweep_file(tmp_path, seed=5), "-o",
+                            tmp_path / "out", "--scheduler", cluster.address],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    points = tmp_path / "out" / "points"
+    deadline = time.time() + 300
+    while not (points.exists() and any(points.glob("*.json"))):
+        assert time.time() < deadline and run.poll() is None, run.stderr.read() if run.poll() is not None else ""
+        time.sleep(0.2)
+    victim = cluster.workers[0]
+    os.killpg(victim.pid, signal.SIGKILL)  # the worker and its process, mid-sweep
+    out, err = run.communicate(timeout=600)
+    assert run.returncode == 0, err
+    assert "4 points, 4 computed" in out and len(list(points.glob("*.json"))) == 4
+    cluster.workers.remove(victim)
+    cluster.add_worker()
+    assert cluster.wait_for(2) == 2
+
+
+def test_a_rerun_after_an_interruption_computes_only_the_missing_points(tmp_path):
+    path = sweep_file(tmp_path, seed=7)
+    run = subprocess.Popen([sys.executable, "-m", "hdcad.cli", "sweep", path, "-o", tmp_path / "out", "--workers", "1"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    points = tmp_path / "out" / "points"
+    deadline = time.time() + 300
+    while not (points.exists() and any(points.glob("*.json"))):
+        assert time.time() < deadline and run.poll() is None
+        time.sleep(0.2)
+    os.killpg(run.pid, signal.SIGKILL)  # the command and its cluster
+    run.wait()
+    finished = {p.name: p.stat().st_mtime_ns for p in points.glob("*.json")}
+    assert 1 <= len(finished) < 4
+    assert not list((tmp_path / "out").glob("results.*"))  # nothing half-written: the tables come at the end
+    again = hdcad("sweep", path, "-o", tmp_path / "out", "--json")
+    assert again.returncode == 0, again.stderr
+    data = json.loads(again.stdout)
+    assert data["skipped"] == len(finished) and data["computed"] == 4 - len(finished)
+    assert {p.name: p.stat().st_mtime_ns for p in points.glob("*.json") if p.name in finished} == finished
+
+
+def test_the_product_line_follows_its_rules():
+    sweep = load_sweep(ROOT / "templates" / "product-line.toml")
+    assert len(sweep.points) == 6 * 5
+    for point in sweep.points:
+        g = point.inputs
+        d, i = float(point.name.split("-")[0][1:]), float(point.name.split("-")[1][1:])
+        assert g["z1"] == 2 * i and g["z2"] == g["z1"] + 2 and g["ratio"] == i
+        assert g["module"] == pytest.approx(d / g["z1"]) and g["bore_diameter"] == pytest.approx(g["module"] * g["z1"])
+        assert g["rim_thickness"] == pytest.approx(0.3 * d / 60) and g["bearing_thickness"] == pytest.approx(1.5 * d / 60)
+    assert len({p.key for p in sweep.points}) == 30
+    example = load_sweep(ROOT / "templates" / "sweep-example.toml")
+    assert len(example.points) == 4
+
+
+@pytest.mark.parametrize(
+    "old, new, pattern",
+    [
+        ("seeds = [3]", "seeds = ['x']", r"sweep\.seeds = \['x'\]: 'x' is not an integer"),
+        ("population = 24", "populations = 24", r"sweep\.populations = 24: unknown key"),
+        ("population = 24", "population = 0", r"sweep point xb60-a1-b1\.5-s3-nominal: optimizer\.population = 0"),
+        ("module = 0.5", 'module = "half"', r"gear\.module = 'half'"),
+        ("weights = [[1.0, 1.5], [1.0, 0.5]]", "weights = [[1.0]]", r"sweep\.weights = \[\[1\.0\]\]: expected"),
+    ],
+)
+def test_bad_sweep_files_are_one_line_and_write_nothing(tmp_path, old, new, pattern):
+    import re
+
+    path = sweep_file(tmp_path)
+    assert len(load_sweep(path).points) == 4  # the file as it is
+    path.write_text(path.read_text().replace(old, new, 1))
+    run = hdcad("sweep", path, "-o", tmp_path / "out")
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1
+    assert re.search(pattern, run.stderr), run.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_without_axes_and_an_unreachable_scheduler(tmp_path):
+    path = tmp_path / "bare.toml"
+    path.write_text(f'[sweep]\nbase = "{ROOT / "templates" / "xb60-initial.toml"}"\npopulation = 10\n')
+    run = hdcad("sweep", path, "-o", tmp_path / "out")
+    assert run.returncode == 2 and "sweep: no axes" in run.stderr and not (tmp_path / "out").exists()
+    run = hdcad("sweep", sweep_file(tmp_path), "-o", tmp_path / "out", "--scheduler", "tcp://127.0.0.1:9")
+    assert run.returncode == 1 and len(run.stderr.strip().splitlines()) == 1
+    assert "--scheduler = tcp://127.0.0.1:9: cannot reach the scheduler" in run.stderr
+    assert not (tmp_path / "out" / "points").exists()
+
+
+def test_rules_are_arithmetic_only():
+    from hdcad.sweep.spec import SweepError, evaluate_rule
+
+    assert evaluate_rule("r.z1", "2 * i", {"d": 60.0, "i": 75}) == 150
+    assert evaluate_rule("r.module", "d / (2 * i)", {"d": 60.0, "i": 75}) == pytest.approx(0.4)
+    assert evaluate_rule("r.x", "round(sqrt(d))", {"d": 64.0, "i": 1}) == 8
+    for text in ("__import__('os')", "d.real", "q * 2", "[1]", "1 / 0"):
+        with pytest.raises(SweepError, match=r"r\.x = "):
+            evaluate_rule("r.x", text, {"d": 1.0, "i": 1})
+    assert math.isclose(evaluate_rule("r.x", 2.5, {}), 2.5)
