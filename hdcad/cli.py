@@ -106,6 +106,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", **out, help="write the best design as a design file")
     p.add_argument("--cases", action="store_true", help="run the seed's five weight cases")
     p.add_argument("--robust", action="store_true", help="the robust optimum under the file's [tolerances]")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="with --robust: spread its sample evaluation over a cluster")
     p.add_argument("--pareto", **out, help="add a two-objective run and plot its front into a PNG")
     p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
     p.add_argument("--results", **out, help="with --cases: write the cases and the front as JSON (for hdcad report)")
@@ -194,6 +195,8 @@ def cmd_optimize(args) -> int:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
     run = dict(population=args.population, generations=args.generations, algorithm=args.algorithm,
                local_starts=args.local_starts)  # fmt: skip
+    if args.scheduler is not None and not args.robust:
+        raise UsageError("--scheduler: only with --robust")
     if args.robust:
         return _robust(args, design, run)
     if args.cases:
@@ -230,18 +233,29 @@ def cmd_optimize(args) -> int:
 
 
 def _robust(args, design, run) -> int:
+    from contextlib import nullcontext
+
     from .model.design import write_design
     from .model.robust import robust_cases, robust_optimum
 
     if args.pareto is not None or args.results is not None:
         raise UsageError("--robust: leave out --pareto and --results")
-    if args.cases:
-        from .model.optimum import weight_cases
+    if args.scheduler is not None:
+        from .sweep.cluster import ClusterEvaluator
+        from .sweep.run import client_for
 
-        outcome = robust_cases(design, weight_cases(design, seed_number=args.seed, **run))
-        print(json.dumps(outcome.to_json()) if args.json else "\n".join(outcome.lines()))
-        return 0
-    result = robust_optimum(design, args.alpha, args.beta, seed=args.seed, **run)
+        engine = client_for(args.scheduler)
+    else:
+        engine = nullcontext()
+    with engine as client:
+        evaluator = ClusterEvaluator(client) if client is not None else None
+        if args.cases:
+            from .model.optimum import weight_cases
+
+            outcome = robust_cases(design, weight_cases(design, seed_number=args.seed, **run), evaluator)
+            print(json.dumps(outcome.to_json()) if args.json else "\n".join(outcome.lines()))
+            return 0
+        result = robust_optimum(design, args.alpha, args.beta, seed=args.seed, evaluator=evaluator, **run)
     if args.output is not None:
         write_design(result.design, args.output)
     print(json.dumps(result.to_json()) if args.json else "\n".join(result.lines()))

@@ -240,3 +240,38 @@ def test_rules_are_arithmetic_only():
         with pytest.raises(SweepError, match=r"r\.x = "):
             evaluate_rule("r.x", text, {"d": 1.0, "i": 1})
     assert math.isclose(evaluate_rule("r.x", 2.5, {}), 2.5)
+
+
+def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
+    """The population call (designs x common samples) split into tasks on the real workers, gathered in order:
+    the very numbers of one local call."""
+    import numpy as np
+    from distributed import Client
+
+    from hdcad.model.robust import RobustProblem
+    from hdcad.model.tolerance import evaluate_samples
+    from hdcad.sweep.cluster import ClusterEvaluator
+
+    design = load_design(ROOT / "templates" / "xb60-seed-optimum.toml")
+    deviations = design.tolerances.sample(300, 2)
+    X = design.mesh.vector() + np.random.default_rng(1).normal(0, 0.01, (7, 6))
+    with Client(cluster.address, timeout=30) as client:
+        evaluator = ClusterEvaluator(client)
+        spread = evaluator(design, X, deviations, 0.25)
+        local = evaluate_samples(design, X, deviations, 0.25)
+        for field in local._fields:
+            np.testing.assert_array_equal(getattr(spread, field), getattr(local, field), err_msg=field)
+        assert evaluator.tasks == 4  # two chunks per worker
+        far = RobustProblem(design, deviations, 1.0, 1.5, 0.05, 0.99, evaluator=evaluator).figures(X)
+        near = RobustProblem(design, deviations, 1.0, 1.5, 0.05, 0.99).figures(X)
+        for field in ("R", "quantile_deg", "yield_", "margin_um"):
+            np.testing.assert_array_equal(getattr(far, field), getattr(near, field), err_msg=field)
+
+
+def test_optimize_scheduler_needs_robust_and_a_reachable_cluster():
+    template = ROOT / "templates" / "xb60-initial.toml"
+    run = hdcad("optimize", template, "--scheduler", "tcp://127.0.0.1:9")
+    assert run.returncode == 2 and "--scheduler: only with --robust" in run.stderr
+    run = hdcad("optimize", template, "--robust", "--scheduler", "tcp://127.0.0.1:9")
+    assert run.returncode == 1 and "cannot reach the scheduler" in run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1

@@ -76,7 +76,9 @@ class RobustProblem:
     """The robust figures of a design on a fixed sample of deviations (common random numbers)."""
 
     def __init__(self, design: Design, deviations: np.ndarray, alpha: float, beta: float, quantile: float,
-                 yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG):  # fmt: skip
+                 yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG, evaluator=None):  # fmt: skip
+        # evaluator: evaluate_samples or a drop-in that spreads it (hdcad.sweep.cluster.ClusterEvaluator)
+        self.evaluate = evaluate_samples if evaluator is None else evaluator
         self.design, self.deviations = design, deviations
         self.alpha, self.beta, self.quantile, self.yield_search = alpha, beta, quantile, yield_search
         self.step = theta_step_deg
@@ -88,7 +90,7 @@ class RobustProblem:
         """Every design of X (k, 6) on the whole sample, in one call of the model."""
         X = np.atleast_2d(X)
         n = len(self.deviations)
-        ev = evaluate_samples(self.design, X, self.deviations, self.step)
+        ev = self.evaluate(self.design, X, self.deviations, self.step)
         self.evaluations += len(X) * n
         delivered = ev.delivered_deg.reshape(len(X), n)
         g = np.where(np.isneginf(ev.constraints), -1e3, np.nan_to_num(ev.constraints, nan=-1e3)) * self.scale
@@ -188,7 +190,7 @@ def robust_search(problem: RobustProblem, x0, low, high, budget_s: float = 240.0
 
 def robust_optimum(design: Design, alpha: float | None = None, beta: float | None = None,
                    quantile: float | None = None, yield_target: float | None = None, samples: int | None = None,
-                   sample_seed: int | None = None, nominal: Mesh | None = None,
+                   sample_seed: int | None = None, nominal: Mesh | None = None, evaluator=None,
                    **optimizer_settings) -> RobustResult:  # fmt: skip
     """The robust optimum of the module's formulation, with its independent check.
 
@@ -198,6 +200,8 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
         quantile: the delivered Phi_a's quantile maximised; yield_target: the yield required.
         samples: the size of the search's common sample; sample_seed: its seed.
         nominal: the nominal optimum to start from (found here by the default optimizer if None).
+        evaluator: in place of evaluate_samples for the search's population calls (designs x samples), for
+            example hdcad.sweep.cluster.ClusterEvaluator, which spreads them over a Dask cluster.
         optimizer_settings: for that nominal run (seed, population, generations, ...).
     """
     from .design import DesignError
@@ -218,7 +222,7 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
         result = optimize(design, alpha=alpha, beta=beta, progress=False, **optimizer_settings)
         nominal, evaluations = result.mesh, result.evaluations
     y_search = min(yield_target + RESERVE * math.sqrt(yield_target * (1 - yield_target) / samples), 1.0 - 1.0 / samples)
-    problem = RobustProblem(design, tol.sample(samples, seed), alpha, beta, quantile, y_search)
+    problem = RobustProblem(design, tol.sample(samples, seed), alpha, beta, quantile, y_search, evaluator=evaluator)
     low, high = opt.bounds_arrays()
     x = nominal.vector()
     for _ in range(2):  # the start: the nominal optimum inside safety margins
@@ -274,7 +278,7 @@ class RobustCases:
         return lines
 
 
-def robust_cases(design: Design, cases) -> RobustCases:
+def robust_cases(design: Design, cases, evaluator=None) -> RobustCases:
     """The robust optimum of every case of hdcad.model.optimum.weight_cases, each from its nominal optimum."""
-    return RobustCases([(case.label, robust_optimum(design, case.alpha, case.beta, nominal=case.optimum.result.mesh))
-                        for case in cases.cases])  # fmt: skip
+    return RobustCases([(case.label, robust_optimum(design, case.alpha, case.beta, nominal=case.optimum.result.mesh,
+                                                    evaluator=evaluator)) for case in cases.cases])  # fmt: skip

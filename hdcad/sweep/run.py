@@ -66,7 +66,7 @@ def run_point(inputs: dict, design_data: dict, name: str) -> dict:
     if inputs["mode"] == "robust":
         from ..model.robust import robust_optimum
 
-        robust = robust_optimum(design, progress=False)
+        robust = robust_optimum(design)
         best = robust.design
         row.update(robust_yield=robust.check["yield"], robust_delivered_q_deg=robust.check["quantile_deg"])
         binding = None
