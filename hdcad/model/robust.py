@@ -170,14 +170,19 @@ def fit_push(problem: RobustProblem, Y: np.ndarray, guess: np.ndarray, low: floa
     return x1, np.where(m >= 0, f.R, -np.inf), f
 
 
-def robust_search(problem: RobustProblem, x0, low, high, budget_s: float = 240.0) -> np.ndarray:
-    """The compass search over (x2, h1, h2, w, c), x1 pushed to the yield's boundary (module docstring)."""
+def robust_search(problem: RobustProblem, x0, low, high, max_iterations: int = 200) -> np.ndarray:
+    """The compass search over (x2, h1, h2, w, c), x1 pushed to the yield's boundary (module docstring).
+
+    It ends when its step falls below MIN_STEP; max_iterations, a count and not a time so that the result
+    does not depend on the machine's load, is a safeguard far above the dozen or so steps it takes on the XB60.
+    """
     span = np.where(high > low, high - low, 1.0)
-    start = time.perf_counter()
     x1, R, _ = fit_push(problem, x0[None, 1:], np.array([x0[0]]), low[0], high[0])
     best_R, best_y, best_x1 = float(R[0]), x0[1:].copy(), float(x1[0])
     step = START_STEP * span[1:]
-    while step.max() > MIN_STEP * span[1:].max() and time.perf_counter() - start < budget_s:
+    for _ in range(max_iterations):
+        if step.max() <= MIN_STEP * span[1:].max():
+            break
         Y = np.clip(best_y + np.vstack([np.diag(step), -np.diag(step)]), low[1:], high[1:])
         x1, R, _ = fit_push(problem, Y, np.full(len(Y), best_x1), low[0], high[0])
         i = int(np.argmax(R))
