@@ -275,3 +275,17 @@ def test_optimize_scheduler_needs_robust_and_a_reachable_cluster():
     run = hdcad("optimize", template, "--robust", "--scheduler", "tcp://127.0.0.1:9")
     assert run.returncode == 1 and "cannot reach the scheduler" in run.stderr
     assert len(run.stderr.strip().splitlines()) == 1
+
+
+def test_numba_threads_match_the_workers_threads(cluster):
+    from distributed import Client
+
+    # a lambda travels by value (the workers cannot import this test module)
+    probe = lambda: (__import__("hdcad.sweep.run", fromlist=["run"])._match_numba_threads(),  # noqa: E731
+                     __import__("numba").get_num_threads())[1]  # fmt: skip
+    with Client(cluster.address, timeout=30) as client:
+        threads = {w["nthreads"] for w in client.scheduler_info()["workers"].values()}
+        assert threads == {1}
+        assert set(client.gather([client.submit(probe, pure=False) for _ in range(4)])) == {1}
+        # without the match a worker process would run numba on every core
+        assert client.submit(lambda: __import__("numba").config.NUMBA_NUM_THREADS, pure=False).result() == os.cpu_count()
