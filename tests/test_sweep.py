@@ -289,3 +289,28 @@ def test_numba_threads_match_the_workers_threads(cluster):
         assert set(client.gather([client.submit(probe, pure=False) for _ in range(4)])) == {1}
         # without the match a worker process would run numba on every core
         assert client.submit(lambda: __import__("numba").config.NUMBA_NUM_THREADS, pure=False).result() == os.cpu_count()
+
+
+def test_a_robust_point_and_the_progress_bar(tmp_path, capsys):
+    """A robust point (a small common sample) carries its check's yield and its tolerance analysis; the bar
+    counts points."""
+    from hdcad.sweep.run import _progress, run_point
+
+    path = tmp_path / "robust.toml"
+    path.write_text(SMALL.format(base=ROOT / "templates" / "xb60-initial.toml", seed=3).replace(
+        "[sweep.tolerances.none]\n", 'modes = ["robust"]\n'))  # the base's example tolerances
+    sweep = load_sweep(path)
+    point = next(p for p in sweep.points if p.inputs["size"] == "xb60" and p.inputs["beta"] == 1.5)
+    point.design["optimizer"]["robust_samples"] = 300
+    result = run_point(*point.task())
+    row = result["row"]
+    assert row["mode"] == "robust" and row["tolerance_set"] == "base"
+    # (a GA this short starts the robust search from a poor nominal optimum: the figures, not their quality)
+    assert row["robust_yield"] >= 0.97 and 0 <= row["yield"] <= 1 and row["delivered_phi_a_p05_deg"] >= 0
+    assert row["robust_delivered_q_deg"] >= 0 and row["phi_a_deg"] >= 0
+    assert "[tolerances]" in result["design"]
+    bar = _progress(3, True)
+    for _ in range(3):
+        bar.update(1)
+    bar.close()
+    assert "3/3" in capsys.readouterr().err
