@@ -314,3 +314,26 @@ def test_a_robust_point_and_the_progress_bar(tmp_path, capsys):
         bar.update(1)
     bar.close()
     assert "3/3" in capsys.readouterr().err
+
+
+def test_the_page_loads_in_headless_chromium_and_its_links_resolve(embedded, chromium):
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    out, data = embedded
+    flags = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run"]
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=chromium, args=flags)
+        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        page.goto((out / "index.html").as_uri())
+        seen = page.evaluate(
+            """() => ({
+                images: Array.from(document.images).map(i => i.complete && i.naturalWidth > 0),
+                rows: document.querySelectorAll('#points tr').length,
+                links: Array.from(document.querySelectorAll('#points a')).map(a => a.href),
+            })"""
+        )
+        browser.close()
+    assert seen["images"] == [True, True] and seen["rows"] == 1 + len(data["rows"])
+    for href in seen["links"]:  # every link opens a design file of the sweep's folder
+        target = Path(href.removeprefix("file://"))
+        assert target.is_file() and target.parent == out / "designs"
+        load_design(target)
