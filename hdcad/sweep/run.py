@@ -79,7 +79,7 @@ def run_point(inputs: dict, design_data: dict, name: str) -> dict:
     row.update(phi_a_deg=report["phi_a_deg"], w0_mm=report["w0_mm"], F=report["objective"]["F"],
                feasible=report["feasible"], stress_ring_mpa=report["stress_ring_mpa"],
                angular_backlash_arcsec=report["angular_backlash"]["largest_arcsec"])  # fmt: skip
-    row.update({f"{g}": v for g, v in report["constraints"].items()})
+    row.update(report["constraints"])  # g1..g7, each less its limit
     if binding is not None:
         row.update(active_constraints=" ".join(binding.active),
                    at_bounds=" ".join(f"{k}:{v}" for k, v in binding.at_bounds.items()))  # fmt: skip
