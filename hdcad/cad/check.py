@@ -332,16 +332,15 @@ class SolidBacklash:
 
 
 def _ring_touches(pair: ToothPair, wg: float, turn: float, spaces: np.ndarray, rest_mm: np.ndarray,
-                  bound: float) -> bool:  # fmt: skip
+                  order: np.ndarray, bound: float) -> bool:  # fmt: skip
     """Whether any tooth of the FS ring turned by turn (rad) at wave-generator angle wg (rad) touches the CS (fcl).
 
-    Teeth are tried nearest first; a tooth whose clearance at rest (rest_mm) exceeds bound |turn| plus
+    Teeth are tried nearest first (order: argsort of rest_mm); a tooth whose clearance at rest (rest_mm) exceeds bound |turn| plus
     PRUNE_MARGIN_MM cannot have closed (bound: the model's Lipschitz bound of the clearance in the turn).
     """
     kin = pair.drive.kinematics
     rows = kin.tooth_placements(wg, kin.turned_cam_angles(wg, turn))
     r, z2 = pair.drive.geometry.r, pair.drive.gear.z2
-    order = np.argsort(rest_mm)
     order = order[rest_mm[order] <= bound * abs(turn) + PRUNE_MARGIN_MM]
     return any(pair.touches(_in_sector(rows[k], r, z2, int(spaces[k]))[0]) for k in order)
 
@@ -369,9 +368,10 @@ def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection
         cams = kin.tooth_cam_angles(wg)
         spaces = np.array([_in_sector(row, drive.geometry.r, drive.gear.z2)[1] for row in kin.tooth_placements(wg, cams)])
         rest = curves(drive.gear, drive.mesh.vector(), cams)[1][0]
+        order = np.argsort(rest)
 
         def touches(turn):
-            return _ring_touches(pair, wg, turn, spaces, rest, bound)
+            return _ring_touches(pair, wg, turn, spaces, rest, order, bound)
 
         if touches(0.0):
             continue  # overlapping at rest: no backlash

@@ -21,7 +21,8 @@ from .meshing import OPTIMIZER_STEP_DEG, evaluate
 QUANTILES = (0.05, 0.50, 0.95)
 #: The angular backlash (hdcad/MODEL.md 4) is evaluated on the first ANGULAR_SAMPLES samples, each at
 #: ANGULAR_WG_ANGLES wave-generator angles over one pitch of the tooth pattern (its largest is the sample's
-#: figure): it costs about five times the rest of the model per sample.
+#: figure): per sample it costs more than the rest of the model (bench_tolerance.py times the analysis with
+#: and without it).
 ANGULAR_SAMPLES = 1000
 ANGULAR_WG_ANGLES = 4
 
