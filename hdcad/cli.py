@@ -143,6 +143,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing cluster, e.g. tcp://HOST:8786")
     p.add_argument("--workers", type=_positive("--workers", int), metavar="N", help="embedded cluster's workers")
 
+    p = sub.add_parser("freecad", help="install or remove the FreeCAD workbench")
+    p.add_argument("action", choices=("install", "uninstall"))
+    p.add_argument("--mod-dir", type=Path, metavar="DIR", help="a FreeCAD Mod folder (default: the user's)")
+
     p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",
                    help="element size: at the tooth roots (default 0.025), with --torque at the teeth (default 0.2),"
@@ -357,9 +361,23 @@ def cmd_fem(args) -> int:
     return 0
 
 
+def cmd_freecad(args) -> int:
+    from .freecad import InstallError, install, uninstall
+
+    try:
+        folder = install(args.mod_dir) if args.action == "install" else uninstall(args.mod_dir)
+    except InstallError as err:
+        raise UsageError(str(err)) from None
+    if args.action == "install":
+        print(f"hdcad workbench installed in {folder}: restart FreeCAD, then pick the hdcad workbench")
+    else:
+        print(f"hdcad workbench removed from {folder}" if folder else "hdcad workbench: not installed there")
+    return 0
+
+
 COMMANDS = {
     "analyze": cmd_analyze, "optimize": cmd_optimize, "tolerance": cmd_tolerance, "build": cmd_build,
-    "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem,
+    "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem, "freecad": cmd_freecad,
 }  # fmt: skip
 
 

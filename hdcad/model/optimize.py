@@ -86,6 +86,20 @@ class _Progress(Callback):
         self.bar.close()
 
 
+class _Report(Callback):
+    """Each finished generation told to a function (generation, generations): a GUI's progress."""
+
+    def __init__(self, generations: int, report):
+        super().__init__()
+        self.generations, self.report = generations, report
+
+    def notify(self, algorithm):
+        self.report(int(algorithm.n_gen), self.generations)
+
+    def close(self):
+        pass
+
+
 @dataclass(frozen=True)
 class OptimizationResult:
     """Best design of a single-objective run; F on the analysis grid."""
@@ -127,11 +141,15 @@ def optimize(
     seed: int | None = None,
     population: int | None = None,
     generations: int | None = None,
-    progress: bool | None = None,
+    progress=None,
     algorithm: str | None = None,
     local_starts: int | None = None,
 ) -> OptimizationResult:
-    """Run an optimizer (module docstring); None takes the value from the design's [optimizer] section."""
+    """Run an optimizer (module docstring); None takes the value from the design's [optimizer] section.
+
+    progress: True for a bar on stderr, None for one only on a terminal, or a function
+    called with (generation, generations) after each generation.
+    """
     opt = design.optimizer
     alpha = opt.alpha if alpha is None else alpha
     beta = opt.beta if beta is None else beta
@@ -147,7 +165,10 @@ def optimize(
     if progress is None:
         progress = sys.stderr.isatty()
     problem = MeshingProblem(design, alpha, beta)
-    callback = _Progress(generations) if progress else None
+    if callable(progress):
+        callback = _Report(generations, progress)
+    else:
+        callback = _Progress(generations) if progress else None
     start = time.perf_counter()
     extra = {"callback": callback} if callback is not None else {}
     try:

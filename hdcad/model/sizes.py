@@ -47,21 +47,27 @@ class CadSizes:
     )  # fmt: skip
 
 
-def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
-    """The [cad] section of a design, defaults filled in and checked (geometry: Geometry.at form, derived if None)."""
-    gear = design.gear
-    D = gear.bore_diameter
-    geo = derive_one(design).at(0) if geometry is None else geometry
-    rf2 = geo.rf2
+def cad_table(design: Design) -> dict:
+    """The [cad] keys the design file sets (unknown keys raise DesignError)."""
     table = dict(design.extra.get("cad", {}))
     for key in table:
         if key not in CadSizes.KEYS:
             raise DesignError(f"cad.{key} = {table[key]!r}: unknown key (expected one of {', '.join(CadSizes.KEYS)})")
+    return table
+
+
+def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
+    """The value each [cad] key takes when the file leaves it out, the other keys as the file sets them."""
+    gear = design.gear
+    D = gear.bore_diameter
+    geo = derive_one(design).at(0) if geometry is None else geometry
+    rf2 = geo.rf2
+    table = cad_table(design)
     face = table.get("face_width", round(D / 6.0, 1))
     cs_outer = table.get("cs_outer_diameter", round(2 * rf2 + 0.3 * D, 1))
     cam_bore = table.get("cam_bore", round(0.25 * D, 1))
-    defaults = dict(
-        face_width=face,
+    return dict(
+        face_width=round(D / 6.0, 1),
         cup_length=round(0.7 * D, 1),
         wall_thickness=gear.rim_thickness,
         diaphragm_thickness=round(0.02 * D, 2),
@@ -71,18 +77,25 @@ def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
         hub_bolt_circle=round(0.33 * D, 1),
         hub_bolt_count=8,
         hub_bolt_diameter=round(0.055 * D, 2),
-        cs_outer_diameter=cs_outer,
+        cs_outer_diameter=round(2 * rf2 + 0.3 * D, 1),
         cs_bolt_circle=round((2 * rf2 + cs_outer) / 2, 2),
         cs_bolt_count=12,
         cs_bolt_diameter=round(0.055 * D, 2),
         cam_width=face,
-        cam_bore=cam_bore,
+        cam_bore=round(0.25 * D, 1),
         keyway_width=round(cam_bore / 3.0, 2),
         keyway_depth=round(cam_bore / 6.0, 2),
         root_fillet=ROOT_FILLET,
         bearing_edge_radius=round(D / 120.0, 2),
         bearing=False,
     )
+
+
+def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
+    """The [cad] section of a design, defaults filled in and checked (geometry: Geometry.at form, derived if None)."""
+    geo = derive_one(design).at(0) if geometry is None else geometry
+    table = cad_table(design)
+    defaults = cad_defaults(design, geo)
     values = {**defaults, **table}
     for key, value in values.items():
         if key == "bearing":
