@@ -12,8 +12,9 @@ written without re-approximation, so the volumes agree to rounding.
 
 Requests (``op`` and its arguments; ``tables`` are the design file's sections):
 
+- ``templates``: the folder of hdcad's design templates, for a file dialog.
 - ``load`` path: the file's tables, every [cad] size resolved, and the defaults.
-- ``build`` tables, name, folder: the three parts written as BREP into the folder.
+- ``build`` tables, name, folder: the three parts written as BREP into the folder, with their colours.
 - ``write`` tables, name, path: the design file, written whole.
 - ``analyze``, ``check``: the commands' text summaries.
 - ``optimize`` tables, name: the optimum's tables; ``{"progress": [generation, total]}``
@@ -96,6 +97,11 @@ class Service:
     def op_load(self, request):
         return _described(Drive(load_design(request["path"])))
 
+    def op_templates(self, request):
+        """The folder of hdcad's templates (a checkout's templates/), else the working folder."""
+        folder = Path(__file__).resolve().parents[2] / "templates"
+        return {"folder": str(folder if folder.is_dir() else Path.cwd())}
+
     def op_build(self, request):
         from ..cad.parts import CircularSpline, Flexspline, WaveGenerator
 
@@ -112,8 +118,7 @@ class Service:
             path = folder / f"{name}.brep"
             _write_brep(shape.wrapped, path)
             color = shape.color
-            parts[name] = {"file": str(path), "volume_mm3": shape.volume, "valid": shape.is_valid,
-                           "color": list(tuple(color)[:3]) if color is not None else None}  # fmt: skip
+            parts[name] = {"file": str(path), "color": list(tuple(color)[:3]) if color is not None else None}
         return {**_described(drive), "parts": parts}
 
     def op_write(self, request):

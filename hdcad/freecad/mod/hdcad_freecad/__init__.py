@@ -47,8 +47,9 @@ def make_drive(doc, path, name=None, recompute=True):
 
     The properties are the file's keys, grouped by section (hdcad_freecad.drive
     names the few that two sections share). With recompute (the default) the
-    solids are built before it returns; a design hdcad cannot build raises
-    ServiceError with hdcad's one-line message.
+    solids are built before it returns; a design hdcad cannot build gives an
+    object in error ("Invalid" in obj.State) whose obj.getStatusString() is
+    hdcad's one-line message. A file hdcad cannot read raises ServiceError.
     """
     from .drive import make_drive as make
 

@@ -23,7 +23,6 @@ import FreeCAD as App
 import Part
 
 from . import ICON, service
-from .client import ServiceError
 
 #: The sections in the order of a design file (the [cad] sizes after the meshing parameters).
 SECTIONS = ("gear", "mesh", "cad", "criteria", "optimizer", "optimizer.bounds", "material", "tolerances")
@@ -294,8 +293,6 @@ def make_drive(doc, path, name=None, recompute=True):
         obj.ViewObject.Visibility = False  # the parts show the drive; its compound is for export
     if recompute:
         doc.recompute()
-        if "Invalid" in obj.State:
-            raise ServiceError(obj.getStatusString(), "design")
     return obj
 
 

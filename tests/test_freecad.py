@@ -1,0 +1,217 @@
+"""The FreeCAD workbench: installed by `hdcad freecad install`, driven headless by freecadcmd, compared with hdcad.
+
+FreeCAD finds the workbench the way a user's FreeCAD does: HOME points at a temporary folder and the
+workbench is installed into that user's Mod folder, which FreeCAD itself names.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, tool
+
+from hdcad import Drive
+from hdcad.model.design import DesignError, design_from_dict, design_to_dict, load_design, write_design
+
+HDCAD = [sys.executable, "-m", "hdcad.cli"]
+UP_TO_DATE = ["Up-to-date"]  # a FreeCAD object's State when recomputed without error
+CHANGE = {"z1": 100, "z2": 102, "module": 0.6}
+#: Values hdcad cannot use: a gear key, a tooth that comes to a point, a [cad] size.
+IMPOSSIBLE = {"negative_module": ["module", -1.0], "pointed_tooth": ["x1", 0.5], "long_face": ["face_width", 60.0]}
+
+
+def _run(args, env, **kwargs):
+    return subprocess.run(args, capture_output=True, text=True, env=env, timeout=900, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def optimum_file(tmp_path_factory):
+    from hdcad.model.optimize import optimize
+
+    template = load_design(ROOT / "templates" / "xb60-initial.toml")
+    path = tmp_path_factory.mktemp("design") / "xb60-optimum.toml"
+    write_design(template.with_mesh(optimize(template, progress=False).mesh), path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def home(tmp_path_factory):
+    """A user whose FreeCAD has the workbench, installed by the command at its default place."""
+    tool("freecadcmd")
+    home = tmp_path_factory.mktemp("home")
+    env = {**os.environ, "HOME": str(home)}
+    out = _run(HDCAD + ["freecad", "install"], env)
+    assert out.returncode == 0, out.stderr
+    return home, env
+
+
+def _mod(home):
+    return home / ".local" / "share" / "FreeCAD" / "Mod"
+
+
+@pytest.fixture(scope="module")
+def session(home, optimum_file, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("session")
+    scratch = folder / "tmp"
+    scratch.mkdir()
+    settings = {
+        "design": str(optimum_file), "change": CHANGE, "impossible": IMPOSSIBLE, "face_width": 12.0,
+        "exported": str(folder / "exported.toml"), "fcstd": str(folder / "drive.FCStd"), "reopened_module": 0.59,
+        "out": str(folder / "seen.json"),
+    }  # fmt: skip
+    env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "TMPDIR": str(scratch)}
+    out = _run([tool("freecadcmd"), str(ROOT / "tests" / "freecad" / "headless_session.py")], env)
+    assert out.returncode == 0, out.stderr[-2000:]
+    seen = json.loads(Path(settings["out"]).read_text())
+    assert "error" not in seen, seen["error"]
+    return seen, settings, scratch
+
+
+@pytest.fixture(scope="module")
+def built(optimum_file, tmp_path_factory):
+    out = subprocess.run(HDCAD + ["build", str(optimum_file), "--format", "step", "--json",
+                                  "-o", str(tmp_path_factory.mktemp("build"))],
+                         capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)["parts"]
+
+
+def _changed(design_file, **changes):
+    """The design file's tables with gear, mesh or [cad] keys changed, as the drive object sends them."""
+    tables = design_to_dict(load_design(design_file))
+    for key, value in changes.items():
+        section = next(s for s in ("gear", "mesh") if key in tables[s]) if key != "face_width" else "cad"
+        tables.setdefault(section, {})[key] = value
+    return tables
+
+
+def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, built):
+    seen = session[0]
+    assert seen["type"] == ["Part::FeaturePython", "hdcad::HarmonicDrive", ["hdcad::Part"] * 3]
+    assert seen["made"]["state"] == UP_TO_DATE
+    made = seen["made"]["parts"]
+    assert list(made) == ["flexspline", "circular_spline", "wave_generator"]
+    for name, part in made.items():
+        assert part["valid"] and part["solids"] == 1, name
+        assert part["volume"] == pytest.approx(built[name]["volume_mm3"], rel=1e-6), name
+    assert len({tuple(round(c, 3) for c in p["color"]) for p in made.values()}) == 3  # hdcad's three colours
+    assert seen["compound_volume"] == pytest.approx(sum(p["volume"] for p in made.values()), rel=1e-9)
+    # a recompute with nothing changed rebuilds nothing, and leaves every object up to date
+    assert seen["unchanged"]["build_seconds"] == seen["made"]["build_seconds"]
+    assert all(p["state"] == UP_TO_DATE for p in seen["unchanged"]["parts"].values())
+
+
+def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session, optimum_file):
+    seen = session[0]
+    tables = design_to_dict(load_design(optimum_file))
+    properties = seen["made"]["properties"]
+    for section in ("gear", "mesh", "criteria", "material"):
+        for key, value in tables[section].items():
+            assert properties[key] == [section, value], key
+    for key, value in tables["optimizer"].items():
+        if key != "bounds":
+            assert properties[key] == ["optimizer", value], key
+    for key, pair in tables["optimizer"]["bounds"].items():
+        assert properties[f"bounds_{key}"] == ["optimizer.bounds", pair]
+    from hdcad.model.sizes import CadSizes
+
+    sizes = Drive.from_file(optimum_file).sizes
+    for key in CadSizes.KEYS:
+        assert properties[key] == ["cad", getattr(sizes, key)], key
+    assert properties["tolerances_seed"][0] == "tolerances"
+    for name, where in seen["keys"].items():  # a key's own name, or its section's last word and the key
+        section, key = where.rsplit(".", 1)
+        assert name in (key, f"{section.split('.')[-1]}_{key}"), (name, where)
+
+
+def test_a_new_gear_size_rebuilds_with_its_tip_radius(session, optimum_file):
+    seen = session[0]
+    changed = seen["changed"]
+    assert changed["state"] == UP_TO_DATE, changed["status"]
+    drive = Drive(design_from_dict(_changed(optimum_file, **CHANGE)))
+    parts = changed["parts"]
+    assert parts["flexspline"]["r_max"] == pytest.approx(drive.geometry.ra1, abs=1e-6)
+    assert changed["ra1"] == pytest.approx(drive.geometry.ra1, abs=1e-9)
+    assert parts["circular_spline"]["r_min"] == pytest.approx(drive.geometry.ra2, abs=1e-6)
+    assert drive.geometry.ra1 != pytest.approx(seen["made"]["ra1"], abs=0.1)
+    # the [cad] sizes left at their defaults follow the new gear
+    assert changed["properties"]["cs_outer_diameter"][1] == drive.sizes.cs_outer_diameter
+    assert drive.sizes.cs_outer_diameter != seen["made"]["properties"]["cs_outer_diameter"][1]
+
+
+@pytest.mark.parametrize("case", list(IMPOSSIBLE))
+def test_an_impossible_value_is_hdcads_error_and_the_last_shape_stays(session, optimum_file, case):
+    seen = session[0]
+    name, value = IMPOSSIBLE[case]
+    broken = seen[case]
+    assert "Invalid" in broken["state"]
+    with pytest.raises(DesignError) as hdcad_says:
+        Drive(design_from_dict(_changed(optimum_file, **{**CHANGE, name: value}))).require_solids()
+    assert broken["status"] == str(hdcad_says.value)
+    for part, shape in broken["parts"].items():
+        assert shape["volume"] == seen["changed"]["parts"][part]["volume"], part
+    assert seen["recovered"]["state"] == UP_TO_DATE
+
+
+def test_a_cad_size_set_is_kept_and_the_sizes_that_follow_it_move(session):
+    seen, settings, _ = session
+    after = seen["face_width"]
+    assert after["state"] == UP_TO_DATE
+    assert after["parts"]["wave_generator"]["height"] == pytest.approx(settings["face_width"], abs=1e-9)
+    written = tomllib.loads(Path(settings["exported"]).read_text())
+    assert written["cad"] == {"face_width": settings["face_width"]}  # cam_width follows it, not written
+    assert written["gear"]["z1"] == CHANGE["z1"] and written["gear"]["module"] == CHANGE["module"]
+    imported = seen["imported"]
+    for part, shape in imported["parts"].items():
+        assert shape["volume"] == pytest.approx(after["parts"][part]["volume"], rel=1e-12), part
+
+
+def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
+    seen, settings, scratch = session
+    assert seen["reopened_group"] == ["Flexspline", "CircularSpline", "WaveGenerator"]
+    assert seen["reopened"]["properties"] == seen["face_width"]["properties"]
+    rebuilt = seen["reopened_rebuilt"]
+    assert rebuilt["state"] == UP_TO_DATE
+    drive = Drive(design_from_dict(_changed(optimum_file, **{**CHANGE, "module": settings["reopened_module"]},
+                                            face_width=settings["face_width"])))  # fmt: skip
+    assert rebuilt["parts"]["flexspline"]["r_max"] == pytest.approx(drive.geometry.ra1, abs=1e-6)
+    assert not [p for p in scratch.iterdir() if p.name.startswith("hdcad-")]  # no BREP folder left behind
+
+
+def test_install_writes_a_small_mod_folder_and_uninstall_leaves_nothing(home, tmp_path):
+    folder = _mod(home[0]) / "hdcad"
+    assert sorted(p.name for p in folder.iterdir()) == ["Init.py", "InitGui.py"]
+    other = tmp_path / "Mod"
+    other.mkdir()
+    (other / "Gears").mkdir()  # another workbench stays as it is
+    out = _run(HDCAD + ["freecad", "install", "--mod-dir", str(other)], home[1])
+    assert out.returncode == 0, out.stderr
+    assert str(ROOT / "hdcad" / "freecad" / "mod") in (other / "hdcad" / "Init.py").read_text()
+    out = _run(HDCAD + ["freecad", "uninstall", "--mod-dir", str(other)], home[1])
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in other.iterdir()) == ["Gears"]
+
+
+def test_bad_mod_folders_are_one_line_errors_and_change_nothing(home, tmp_path):
+    a_file = tmp_path / "Mod"
+    a_file.write_text("")
+    out = _run(HDCAD + ["freecad", "install", "--mod-dir", str(a_file)], home[1])
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and str(a_file) in out.stderr
+    foreign = tmp_path / "other"
+    (foreign / "hdcad").mkdir(parents=True)
+    (foreign / "hdcad" / "Init.py").write_text("# somebody else's\n")
+    for action in ("install", "uninstall"):
+        out = _run(HDCAD + ["freecad", action, "--mod-dir", str(foreign)], home[1])
+        assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+        assert (foreign / "hdcad" / "Init.py").read_text() == "# somebody else's\n"
+
+
+def test_uninstall_from_the_users_mod_folder(home, session):
+    """Last of the module: the user's Mod folder is left empty."""
+    out = _run(HDCAD + ["freecad", "uninstall"], home[1])
+    assert out.returncode == 0, out.stderr
+    assert list(_mod(home[0]).iterdir()) == []
