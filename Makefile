@@ -11,9 +11,10 @@ INITIAL := templates/xb60-initial.toml
 .PHONY: run test validate install system clean
 
 # Debian packages the tests use: FreeCAD validates the STEP files, Chromium loads
-# the report, CalculiX solves the FEM decks. Installed as root when missing.
-SYSTEM_COMMANDS := freecadcmd chromium chromedriver ccx
-SYSTEM_PACKAGES := freecad chromium chromium-driver calculix-ccx
+# the report, CalculiX solves the FEM decks, Xvfb gives FreeCAD's GUI a display for the
+# workbench test. Installed as root when missing.
+SYSTEM_COMMANDS := freecadcmd chromium chromedriver ccx xvfb-run
+SYSTEM_PACKAGES := freecad chromium chromium-driver calculix-ccx xvfb xauth
 system:
 	@missing=0; for c in $(SYSTEM_COMMANDS); do command -v $$c >/dev/null 2>&1 || missing=1; done; \
 	if [ $$missing = 1 ]; then \

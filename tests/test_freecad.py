@@ -210,7 +210,81 @@ def test_bad_mod_folders_are_one_line_errors_and_change_nothing(home, tmp_path):
         assert (foreign / "hdcad" / "Init.py").read_text() == "# somebody else's\n"
 
 
-def test_uninstall_from_the_users_mod_folder(home, session):
+@pytest.fixture(scope="module")
+def gui(home, tmp_path_factory):
+    """The workbench in FreeCAD's GUI on a virtual display: its commands run as a user runs them."""
+    folder = tmp_path_factory.mktemp("gui")
+    shot = ROOT / "exports" / "freecad" / "hdcad-workbench.png"
+    shot.parent.mkdir(parents=True, exist_ok=True)
+    settings = {"template": str(ROOT / "templates" / "xb60-initial.toml"), "out": str(folder / "seen.json"),
+                "screenshot": str(folder / "screenshot.png")}  # fmt: skip
+    env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "QTWEBENGINE_DISABLE_SANDBOX": "1"}
+    command = [tool("xvfb-run"), "-a", "-s", "-screen 0 1600x1000x24", tool("freecad"),
+               str(ROOT / "tests" / "freecad" / "gui_session.py")]  # fmt: skip
+    out = _run(command, env)
+    seen = json.loads(Path(settings["out"]).read_text())
+    assert "error" not in seen, seen["error"] + out.stderr[-2000:]
+    os.replace(settings["screenshot"], shot)  # the README's picture, whole or not at all
+    return seen, shot
+
+
+def test_the_toolbar_and_menu_hold_every_command(gui):
+    seen = gui[0]
+    names = ["New drive", "Import design file", "Export design file", "Analyse", "Optimize", "Check",
+             "Design review report"]  # fmt: skip
+    assert seen["workbench"] == "HdcadWorkbench"
+    assert seen["toolbar"] == names and seen["menu"] == names
+    assert seen["messages"] == []  # no command failed
+
+
+def test_a_new_drive_that_cannot_be_built_is_in_error_and_analysed(gui, templates):
+    from hdcad.model.analysis import analyze, summary_text
+
+    seen = gui[0]
+    design = load_design(templates / "xb60-initial.toml")
+    with pytest.raises(DesignError) as hdcad_says:
+        Drive(design).require_solids()
+    assert "Invalid" in seen["new"]["state"] and seen["new"]["status"] == str(hdcad_says.value)
+    shown = seen["analyse"].splitlines()
+    for line in summary_text(design, analyze(design)).splitlines()[1:]:
+        assert line in shown, line
+
+
+def test_optimize_shows_its_generations_and_writes_the_optimum_back(gui, optimum_file, built):
+    seen = gui[0]
+    steps = [int(m.split("generation ")[1].split("/")[0]) for m in seen["status"] if "optimize: generation" in m]
+    assert len(steps) >= 5 and steps == sorted(steps) and steps[-1] >= 90
+    assert any(m.startswith("hdcad optimize: done") for m in seen["status"])
+    optimized = seen["optimized"]
+    assert optimized["state"] == UP_TO_DATE
+    expected = load_design(optimum_file).mesh
+    for key, value in optimized["mesh"].items():
+        assert value == pytest.approx(getattr(expected, key), abs=1e-12), key
+    for volume, name in zip(optimized["volumes"], ("flexspline", "circular_spline", "wave_generator")):
+        assert volume == pytest.approx(built[name]["volume_mm3"], rel=1e-6), name
+    assert optimized["children"] == ["Flexspline", "CircularSpline", "WaveGenerator"]
+    assert len({tuple(round(c, 3) for c in color) for color in optimized["colors"]}) == 3
+
+
+def test_check_and_report_run_from_the_workbench(gui):
+    seen = gui[0]
+    assert "geometry: accepted (no overlap)" in seen["check_report"]
+    assert len(seen["browser"]) == 1 and seen["browser"][0].endswith("xb60-initial.html")
+    assert seen["report_file"] > 100_000
+
+
+def test_the_screenshot_shows_the_drive(gui):
+    import numpy as np
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(gui[1]).convert("RGB"), dtype=int)
+    assert rgb.shape[1] >= 1200
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    orange = (r - b > 80) & (r > g) & (g > b)  # the cam's colour, shaded
+    assert orange.mean() > 0.01
+
+
+def test_uninstall_from_the_users_mod_folder(home, session, gui):
     """Last of the module: the user's Mod folder is left empty."""
     out = _run(HDCAD + ["freecad", "uninstall"], home[1])
     assert out.returncode == 0, out.stderr

@@ -98,11 +98,12 @@ class _Background:
             _status(f"hdcad {self.what}: failed")
             _failed(self.state["error"])
             return
-        _status(f"hdcad {self.what}: done in {seconds:.1f} s")
         try:
             self.done(self.state["reply"])
         except ServiceError as err:
             _failed(err)
+            return
+        _status(f"hdcad {self.what}: done in {seconds:.1f} s")  # after the result's own messages
 
 
 class _Command:
