@@ -210,6 +210,21 @@ def test_bad_mod_folders_are_one_line_errors_and_change_nothing(home, tmp_path):
         assert (foreign / "hdcad" / "Init.py").read_text() == "# somebody else's\n"
 
 
+def test_the_readmes_freecad_example_runs(home, optimum_file, tmp_path):
+    import re
+
+    blocks = re.findall(r"```python freecad\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
+    assert len(blocks) == 1
+    printed = tmp_path / "printed.txt"
+    script = tmp_path / "example.py"
+    script.write_text(f"import sys\nsys.stdout = open({str(printed)!r}, 'w')\n"
+                      + blocks[0].replace("exports/xb60/optimum.toml", str(optimum_file)))  # fmt: skip
+    out = _run([tool("freecadcmd"), str(script)], home[1], cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert printed.read_text().split() == ["150", "['Up-to-date']", "True", "12.0"]
+    assert tomllib.loads((tmp_path / "xb60-wide.toml").read_text())["cad"] == {"face_width": 12.0}
+
+
 @pytest.fixture(scope="module")
 def gui(home, tmp_path_factory):
     """The workbench in FreeCAD's GUI on a virtual display: its commands run as a user runs them."""

@@ -7,6 +7,7 @@ import subprocess
 import sys
 import sysconfig
 import venv
+from pathlib import Path
 
 import pytest
 from conftest import ROOT
@@ -65,3 +66,18 @@ def test_analyze_and_report_run_from_another_folder(installed):
     assert out.returncode == 0, out.stderr
     html = page.read_text()
     assert "Design review: xb60-feasible" in html and "hdcad/MODEL.md" in html
+
+
+def test_the_wheel_ships_the_freecad_workbench(installed, tmp_path):
+    """An installed hdcad's Mod folder points FreeCAD at the installed package's hdcad_freecad."""
+    env_dir, _ = installed
+    mod = tmp_path / "Mod"
+    out = subprocess.run([str(env_dir / "bin" / "hdcad"), "freecad", "install", "--mod-dir", str(mod)],
+                         capture_output=True, text=True, cwd=tmp_path)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    init = (mod / "hdcad" / "Init.py").read_text()
+    path = next(line.split("'")[1] for line in init.splitlines() if line.startswith("if '"))
+    assert path.startswith(str(env_dir))
+    names = {p.name for p in (Path(path) / "hdcad_freecad").iterdir()}
+    assert {"__init__.py", "client.py", "drive.py", "gui.py", "icons"} <= names
+    assert (Path(path) / "hdcad_freecad" / "icons" / "hdcad.svg").is_file()
