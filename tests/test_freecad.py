@@ -182,6 +182,12 @@ def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
     assert not [p for p in scratch.iterdir() if p.name.startswith("hdcad-")]  # no BREP folder left behind
 
 
+def test_a_killed_service_is_started_again_on_the_next_recompute(session):
+    after = session[0]["after_kill"]
+    assert after["state"] == UP_TO_DATE, after["status"]
+    assert after["pid"] != after["killed"]
+
+
 def test_install_writes_a_small_mod_folder_and_uninstall_leaves_nothing(home, tmp_path):
     folder = _mod(home[0]) / "hdcad"
     assert sorted(p.name for p in folder.iterdir()) == ["Init.py", "InitGui.py"]
@@ -226,13 +232,13 @@ def test_the_readmes_freecad_example_runs(home, optimum_file, tmp_path):
 
 
 @pytest.fixture(scope="module")
-def gui(home, tmp_path_factory):
+def gui(home, session, tmp_path_factory):
     """The workbench in FreeCAD's GUI on a virtual display: its commands run as a user runs them."""
     folder = tmp_path_factory.mktemp("gui")
     shot = ROOT / "exports" / "freecad" / "hdcad-workbench.png"
     shot.parent.mkdir(parents=True, exist_ok=True)
     settings = {"template": str(ROOT / "templates" / "xb60-initial.toml"), "out": str(folder / "seen.json"),
-                "screenshot": str(folder / "screenshot.png")}  # fmt: skip
+                "screenshot": str(folder / "screenshot.png"), "fcstd": session[1]["fcstd"]}  # fmt: skip
     env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "QTWEBENGINE_DISABLE_SANDBOX": "1"}
     command = [tool("xvfb-run"), "-a", "-s", "-screen 0 1600x1000x24", tool("freecad"),
                str(ROOT / "tests" / "freecad" / "gui_session.py")]  # fmt: skip
@@ -245,6 +251,8 @@ def gui(home, tmp_path_factory):
 
 def test_the_toolbar_and_menu_hold_every_command(gui):
     seen = gui[0]
+    parts = ["Flexspline", "CircularSpline", "WaveGenerator"]
+    assert seen["saved_tree"] == {"HarmonicDrive": parts, "Imported": [p + "001" for p in parts]}
     names = ["New drive", "Import design file", "Export design file", "Analyse", "Optimize", "Check",
              "Design review report"]  # fmt: skip
     assert seen["workbench"] == "HdcadWorkbench"

@@ -70,6 +70,11 @@ try:
     menu = [m for m in Gui.getMainWindow().menuBar().actions() if m.text().replace("&", "") == "hdcad"]
     seen["menu"] = [a.text() for a in menu[0].menu().actions()] if menu else None
 
+    saved = App.openDocument(settings["fcstd"])  # made and saved without the GUI
+    seen["saved_tree"] = {o.Name: [c.Name for c in o.ViewObject.Proxy.claimChildren()]
+                          for o in saved.Objects if hasattr(o, "property_keys")}  # fmt: skip
+    App.closeDocument(saved.Name)
+
     App.newDocument("drive")
     Gui.runCommand("hdcad_NewDrive")
     drive = [o for o in App.ActiveDocument.Objects if getattr(getattr(o, "Proxy", None), "Type", "") ==

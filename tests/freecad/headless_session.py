@@ -72,6 +72,17 @@ try:
     doc.recompute()
     seen["recovered"] = snapshot(drive)
 
+    # the service killed: the next recompute starts another
+    import signal
+
+    killed = hdcad_freecad.service()._process.pid
+    os.kill(killed, signal.SIGKILL)
+    drive.x1 = drive.x1 + 1e-4
+    doc.recompute()
+    seen["after_kill"] = {**snapshot(drive), "killed": killed, "pid": hdcad_freecad.service()._process.pid}
+    drive.x1 = drive.x1 - 1e-4
+    doc.recompute()
+
     drive.face_width = settings["face_width"]  # a [cad] size set: the cam width follows it
     doc.recompute()
     seen["face_width"] = snapshot(drive)

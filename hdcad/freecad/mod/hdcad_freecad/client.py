@@ -24,6 +24,10 @@ class ServiceError(Exception):
         self.kind = kind
 
 
+class _Ended(ServiceError):
+    """The service's process ended during a request."""
+
+
 class Service:
     def __init__(self, python):
         self.python = python
@@ -48,13 +52,26 @@ class Service:
         if not line:
             code = self._process.wait()
             self._process = None
-            raise ServiceError(f"hdcad's service ended (exit status {code}); see FreeCAD's console")
+            raise _Ended(f"hdcad's service ended (exit status {code}); see FreeCAD's console")
         return json.loads(line)
 
     def request(self, op, progress=None, **arguments):
-        """One request; returns the reply's fields. progress(generation, total) is called as they arrive."""
+        """One request; returns the reply's fields. progress(generation, total) is called as they arrive.
+
+        A service that has ended (killed, or out of memory) is started again and asked once more:
+        every request can be repeated.
+        """
         if not self._lock.acquire(blocking=False):
             raise ServiceError("hdcad is busy with another request")
+        try:
+            try:
+                return self._exchange(op, progress, arguments)
+            except _Ended:
+                return self._exchange(op, progress, arguments)
+        finally:
+            self._lock.release()
+
+    def _exchange(self, op, progress, arguments):
         try:
             self.start()
             if not self._ready:
@@ -73,11 +90,13 @@ class Service:
                 if not reply.get("ok"):
                     raise ServiceError(reply.get("error", "no message"), reply.get("kind", "failure"))
                 return reply
-        except (BrokenPipeError, ValueError) as err:  # the process went away, or wrote something not JSON
+        except BrokenPipeError:
+            code = self._process.wait()
+            self._process = None
+            raise _Ended(f"hdcad's service ended (exit status {code})") from None
+        except ValueError as err:  # not JSON: something other than the service wrote to its stdout
             self.stop()
             raise ServiceError(f"hdcad's service failed: {err}") from None
-        finally:
-            self._lock.release()
 
     def stop(self):
         process, self._process = self._process, None

@@ -151,6 +151,7 @@ class HarmonicDrive:
 
     def onDocumentRestored(self, obj):
         obj.Proxy = self
+        _view(obj, ViewProviderDrive)  # a document saved without the GUI gets its tree in the GUI
 
     def __getstate__(self):
         return None
@@ -180,6 +181,7 @@ class DrivePart:
 
     def onDocumentRestored(self, obj):
         obj.Proxy = self
+        _view(obj, ViewProviderPart)
 
     def __getstate__(self):
         return None
@@ -240,6 +242,12 @@ class ViewProviderPart:
     dumps, loads = __getstate__, __setstate__
 
 
+def _view(obj, kind):
+    """Give obj its view provider when the GUI is up and it has none of hdcad's."""
+    if App.GuiUp and obj.ViewObject is not None and not isinstance(getattr(obj.ViewObject, "Proxy", None), kind):
+        kind(obj.ViewObject)
+
+
 def _value(tables, section, key):
     if section == "optimizer.bounds":
         return tables["optimizer"]["bounds"][key]
@@ -285,11 +293,10 @@ def make_drive(doc, path, name=None, recompute=True):
         DrivePart(child, part)
         child.Label = f"{described['name']} {label}"
         children.append(child)
-        if App.GuiUp:
-            ViewProviderPart(child.ViewObject)
+        _view(child, ViewProviderPart)
     obj.Group = children
+    _view(obj, ViewProviderDrive)
     if App.GuiUp:
-        ViewProviderDrive(obj.ViewObject)
         obj.ViewObject.Visibility = False  # the parts show the drive; its compound is for export
     if recompute:
         doc.recompute()
