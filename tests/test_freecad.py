@@ -258,6 +258,8 @@ def test_the_toolbar_and_menu_hold_every_command(gui):
     assert seen["workbench"] == "HdcadWorkbench"
     assert seen["toolbar"] == names and seen["menu"] == names
     assert seen["messages"] == []  # no command failed
+    # a fresh FreeCAD shows 2 decimals: the workbench says how to read the meshing parameters
+    assert "the property editor shows 2 decimals" in seen["activated"]
 
 
 def test_a_new_drive_that_cannot_be_built_is_in_error_and_analysed(gui, templates):

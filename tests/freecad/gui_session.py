@@ -65,6 +65,8 @@ try:
 
     Gui.activateWorkbench("HdcadWorkbench")
     seen["workbench"] = Gui.activeWorkbench().name()
+    settle()
+    seen["activated"] = report_view()
     bar = Gui.getMainWindow().findChild(QtGui.QToolBar, "hdcad")
     seen["toolbar"] = [a.text() for a in bar.actions()] if bar is not None else None
     menu = [m for m in Gui.getMainWindow().menuBar().actions() if m.text().replace("&", "") == "hdcad"]

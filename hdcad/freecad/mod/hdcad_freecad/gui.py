@@ -215,6 +215,10 @@ COMMANDS = {
 }
 
 
+#: Fewer decimals than this in FreeCAD's display hide the meshing parameters' digits (x1 = 2.5952 shows as 2.60).
+DECIMALS = 4
+
+
 def initialize(workbench):
     """Register the commands and put them in the workbench's toolbar and menu."""
     for name, command in COMMANDS.items():
@@ -222,3 +226,10 @@ def initialize(workbench):
             Gui.addCommand(name, command())
     workbench.appendToolbar("hdcad", list(COMMANDS))
     workbench.appendMenu("hdcad", list(COMMANDS))
+    # the property editor rounds every float to the user's decimals; the values themselves are exact
+    decimals = App.ParamGet("User parameter:BaseApp/Preferences/Units").GetInt("Decimals", 2)
+    if decimals < DECIMALS:
+        App.Console.PrintWarning(
+            f"hdcad: the property editor shows {decimals} decimals, so x1 = 2.5952 reads 2.60 (the value itself is "
+            f"exact); for the meshing parameters set Edit > Preferences > General > Units > Number of decimals to 6 "
+            f"and restart FreeCAD\n")
