@@ -314,3 +314,50 @@ def test_uninstall_from_the_users_mod_folder(home, session, gui):
     out = _run(HDCAD + ["freecad", "uninstall"], home[1])
     assert out.returncode == 0, out.stderr
     assert list(_mod(home[0]).iterdir()) == []
+
+
+def _service():
+    return subprocess.Popen(HDCAD[:1] + ["-m", "hdcad.freecad.service"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True, cwd=ROOT)  # fmt: skip
+
+
+def _ask(process, line):
+    process.stdin.write(line + "\n")
+    process.stdin.flush()
+    return json.loads(process.stdout.readline())
+
+
+def test_the_service_answers_bad_requests_with_one_line_and_keeps_running(tmp_path):
+    process = _service()
+    try:
+        assert json.loads(process.stdout.readline())["ready"]
+        for line, words in (("not json", "request: not JSON"), ('{"op": "fly"}', "op = 'fly': unknown request"),
+                            (json.dumps({"op": "load", "path": str(tmp_path / "none.toml")}), "cannot read")):
+            reply = _ask(process, line)
+            assert reply["ok"] is False and reply["kind"] == "design" and words in reply["error"], reply
+            assert "\n" not in reply["error"]
+        bad = _ask(process, json.dumps({"op": "build", "tables": {"gear": {}}, "folder": str(tmp_path)}))
+        assert bad["kind"] == "design" and bad["error"] == "[mesh] is missing"
+        assert list(tmp_path.iterdir()) == []  # nothing written for a design that cannot be built
+    finally:
+        process.stdin.close()
+        assert process.wait(timeout=60) == 0  # stdin closed: the service ends
+
+
+def test_the_service_gives_cad_sizes_as_their_kinds(tmp_path, templates):
+    """A size written as a whole number in the file is a float, as its property is, and so is its default."""
+    path = tmp_path / "whole.toml"
+    path.write_text((ROOT / "tests" / "benchmarks" / "xb60-feasible.toml").read_text()
+                    + "\n[cad]\nface_width = 12\nhub_bolt_count = 6\n")  # fmt: skip
+    process = _service()
+    try:
+        process.stdout.readline()
+        reply = _ask(process, json.dumps({"op": "load", "path": str(path)}))
+    finally:
+        process.stdin.close()
+        process.wait(timeout=60)
+    cad, defaults = reply["tables"]["cad"], reply["cad_defaults"]
+    assert cad["face_width"] == 12.0 and isinstance(cad["face_width"], float)
+    assert cad["hub_bolt_count"] == 6 and isinstance(cad["hub_bolt_count"], int)
+    assert defaults["cam_width"] == 12.0 and isinstance(defaults["cam_width"], float)  # the cam follows the face
+    assert cad["bearing"] is False

@@ -31,12 +31,12 @@ from __future__ import annotations
 import json
 import os
 import sys
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 
 from ..drive import Drive
 from ..model.design import ALGORITHMS, DISTRIBUTIONS, DesignError, design_from_dict, design_to_dict, load_design
-from ..model.sizes import cad_defaults
+from ..model.sizes import CadSizes, cad_defaults
 
 #: The solids of a drive, in the order the workbench shows them.
 PARTS = ("flexspline", "circular_spline", "wave_generator")
@@ -44,10 +44,16 @@ PARTS = ("flexspline", "circular_spline", "wave_generator")
 CHOICES = {"optimizer.algorithm": list(ALGORITHMS), "tolerances.distribution": list(DISTRIBUTIONS)}
 
 
+def _cad_typed(values: dict) -> dict:
+    """[cad] values as their declared kinds: a size written 10 in a file is the float 10.0, as the property is."""
+    kinds = {f.name: {"int": int, "bool": bool}.get(str(f.type), float) for f in fields(CadSizes)}
+    return {key: kinds[key](value) for key, value in values.items()}
+
+
 def _tables(drive: Drive) -> dict:
     """Every section of the design as the file would hold it, with each [cad] size resolved."""
     tables = design_to_dict(drive.design)
-    tables["cad"] = asdict(drive.sizes)
+    tables["cad"] = _cad_typed(asdict(drive.sizes))
     tables.setdefault("tolerances", _tolerance_table(drive))
     return tables
 
@@ -62,8 +68,9 @@ def _described(drive: Drive) -> dict:
     """The reply's description of a drive: its tables, the [cad] defaults and its radii."""
     geo = drive.geometry
     radii = {key: float(getattr(geo, key)) for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0")}
-    return {"name": drive.name, "tables": _tables(drive), "cad_defaults": cad_defaults(drive.design, geo),
-            "choices": CHOICES, "geometry": radii}  # fmt: skip
+    defaults = _cad_typed(cad_defaults(drive.design, geo))
+    return {"name": drive.name, "tables": _tables(drive), "cad_defaults": defaults, "choices": CHOICES,
+            "geometry": radii}  # fmt: skip
 
 
 def _drive(request: dict) -> Drive:
