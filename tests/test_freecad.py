@@ -128,6 +128,28 @@ def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session
         assert name in (key, f"{section.split('.')[-1]}_{key}"), (name, where)
 
 
+def test_every_property_says_what_it_is_and_its_unit(session, templates):
+    """The tooltip names the file's key and its note; where the template comments a key, the note starts
+    with that comment."""
+    import re
+
+    from hdcad.freecad.notes import NOTES
+
+    tooltips = session[0]["tooltips"]
+    for name, where in session[0]["keys"].items():
+        assert tooltips[name] == f"{where}: {NOTES[where]} (hdcad/MODEL.md)", name
+    section, compared = None, 0
+    for line in (templates / "xb60-initial.toml").read_text().splitlines():
+        header = re.match(r"\[([a-z.]+)\]", line)
+        if header:
+            section = header.group(1)
+        entry = re.match(r"([A-Za-z0-9_]+) = [^#]*#\s*(.+)$", line)
+        if entry and not line.startswith("#"):
+            assert NOTES[f"{section}.{entry.group(1)}"].startswith(entry.group(2).strip()), line
+            compared += 1
+    assert compared >= 30
+
+
 def test_a_new_gear_size_rebuilds_with_its_tip_radius(session, optimum_file):
     seen = session[0]
     changed = seen["changed"]

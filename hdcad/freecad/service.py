@@ -10,7 +10,9 @@ The solids travel as OpenCascade BREP files (text, format version 1, which
 FreeCAD 0.20's OpenCascade reads): the very shapes ``hdcad build`` makes,
 written without re-approximation, so the volumes agree to rounding.
 
-Requests (``op`` and its arguments; ``tables`` are the design file's sections):
+Requests (``op`` and its arguments; ``tables`` are the design file's sections;
+a drive's description carries its tables, the [cad] defaults, the words some
+keys take, each key's note and the drive's radii):
 
 - ``templates``: the folder of hdcad's design templates, for a file dialog.
 - ``load`` path: the file's tables, every [cad] size resolved, and the defaults.
@@ -37,6 +39,7 @@ from pathlib import Path
 from ..drive import Drive
 from ..model.design import ALGORITHMS, DISTRIBUTIONS, DesignError, design_from_dict, design_to_dict, load_design
 from ..model.sizes import CadSizes, cad_defaults
+from .notes import NOTES
 
 #: The solids of a drive, in the order the workbench shows them.
 PARTS = ("flexspline", "circular_spline", "wave_generator")
@@ -70,7 +73,7 @@ def _described(drive: Drive) -> dict:
     radii = {key: float(getattr(geo, key)) for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0")}
     defaults = _cad_typed(cad_defaults(drive.design, geo))
     return {"name": drive.name, "tables": _tables(drive), "cad_defaults": defaults, "choices": CHOICES,
-            "geometry": radii}  # fmt: skip
+            "notes": NOTES, "geometry": radii}  # fmt: skip
 
 
 def _drive(request: dict) -> Drive:

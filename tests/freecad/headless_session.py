@@ -50,6 +50,7 @@ try:
     seen["first_seconds"] = time.perf_counter() - start
     seen["type"] = [drive.TypeId, drive.Proxy.Type, [c.Proxy.Type for c in drive.Group]]
     seen["keys"] = dict(drive.property_keys)
+    seen["tooltips"] = {name: drive.getDocumentationOfProperty(name) for name in drive.property_keys}
     seen["made"] = snapshot(drive)
     seen["compound_volume"] = drive.Shape.Volume
 

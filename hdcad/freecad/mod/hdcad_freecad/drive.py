@@ -96,14 +96,15 @@ class HarmonicDrive:
 
     def set_tables(self, obj, described):
         """Create or update the properties from a service reply (tables, cad defaults, choices)."""
-        tables, choices = described["tables"], described.get("choices", {})
+        tables, choices, notes = described["tables"], described.get("choices", {}), described.get("notes", {})
         keys = dict(obj.property_keys)
         for name, where in property_names(tables).items():
             section, key = where.rsplit(".", 1)
             value = _value(tables, section, key)
             if name not in obj.PropertiesList:
                 kind = _kind(value, choices.get(where))
-                obj.addProperty(kind, name, section, f"{where} in the design file (hdcad/MODEL.md)")
+                note = f": {notes[where]}" if where in notes else ""
+                obj.addProperty(kind, name, section, f"{where}{note} (hdcad/MODEL.md)")
                 if kind == "App::PropertyEnumeration":
                     setattr(obj, name, list(choices[where]))
             keys[name] = where
