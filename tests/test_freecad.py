@@ -103,6 +103,10 @@ def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, built):
     # a recompute with nothing changed rebuilds nothing, and leaves every object up to date
     assert seen["unchanged"]["build_seconds"] == seen["made"]["build_seconds"]
     assert all(p["state"] == UP_TO_DATE for p in seen["unchanged"]["parts"].values())
+    # a change that leaves the solids (a criterion) recomputes the drive but keeps the very shapes
+    assert seen["same_solids"]["state"] == UP_TO_DATE and seen["same_solids"]["kept"]
+    assert seen["same_solids"]["build_seconds"] != seen["made"]["build_seconds"]
+    assert seen["changed_rebuilt"]
 
 
 def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session, optimum_file):

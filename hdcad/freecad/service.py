@@ -16,7 +16,8 @@ keys take, each key's note and the drive's radii):
 
 - ``templates``: the folder of hdcad's design templates, for a file dialog.
 - ``load`` path: the file's tables, every [cad] size resolved, and the defaults.
-- ``build`` tables, name, folder: the three parts written as BREP into the folder, with their colours.
+- ``build`` tables, name, folder, solids: the three parts written as BREP into the folder, with
+  their colours and the key of these solids; none when ``solids`` is that key already.
 - ``write`` tables, name, path: the design file, written whole.
 - ``analyze``, ``check``: the commands' text summaries.
 - ``optimize`` tables, name: the optimum's tables; ``{"progress": [generation, total]}``
@@ -113,12 +114,19 @@ class Service:
         return {"folder": str(folder if folder.is_dir() else Path.cwd())}
 
     def op_build(self, request):
+        """Build and write the parts; none when the request's ``solids`` key says it holds these already."""
+        import hashlib
+
         from ..cad.parts import CircularSpline, Flexspline, WaveGenerator
 
         drive = _drive(request)
         # the solids depend on the gear data, the meshing parameters and the [cad] sizes only
         tables = _tables(drive)
         key = json.dumps([tables["gear"], tables["mesh"], tables["cad"]], sort_keys=True)
+        solids = hashlib.sha256(key.encode()).hexdigest()[:16]
+        described = {**_described(drive), "solids": solids}
+        if request.get("solids") == solids:
+            return {**described, "parts": {}}
         if self._built is None or self._built[0] != key:
             self._built = (key, {name: kind(drive) for name, kind in
                                  zip(PARTS, (Flexspline, CircularSpline, WaveGenerator))})  # fmt: skip
@@ -129,7 +137,7 @@ class Service:
             _write_brep(shape.wrapped, path)
             color = shape.color
             parts[name] = {"file": str(path), "color": list(tuple(color)[:3]) if color is not None else None}
-        return {**_described(drive), "parts": parts}
+        return {**described, "parts": parts}
 
     def op_write(self, request):
         from ..model.design import write_design

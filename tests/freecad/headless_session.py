@@ -57,12 +57,22 @@ try:
     doc.recompute()  # nothing changed: nothing rebuilt
     seen["unchanged"] = snapshot(drive)
 
+    # a criterion changed: the drive recomputes, the solids stay the very same shapes
+    hashes = [c.Shape.hashCode() for c in drive.Group]
+    drive.J0_um = drive.J0_um + 0.5
+    doc.recompute()
+    seen["same_solids"] = {"state": plain(drive.State), "kept": [c.Shape.hashCode() for c in drive.Group] == hashes,
+                           "build_seconds": drive.build_seconds}  # fmt: skip
+    drive.J0_um = drive.J0_um - 0.5
+    doc.recompute()
+
     for name, value in settings["change"].items():
         setattr(drive, name, value)
     start = time.perf_counter()
     doc.recompute()
     seen["rebuild_seconds"] = time.perf_counter() - start
     seen["changed"] = snapshot(drive)
+    seen["changed_rebuilt"] = [c.Shape.hashCode() for c in drive.Group] != hashes
 
     for label, (name, value) in settings["impossible"].items():
         good = getattr(drive, name)

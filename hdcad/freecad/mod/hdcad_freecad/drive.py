@@ -86,10 +86,11 @@ class HarmonicDrive:
         obj.addProperty("App::PropertyMap", "property_keys", "hdcad", "property -> section.key of the file")
         obj.addProperty("App::PropertyMap", "cad_defaults", "hdcad", "hdcad's default of each [cad] size")
         obj.addProperty("App::PropertyString", "other_tables", "hdcad", "sections kept as they are (JSON)")
+        obj.addProperty("App::PropertyString", "solids_key", "hdcad", "the service's key of the parts' solids")
         obj.addProperty("App::PropertyFloat", "build_seconds", "results", "time of the last rebuild, s")
         for name, what in RESULTS.items():
             obj.addProperty("App::PropertyFloat", name, "results", f"{what}, mm (hdcad/MODEL.md)")
-        for name in ("property_keys", "cad_defaults", "other_tables"):
+        for name in ("property_keys", "cad_defaults", "other_tables", "solids_key"):
             obj.setEditorMode(name, HIDDEN)
         for name in ("source_file", "build_seconds", *RESULTS):
             obj.setEditorMode(name, READ_ONLY)
@@ -120,7 +121,7 @@ class HarmonicDrive:
         try:
             start = time.perf_counter()
             reply = service().request("build", tables=tables_of(obj), name=obj.design_name or obj.Name,
-                                      folder=folder)
+                                      folder=folder, solids=obj.solids_key)  # fmt: skip
             shapes = {name: _read(part["file"]) for name, part in reply["parts"].items()}
         finally:
             shutil.rmtree(folder, ignore_errors=True)
@@ -147,7 +148,9 @@ class HarmonicDrive:
                 if App.GuiUp and child.ViewObject is not None:
                     child.ViewObject.ShapeColor = tuple(color)
             child.purgeTouched()  # the parts are this object's output, not inputs of it
-        obj.Shape = Part.makeCompound([shapes[name] for name in PART_LABELS if name in shapes])
+        if shapes:  # no shapes: the parts are these solids already (a change elsewhere in the design)
+            obj.Shape = Part.makeCompound([shapes[name] for name in PART_LABELS if name in shapes])
+        obj.solids_key = reply["solids"]
         obj.build_seconds = time.perf_counter() - start
 
     def onDocumentRestored(self, obj):
