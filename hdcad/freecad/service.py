@@ -38,7 +38,8 @@ from dataclasses import asdict, fields
 from pathlib import Path
 
 from ..drive import Drive
-from ..model.design import ALGORITHMS, DISTRIBUTIONS, DesignError, design_from_dict, design_to_dict, load_design
+from ..model.design import (ALGORITHMS, DISTRIBUTIONS, DesignError, design_from_dict, design_to_dict, load_design,
+                            tolerances_to_dict)
 from ..model.sizes import CadSizes, cad_defaults
 from .notes import NOTES
 
@@ -58,22 +59,16 @@ def _tables(drive: Drive) -> dict:
     """Every section of the design as the file would hold it, with each [cad] size resolved."""
     tables = design_to_dict(drive.design)
     tables["cad"] = _cad_typed(asdict(drive.sizes))
-    tables.setdefault("tolerances", _tolerance_table(drive))
+    tables.setdefault("tolerances", tolerances_to_dict(drive.design.tolerances))
     return tables
 
 
-def _tolerance_table(drive: Drive) -> dict:
-    t = drive.design.tolerances
-    return {**{k: [float(v[0]), float(v[1])] for k, v in t.intervals.items()},
-            "distribution": t.distribution, "samples": t.samples, "seed": t.seed}  # fmt: skip
-
-
-def _described(drive: Drive) -> dict:
-    """The reply's description of a drive: its tables, the [cad] defaults and its radii."""
+def _described(drive: Drive, tables: dict | None = None) -> dict:
+    """The reply's description of a drive: its tables (made here if None), the [cad] defaults and its radii."""
     geo = drive.geometry
     radii = {key: float(getattr(geo, key)) for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0")}
     defaults = _cad_typed(cad_defaults(drive.design, geo))
-    return {"name": drive.name, "tables": _tables(drive), "cad_defaults": defaults, "choices": CHOICES,
+    return {"name": drive.name, "tables": tables or _tables(drive), "cad_defaults": defaults, "choices": CHOICES,
             "notes": NOTES, "geometry": radii}  # fmt: skip
 
 
@@ -124,7 +119,7 @@ class Service:
         tables = _tables(drive)
         key = json.dumps([tables["gear"], tables["mesh"], tables["cad"]], sort_keys=True)
         solids = hashlib.sha256(key.encode()).hexdigest()[:16]
-        described = {**_described(drive), "solids": solids}
+        described = {**_described(drive, tables), "solids": solids}
         if request.get("solids") == solids:
             return {**described, "parts": {}}
         if self._built is None or self._built[0] != key:

@@ -439,11 +439,15 @@ def design_to_dict(design: Design) -> dict:
         "material": asdict(design.material),
     }
     data.update(design.extra)
-    t = design.tolerances
-    if t != Tolerances():
-        data["tolerances"] = {**{k: [float(v[0]), float(v[1])] for k, v in t.intervals.items()},
-                              "distribution": t.distribution, "samples": t.samples, "seed": t.seed}  # fmt: skip
+    if design.tolerances != Tolerances():
+        data["tolerances"] = tolerances_to_dict(design.tolerances)
     return data
+
+
+def tolerances_to_dict(t: Tolerances) -> dict:
+    """The [tolerances] table of a design file (inverse of the section's reading)."""
+    return {**{k: [float(v[0]), float(v[1])] for k, v in t.intervals.items()},
+            "distribution": t.distribution, "samples": t.samples, "seed": t.seed}  # fmt: skip
 
 
 def write_design(design: Design, path: str | Path) -> None:

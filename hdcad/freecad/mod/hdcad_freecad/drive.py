@@ -73,7 +73,30 @@ def _set(obj, name, value):
     setattr(obj, name, [float(v) for v in value] if isinstance(value, list) else value)
 
 
-class HarmonicDrive:
+class _Stateless:
+    """A proxy with nothing to save: everything is in the object's properties."""
+
+    def __getstate__(self):
+        return None
+
+    def __setstate__(self, state):
+        return None
+
+    dumps, loads = __getstate__, __setstate__  # FreeCAD 0.21 and later
+
+
+class _ViewProvider(_Stateless):
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.Object = vobj.Object
+
+    def getIcon(self):
+        return ICON
+
+
+class HarmonicDrive(_Stateless):
     """The drive object's proxy: holds no state of its own, everything is in the properties."""
 
     Type = "hdcad::HarmonicDrive"
@@ -157,16 +180,8 @@ class HarmonicDrive:
         obj.Proxy = self
         _view(obj, ViewProviderDrive)  # a document saved without the GUI gets its tree in the GUI
 
-    def __getstate__(self):
-        return None
 
-    def __setstate__(self, state):
-        return None
-
-    dumps, loads = __getstate__, __setstate__  # FreeCAD 0.21 and later
-
-
-class DrivePart:
+class DrivePart(_Stateless):
     """A part of the drive: its shape is written by the drive's recompute."""
 
     Type = "hdcad::Part"
@@ -187,25 +202,8 @@ class DrivePart:
         obj.Proxy = self
         _view(obj, ViewProviderPart)
 
-    def __getstate__(self):
-        return None
 
-    def __setstate__(self, state):
-        return None
-
-    dumps, loads = __getstate__, __setstate__
-
-
-class ViewProviderDrive:
-    def __init__(self, vobj):
-        vobj.Proxy = self
-
-    def attach(self, vobj):
-        self.Object = vobj.Object
-
-    def getIcon(self):
-        return ICON
-
+class ViewProviderDrive(_ViewProvider):
     def claimChildren(self):
         return list(self.Object.Group)
 
@@ -214,36 +212,11 @@ class ViewProviderDrive:
             child.Document.removeObject(child.Name)
         return True
 
-    def __getstate__(self):
-        return None
 
-    def __setstate__(self, state):
-        return None
-
-    dumps, loads = __getstate__, __setstate__
-
-
-class ViewProviderPart:
-    def __init__(self, vobj):
-        vobj.Proxy = self
-
-    def attach(self, vobj):
-        self.Object = vobj.Object
-
-    def getIcon(self):
-        return ICON
-
+class ViewProviderPart(_ViewProvider):
     def updateData(self, obj, prop):
         if prop == "color" and obj.ViewObject is not None:
             obj.ViewObject.ShapeColor = obj.color[:3]
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
-
-    dumps, loads = __getstate__, __setstate__
 
 
 def _view(obj, kind):
