@@ -40,6 +40,20 @@ class Reference:
         self.ra2 = self.rf1 + self.w0 + c * m
         self.rf2 = self.ra2 + h2 * m
 
+    @classmethod
+    def section(cls, gear, x, taper, crowning, u, design_section, scale):
+        """Section u of a face (MODEL.md 10) from its own definition, not from an equivalent design: the cam
+        deforms the rim by w0 s (b solved again), the FS profile shift is x1(u), and the circular spline and
+        every radius are the design section's."""
+        x = [float(v) for v in x]
+        x1 = x[0] + taper * (design_section - u) + crowning * (u - design_section) ** 2
+        ref = cls(gear, [x1, *x[1:]])  # ra2 and rf2 from the design section's w0 and c
+        rc = gear.bore_diameter / 2 - gear.bearing_thickness
+        ref.w0 *= scale
+        ref.a = rc + ref.w0
+        ref.b = brentq(lambda b: ref.cam_arc_param(math.pi * 2, b) - 2 * math.pi * rc, 0.5 * rc, rc, xtol=1e-14)
+        return ref
+
     # --- half-angles: FS tooth, CS space (MODEL.md 2), radial below the base circle
     def eta1(self, R):
         R = np.maximum(R, self.rb1)

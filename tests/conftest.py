@@ -31,6 +31,16 @@ OUTLINE_CASES = {
 }
 
 
+def planar(design):
+    """The design judged in its design section alone, the planar model (MODEL.md 2-9): no coning, the seed's
+    section objective."""
+    from dataclasses import replace
+
+    from hdcad.model.design import Coning
+
+    return replace(design, coning=Coning(), criteria=replace(design.criteria, objective="section"))
+
+
 def tool(name: str) -> str:
     """The path of a command a test needs. Missing: a failure where CI is set (CI installs every tool), a skip elsewhere."""
     path = shutil.which(name)

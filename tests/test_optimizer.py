@@ -4,12 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from conftest import TESTS
+from conftest import TESTS, planar
 
 from hdcad.model import curves, evaluate, load_design
 from hdcad.model import optimum as opt
-from hdcad.model.optimize import MeshingProblem, distinct_best, optimize
+from hdcad.model.optimize import FRONT_PHI, MeshingProblem, distinct_best, optimize
 from hdcad.model.optimum import weight_cases
+from hdcad.model.problem import SearchProblem
 from hdcad.model.refine import Refiner, binding, refine
 
 TEMPLATE = TESTS.parent / "templates" / "xb60-initial.toml"
@@ -19,7 +20,13 @@ NEAR_OPTIMUM = np.array([2.59, 2.5178, 1.9, 1.5, 0.8924, 0.9])
 
 @pytest.fixture(scope="module")
 def design():
-    return load_design(TEMPLATE)
+    """The template judged in its design section: the planar model and the seed's objective."""
+    return planar(load_design(TEMPLATE))
+
+
+@pytest.fixture(scope="module")
+def search(design):
+    return SearchProblem(design)
 
 
 @pytest.fixture(scope="module")
@@ -28,8 +35,8 @@ def default_run(design):
     return optimize(design, seed=1, progress=False)
 
 
-def test_problem_ranks_infeasible_designs_by_violation(design):
-    problem = MeshingProblem(design, 1.0, 1.5)
+def test_problem_ranks_infeasible_designs_by_violation(search):
+    problem = MeshingProblem(search, 1.0, 1.5)
     X = np.array([[3.225, 3.275, 1.8, 1.8, 1.0625, 0.2875], [2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799]])
     out = {}
     problem._evaluate(X, out)
@@ -47,10 +54,10 @@ def test_seed_algorithm_is_deterministic_and_spends_its_budget(design):
     assert a.ga_F is None and a.algorithm == "seed"
 
 
-def test_window_minima_are_the_local_minima_of_g(design):
+def test_window_minima_are_the_local_minima_of_g(design, search):
     """Each window's minimum is the minimum of g over a dense scan of its angles; their smallest is g3."""
-    ref = Refiner(design, 1.0, 1.5, 0.25)
-    windows = ref.windows(NEAR_OPTIMUM[None])[0]
+    ref = Refiner(search, 1.0, 1.5, 0.25)
+    windows = ref.windows(NEAR_OPTIMUM[None])[0, 0]
     used = windows[windows[:, 0] <= windows[:, 1]]
     assert len(used) >= 2  # the mesh near the major axis and the exit, both near J0
     ev = evaluate(design.gear, NEAR_OPTIMUM, design.criteria, 0.25, keep_curves=False, windows=used)
@@ -64,15 +71,15 @@ def test_window_minima_are_the_local_minima_of_g(design):
     assert ev.window_min[0].min() == pytest.approx(ev.g_min[0], abs=2e-6)
 
 
-def test_refinement_never_loses_and_ends_at_a_local_optimum(design):
+def test_refinement_never_loses_and_ends_at_a_local_optimum(design, search):
     """From a feasible start the refinement only gains, and no feasible design close by is better."""
     start = evaluate(design.gear, NEAR_OPTIMUM, design.criteria, 0.25, keep_curves=False)
     assert start.feasible[0]
-    result = refine(design, NEAR_OPTIMUM, 1.0, 1.5, 0.25)
+    result = refine(search, NEAR_OPTIMUM, 1.0, 1.5, 0.25)
     assert result.violation[0] == 0.0
     assert result.F[0] >= start.objective(1.0, 1.5)[0]
     x = result.X[0]
-    low, high = design.optimizer.bounds_arrays()
+    low, high = search.low, search.high
     rng = np.random.default_rng(5)
     for radius in (1e-2, 1e-3, 1e-4):  # fractions of each variable's range
         X = np.clip(x + radius * (high - low) * rng.uniform(-1.0, 1.0, (3000, 6)), low, high)
@@ -81,17 +88,17 @@ def test_refinement_never_loses_and_ends_at_a_local_optimum(design):
         assert not np.any(F > result.F[0] + 1e-4), f"a better feasible design within {radius} of the range"
 
 
-def test_refinement_reaches_feasibility_from_an_infeasible_start(design):
+def test_refinement_reaches_feasibility_from_an_infeasible_start(design, search):
     start = NEAR_OPTIMUM + np.array([0.01, 0.0, 0.0, 0.0, 0.0, 0.0])  # a thicker FS tooth: g3 < 0
     ev = evaluate(design.gear, start, design.criteria, 0.25, keep_curves=False)
     assert not ev.feasible[0] and ev.constraints[0, 2] < 0
-    result = refine(design, start, 1.0, 1.5, 0.25)
+    result = refine(search, start, 1.0, 1.5, 0.25)
     assert result.violation[0] == 0.0
     assert result.F[0] > 16.0  # and on to the optimum's neighbourhood, not to any feasible design
 
 
 def test_default_result_is_confirmed_on_the_analysis_grid(design, default_run):
-    ev = evaluate(design.gear, default_run.mesh.vector(), design.criteria, 0.05, keep_curves=False)
+    ev = evaluate(design.gear, default_run.mesh.planar(), design.criteria, 0.05, keep_curves=False)
     assert ev.feasible[0] and default_run.feasible
     assert ev.objective(1.0, 1.5)[0] == pytest.approx(default_run.F, abs=1e-9)
     assert default_run.algorithm == "default"
@@ -119,10 +126,10 @@ def test_same_seed_same_result(design):
     assert a.mesh == b.mesh and a.F == b.F and a.evaluations == b.evaluations
 
 
-def test_binding_at_the_optimum_and_the_gain_of_a_wider_bound(design, default_run):
+def test_binding_at_the_optimum_and_the_gain_of_a_wider_bound(design, search, default_run):
     """At the optimum g3 and g4 hold and c sits on its upper bound; widening it gains what its multiplier says."""
-    x = default_run.mesh.vector()
-    held = binding(design, x, 1.0, 1.5)
+    x = default_run.mesh.planar()
+    held = binding(search, x, 1.0, 1.5)
     assert {"g3", "g4"} <= set(held.active)
     assert held.at_bounds.get("c") == "upper" and held.bound_gain["c"] > 0.05
     for name, side in held.at_bounds.items():
@@ -134,19 +141,19 @@ def test_binding_at_the_optimum_and_the_gain_of_a_wider_bound(design, default_ru
     widen = 0.02
     bounds = dict(design.optimizer.bounds, c=(0.1, 0.9 + widen))
     wider = replace(design, optimizer=replace(design.optimizer, bounds=bounds))
-    gained = refine(wider, x, 1.0, 1.5, 0.05).F[0] - default_run.F
+    gained = refine(SearchProblem(wider), x, 1.0, 1.5, 0.05).F[0] - default_run.F
     assert gained == pytest.approx(held.bound_gain["c"] * widen, rel=0.3)
 
 
-def test_distinct_best_picks_pairwise_distinct_designs_best_first(design):
+def test_distinct_best_picks_pairwise_distinct_designs_best_first(search):
     from pymoo.core.population import Population
 
     X = np.array([NEAR_OPTIMUM, NEAR_OPTIMUM + 1e-4, NEAR_OPTIMUM - 0.05, NEAR_OPTIMUM + 0.2])
     pop = Population.new(X=X)
     pop.set("F", np.array([[-3.0], [-2.9], [-1.0], [-5.0]]), "CV", np.array([[0.0], [0.0], [0.0], [1.0]]))
-    chosen = distinct_best(design, pop, 3)
+    chosen = distinct_best(search, pop, 3)
     np.testing.assert_array_equal(chosen, X[[0, 2, 3]])  # the near twin of the best is left out
-    assert len(distinct_best(design, pop, 1)) == 1
+    assert len(distinct_best(search, pop, 1)) == 1
 
 
 def test_weight_cases_refine_from_a_better_front_design(design, monkeypatch):
@@ -165,5 +172,5 @@ def test_weight_cases_refine_from_a_better_front_design(design, monkeypatch):
     assert case.optimum.result.front_seeded
     assert case.optimum.F >= front_F - 1e-9
     assert len(outcome.front) >= 2
-    phi = np.sort(outcome.front[:, 6])
+    phi = np.sort(outcome.front[:, FRONT_PHI])
     assert outcome.largest_gap_deg == pytest.approx(np.max(np.diff(phi)))

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, planar
 from scipy.optimize import brentq
 from scipy.spatial import cKDTree
 from scipy.stats import truncnorm
@@ -27,7 +27,8 @@ FEASIBLE = Mesh(2.59, 2.5178, 1.9, 1.5, 0.8924, 0.9)
 
 @pytest.fixture(scope="module")
 def design():
-    return load_design(TEMPLATE).with_mesh(FEASIBLE)
+    """A design feasible in its design section, judged there (the planar model; tests/test_face.py has the face)."""
+    return planar(load_design(TEMPLATE)).with_mesh(FEASIBLE)
 
 
 #: Each deviation alone (um) and the radii (mm) it must move, by how much: MODEL.md 9.
@@ -44,10 +45,10 @@ ALONE = {
 
 @pytest.mark.parametrize("key", TOLERANCE_KEYS)
 def test_each_deviation_moves_exactly_its_own_sizes(design, key):
-    base = derive(design.gear, design.mesh.vector()).at(0)
+    base = derive(design.gear, design.mesh.planar()).at(0)
     d = np.zeros(7)
     d[TOLERANCE_KEYS.index(key)] = 4.0  # um
-    X, delta = perturb(design, design.mesh.vector(), d[None])
+    X, delta = perturb(design, design.mesh.planar(), d[None])
     moved = derive(design.gear, X, delta).at(0)
     for size in ("s1", "e2", "rf1", "ra1", "ra2", "rf2", "w0"):
         expected = ALONE[key].get(size, 0.0) * 4e-3
@@ -79,7 +80,7 @@ def test_sampling_holds_intervals_truncation_and_moments():
 def test_yield_equals_a_plain_loop_over_perturbed_designs(design):
     """The population evaluation against one design at a time, each with its own gear (rim thickness)."""
     a = analyze_tolerances(design, design.tolerances, samples=120, seed=3)
-    X, delta = perturb(design, design.mesh.vector(), a.samples.deviations)
+    X, delta = perturb(design, design.mesh.planar(), a.samples.deviations)
     one_by_one = []
     for x, rim in zip(X, delta):
         gear = Gear(**{**design.gear.__dict__, "rim_thickness": float(rim)})
@@ -161,7 +162,7 @@ def test_a_thicker_tooth_moves_the_measurements_by_their_allowances(design):
     base = inspection(design)["flexspline"]
     d = np.zeros((1, 7))
     d[0, 0] = 3.0
-    X, _ = perturb(design, design.mesh.vector(), d)
+    X, _ = perturb(design, design.mesh.planar(), d)
     thicker = design.with_mesh(Mesh.from_vector(X[0]))
     moved = inspection(thicker, Drive(thicker).geometry)["flexspline"]
     assert (moved["span_mm"] - base["span_mm"]) * 1e3 == pytest.approx(base["span_allowance_um"][1], abs=1e-6)
@@ -188,7 +189,7 @@ def test_tolerance_command_json_and_plot(design, tmp_path):
     data = json.loads(out.stdout)
     assert set(data) >= {"samples", "yield", "constraint_failure", "phi_a_deg", "delivered_phi_a_deg",
                          "min_clearance_um", "exit_clearance_um", "sensitivity", "r2", "worst", "seconds"}  # fmt: skip
-    assert data["samples"] == 2000 and set(data["constraint_failure"]) == {f"g{i}" for i in range(1, 8)}
+    assert data["samples"] == 2000 and set(data["constraint_failure"]) == {f"g{i}" for i in range(1, 9)}
     for key in ("phi_a_deg", "delivered_phi_a_deg", "min_clearance_um", "exit_clearance_um"):
         assert set(data[key]) == {"p05", "p50", "p95", "mean", "std"}
     assert set(data["sensitivity"]) == set(TOLERANCE_KEYS)

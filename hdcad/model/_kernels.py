@@ -734,9 +734,9 @@ def _bisect_in_mesh(p, inside, outside, jm, tol):
 # Layout of the per-design results.
 (
     OUT_PHI_A, OUT_PHI_TOTAL, OUT_PHI_STEP, OUT_RUN_START, OUT_RUN_END, OUT_PEAK,
-    OUT_THETA_X, OUT_EXIT_G, OUT_G_MIN, OUT_THETA_G_MIN,
-) = range(10)  # fmt: skip
-NOUT = 10
+    OUT_THETA_X, OUT_EXIT_G, OUT_G_MIN, OUT_THETA_G_MIN, OUT_C_LOW,
+) = range(11)  # fmt: skip
+NOUT = 11
 
 GOLDEN = 0.5 * (math.sqrt(5.0) - 1.0)
 
@@ -772,6 +772,14 @@ def evaluate_design(p, thetas, sin_t, cos_t, arc_nodes, jm, g_skip, win_lo, win_
             peak = thetas[k]
             break
     out[OUT_PEAK] = peak
+    # the smallest c on the grid up to the peak: how far a design without a meshing run is from one
+    low = INF
+    for k in range(n):
+        if thetas[k] > peak:
+            break
+        if c_row[k] == c_row[k] and c_row[k] < low:
+            low = c_row[k]
+    out[OUT_C_LOW] = low
 
     # Runs of {c defined, c <= Jm}, ends refined by bisection to 1e-6 deg.
     tol = math.radians(1e-6)

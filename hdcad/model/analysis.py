@@ -8,6 +8,7 @@ import numpy as np
 
 from .constraints import BY_NAME, CONSTRAINTS, active
 from .design import Design
+from .face import FaceEvaluation, evaluate_face, evaluation_sections, face_of
 from .geometry import derive_one
 from .angular import angular_backlash, angular_lines
 from .inspection import inspection, inspection_lines
@@ -23,11 +24,62 @@ def _finite_or_none(value, scale=1.0):
 def analyze(design: Design, theta_step_deg: float = ANALYSIS_STEP_DEG) -> dict:
     """Every number of MODEL.md for one design, as the JSON of `hdcad analyze --json`.
 
-    Lengths in mm, backlash and clearance in um, angles in deg.
+    Lengths in mm, backlash and clearance in um, angles in deg. The top-level figures are the design section's
+    (MODEL.md 2-9). Where the sections of the face differ (coning, or teeth modified along the face) the report
+    adds them (MODEL.md 10: `sections`, `phi_a_face_deg`, `phi_a_min_deg`, `F_face`, `feasible_face`), and
+    `feasible` is the verdict over the whole face: every section and the design section.
     """
     derive_one(design)  # raises DesignError if the outline cannot exist
-    ev = evaluate(design.gear, design.mesh.vector(), design.criteria, theta_step_deg)
-    return _report(design, ev)
+    ev = evaluate(design.gear, design.mesh.planar(), design.criteria, theta_step_deg)
+    report = _report(design, ev)
+    sections = evaluation_sections(design, "face")
+    if sections.count > 1:
+        fe = evaluate_face(design, design.mesh.vector(), sections, theta_step_deg, keep_curves=True)
+        report.update(_face_report(design, fe))
+        report["feasible_section"] = report["feasible"]
+        report["feasible"] = report["feasible"] and report["feasible_face"]
+        objective = report["objective"]
+        objective["F_section"] = objective["F"]
+        if design.criteria.objective == "face":
+            objective["F"] = report["F_face"]
+    report["objective"]["kind"] = design.criteria.objective if sections.count > 1 else "section"
+    return report
+
+
+def _face_report(design: Design, fe: FaceEvaluation) -> dict:
+    """The sections of the face and the face's figures (MODEL.md 10), for one design."""
+    names = {c.name for c in active(design.criteria)}
+    s = fe.sections
+    ev = fe.evaluation
+    w0_um = fe.w0[0] * 1e3
+    rows = []
+    for k in range(s.count):
+        i = fe.row(0, k)
+        cons = {c.name: _finite_or_none(fe.constraints[0, k, j]) for j, c in enumerate(CONSTRAINTS) if c.name in names}
+        rows.append({
+            "u": float(s.u[k]), "distance_mm": float(s.distance_mm[k]), "scale": float(s.scale[k]),
+            "weight": float(s.weights[k]), "design_section": k == s.design_index,
+            "w0_um": float(w0_um * s.scale[k]), "x1": float(fe.designs[0, k, 0]),
+            "phi_a_deg": float(np.degrees(fe.phi_a[0, k])), "g_min_um": _finite_or_none(fe.g_min[0, k], 1e3),
+            "exit_clearance_um": _finite_or_none(fe.exit_clearance[0, k], 1e3), "constraints": cons,
+            "failed": [name for name, v in cons.items() if v is None or v < 0],
+            "feasible": bool(fe.feasible_sections[0, k]),
+            "backlash_um": [_finite_or_none(c, 1e3) for c in ev.backlash[i]],
+            "clearance_um": [_finite_or_none(c, 1e3) for c in ev.clearance[i]],
+        })  # fmt: skip
+    opt = design.optimizer
+    F_face = float(fe.objective(opt.alpha, opt.beta)[0])
+    face = face_of(design)
+    return {
+        "coning": {"law": face.law, "design_section": face.design_section, "sections": face.count,
+                   "face_width_mm": face.face_width, "open_end_mm": face.open_end,
+                   "fe_profile": [list(p) for p in face.profile] if face.profile is not None else None},
+        "sections": rows,
+        "phi_a_face_deg": float(np.degrees(fe.phi_a_face[0])),
+        "phi_a_min_deg": float(np.degrees(fe.phi_a_min[0])),
+        "F_face": F_face,
+        "feasible_face": bool(fe.feasible[0]),
+    }  # fmt: skip
 
 
 def _report(design: Design, ev: Evaluation) -> dict:
@@ -142,21 +194,55 @@ def summary_text(design: Design, report: dict) -> str:
         shown = "-inf" if value is None else f"{value:+.4f}"
         lines.append(f"  {name} = {shown:>10} {row.unit:<6} {status}   {row.expression}")
     if not crit.root_constraints:
-        lines.append("  (g6, g7 switched off: criteria.root_constraints = false)")
+        lines.append("  (g6 to g8 switched off: criteria.root_constraints = false)")
     obj = report["objective"]
+    face = "sections" in report
     lines += [
-        f"  feasible: {'yes' if report['feasible'] else 'no'}",
+        f"  feasible{' at the design section' if face else ''}:"
+        f" {'yes' if report.get('feasible_section', report['feasible']) else 'no'}",
+        *(face_lines(report) if face else []),
         "",
         f"Stress (E = {design.material.E_gpa} GPa, nu = {design.material.nu})",
         f"  ring-theory bending stress {report['stress_ring_mpa']:.2f} MPa;"
         f" seed formula (C_sigma = 1.5) {extra['stress_seed_mpa']:.2f} MPa",
         "",
-        f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj['F']:.4f}",
+        f"Objective F = {obj['alpha']} Phi_a - {obj['beta']} w0 = {obj.get('F_section', obj['F']):.4f}"
+        + (f" at the design section; F_face = {obj['alpha']} Phi_a,face - {obj['beta']} w0 = {report['F_face']:.4f}"
+           f" (the {obj['kind']} objective's)" if face else ""),
         "",
         *angular_lines(report["angular_backlash"]),
         "",
         *inspection_lines(report["inspection"]),
         "",
-        "Every figure is defined in hdcad/MODEL.md (sections 2 to 9).",
+        f"Every figure is defined in hdcad/MODEL.md (sections 2 to {10 if face else 9}).",
     ]
     return "\n".join(lines)
+
+
+def face_lines(report: dict) -> list[str]:
+    """The face table of an analysis (MODEL.md 10), as text lines."""
+    k = report["coning"]
+    laws = {"none": "no coning", "linear": "linear coning",
+            "fe": "coning from the 3D cup's finite elements (hdcad fem --cup, cached)"}  # fmt: skip
+    rows = report["sections"]
+    lines = [
+        "",
+        f"Face width (MODEL.md 10): {laws[k['law']]}; face {k['face_width_mm']:g} mm, from {k['open_end_mm']:g} mm"
+        f" (open end, u = 0) to {k['open_end_mm'] - k['face_width_mm']:g} mm (u = 1) from the diaphragm;"
+        f" design section u = {k['design_section']:g}",
+        f"  {'u':>5} {'l mm':>7} {'scale':>7} {'w0 um':>7} {'x1':>7} {'Phi_a deg':>9} {'min g um':>9} {'g exit um':>9}"
+        "  fails",
+    ]  # fmt: skip
+    for r in rows:
+        mark = " (design section)" if r["design_section"] else (" (checked, not averaged)" if r["weight"] == 0 else "")
+        g_exit = "-inf" if r["exit_clearance_um"] is None else f"{r['exit_clearance_um']:.3f}"
+        g_min = "-" if r["g_min_um"] is None else f"{r['g_min_um']:.3f}"
+        lines.append(f"  {r['u']:5.3f} {r['distance_mm']:7.2f} {r['scale']:7.4f} {r['w0_um']:7.1f} {r['x1']:7.4f}"
+                     f" {r['phi_a_deg']:9.3f} {g_min:>9} {g_exit:>9}  {', '.join(r['failed']) or '-'}{mark}")  # fmt: skip
+    failing = [f"{r['u']:g}" for r in rows if not r["feasible"]]
+    lines += [
+        f"  Phi_a,face = {report['phi_a_face_deg']:.3f} deg (the trapezoidal mean over the sections), smallest section"
+        f" {report['phi_a_min_deg']:.3f} deg, F_face = {report['F_face']:.4f}",
+        "  over the face: " + ("feasible, every section" if not failing else f"infeasible (fails at u = {', '.join(failing)})"),
+    ]  # fmt: skip
+    return lines

@@ -55,13 +55,16 @@ CONSTRAINTS = (
                "clean disengagement at the exit point", "Jc_um"),
     Constraint("g6", "FS root space - min tip", "mm", "FS root space", "manufacturable FS root", "min_tip", root=True),
     Constraint("g7", "CS root space - min tip", "mm", "CS root space", "manufacturable CS root", "min_tip", root=True),
+    Constraint("g8", "radial clearance at the roots - root clearance", "module",
+               "smaller radial clearance of a tip at the other part's root circle on the major axis",
+               "the tips clear the other part's root fillets", "root_clearance", root=True),
 )  # fmt: skip
 NAMES = tuple(c.name for c in CONSTRAINTS)
 BY_NAME = {c.name: c for c in CONSTRAINTS}
 
 
 def active(criteria: Criteria) -> tuple[Constraint, ...]:
-    """The constraints a design must meet under these criteria (g6 and g7 can be switched off)."""
+    """The constraints a design must meet under these criteria (g6 to g8 can be switched off)."""
     return tuple(c for c in CONSTRAINTS if criteria.root_constraints or not c.root)
 
 

@@ -12,11 +12,38 @@ import math
 import tomllib
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-#: Order of the design vector X used everywhere in the model.
-VARIABLES = ("x1", "x2", "h1", "h2", "w", "c")
+class Variable(NamedTuple):
+    """One variable of the design vector: its [mesh] key, what it is, its default bounds and value."""
+
+    name: str
+    meaning: str
+    low: float  # default [optimizer.bounds]
+    high: float
+    default: float | None  # None: required in [mesh]
+
+
+#: The design vector, in its order everywhere: the six of one cross-section (MODEL.md 1), then the
+#: modification of the FS teeth along the face (MODEL.md 10). A new variable is one row here.
+VECTOR = (
+    Variable("x1", "profile shift of the flexspline", 2.0, 5.0, None),
+    Variable("x2", "profile shift of the circular spline (positive widens its spaces)", 2.0, 5.0, None),
+    Variable("h1", "tooth height coefficient of the flexspline, modules", 1.2, 2.2, None),
+    Variable("h2", "tooth height coefficient of the circular spline, modules", 1.2, 2.2, None),
+    Variable("w", "radial-deformation coefficient: w0 = w m", 0.7, 1.3, None),
+    Variable("c", "bottom-clearance coefficient: c m at the major axis", 0.1, 0.9, None),
+    Variable("taper", "FS profile shift added at the open end per face width (MODEL.md 10)", -1.0, 1.0, 0.0),
+    Variable("crowning", "FS profile shift's quadratic variation along the face (MODEL.md 10)", -3.0, 3.0, 0.0),
+)
+#: Names of the design vector X, in order.
+VARIABLES = tuple(v.name for v in VECTOR)
+#: The six variables of one cross-section, the planar design of MODEL.md 2-6 (the model's kernels take these).
+PLANAR = VARIABLES[:6]
+#: The modification of the FS teeth along the face.
+MODIFICATION = VARIABLES[6:]
 #: Optimizers of `hdcad optimize`: the GA followed by a local refinement of its
 #: distinct best designs (default), or the seed's plain GA.
 ALGORITHMS = ("default", "seed")
@@ -56,7 +83,8 @@ class Gear:
 
 @dataclass(frozen=True)
 class Mesh:
-    """The six meshing parameters (profile shifts, heights, w, c), dimensionless."""
+    """The meshing parameters (profile shifts, heights, w, c) and the FS teeth's modification along the
+    face (taper, crowning; MODEL.md 10), dimensionless."""
 
     x1: float
     x2: float
@@ -64,13 +92,28 @@ class Mesh:
     h2: float
     w: float
     c: float
+    taper: float = 0.0
+    crowning: float = 0.0
 
     def vector(self) -> np.ndarray:
-        """The design vector X = [x1, x2, h1, h2, w, c]."""
+        """The design vector X in the order of VARIABLES."""
         return np.array([getattr(self, name) for name in VARIABLES], dtype=float)
+
+    def planar(self) -> np.ndarray:
+        """The design section's planar design [x1, x2, h1, h2, w, c] (MODEL.md 1-6)."""
+        return np.array([getattr(self, name) for name in PLANAR], dtype=float)
+
+    @property
+    def modified(self) -> bool:
+        """Whether the FS teeth vary along the face."""
+        return any(getattr(self, name) != 0.0 for name in MODIFICATION)
 
     @classmethod
     def from_vector(cls, x) -> "Mesh":
+        """The Mesh of a design vector: all of VARIABLES, or the six of PLANAR (straight teeth)."""
+        x = np.asarray(x, dtype=float).ravel()
+        if x.size not in (len(VARIABLES), len(PLANAR)):
+            raise ValueError(f"a design vector has {len(VARIABLES)} or {len(PLANAR)} entries, not {x.size}")
         return cls(**{name: float(v) for name, v in zip(VARIABLES, x)})
 
 
@@ -83,6 +126,35 @@ class Criteria:
     Jc_um: float = 4.0
     min_tip: float = 0.25
     root_constraints: bool = True
+    objective: str = "face"  # "face": F over the whole face (MODEL.md 10); "section": the design section's F
+    root_clearance: float = 0.25  # modules: g8's radial clearance of each tip at the other part's root (its fillet)
+
+
+#: What the optimizers maximise: F_face over the sections of the face, or the design section's F (the seed's).
+OBJECTIVES = ("face", "section")
+#: How the rim's deformation varies along the face (MODEL.md 10): none (the planar model), linear coning, or the
+#: scale the 3D cup's finite elements give.
+CONING_LAWS = ("none", "linear", "fe")
+
+
+@dataclass(frozen=True)
+class Coning:
+    """The [coning] section: the law of w0 along the face, the design section u_d and the number of sections.
+
+    fe_profile: for law "fe", the 3D cup's radial displacement of the bore on the major axis, as pairs
+    (distance from the open end mm, displacement mm); filled in from hdcad's cache, never read from a file.
+    """
+
+    law: str = "none"
+    design_section: float = 0.5
+    sections: int = 5
+    fe_profile: tuple | None = None
+
+
+#: The GA's population and generations by default: the seed's; and for the default algorithm over a face, where
+#: every design costs a section evaluation per section and the refinement climbs from the GA's basins.
+GA_SIZE = (400, 100)
+FACE_GA_SIZE = (100, 40)
 
 
 @dataclass(frozen=True)
@@ -91,7 +163,8 @@ class OptimizerSettings:
 
     Args:
         population, crossover, mutation, generations: the GA (crossover per
-            mating, mutation per variable).
+            mating, mutation per variable); population and generations None: GA_SIZE (the seed's), or
+            FACE_GA_SIZE for the default algorithm over a face (its refinement climbs from the GA's basins).
         alpha, beta: weights of F = alpha Phi_a[deg] - beta w0[mm].
         seed: seed of the random generator.
         algorithm: "default" (the GA, then a local refinement of its
@@ -102,10 +175,10 @@ class OptimizerSettings:
             of this size (hdcad.model.robust).
     """
 
-    population: int = 400
+    population: int | None = None
     crossover: float = 0.9
     mutation: float = 0.2
-    generations: int = 100
+    generations: int | None = None
     alpha: float = 1.0
     beta: float = 1.5
     seed: int = 1
@@ -114,16 +187,15 @@ class OptimizerSettings:
     robust_quantile: float = 0.05
     robust_yield: float = 0.99
     robust_samples: int = 1000
-    bounds: dict = field(
-        default_factory=lambda: {
-            "x1": (2.0, 5.0),
-            "x2": (2.0, 5.0),
-            "h1": (1.2, 2.2),
-            "h2": (1.2, 2.2),
-            "w": (0.7, 1.3),
-            "c": (0.1, 0.9),
-        }
-    )
+    bounds: dict = field(default_factory=lambda: {v.name: (v.low, v.high) for v in VECTOR})
+
+    def ga_size(self, face: bool = False, algorithm: str | None = None) -> tuple[int, int]:
+        """The GA's population and generations: the file's, else GA_SIZE, or FACE_GA_SIZE for the default
+        algorithm over a face."""
+        algorithm = self.algorithm if algorithm is None else algorithm
+        population, generations = FACE_GA_SIZE if face and algorithm == "default" else GA_SIZE
+        return (population if self.population is None else self.population,
+                generations if self.generations is None else self.generations)  # fmt: skip
 
     def bounds_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         low = np.array([self.bounds[name][0] for name in VARIABLES], dtype=float)
@@ -212,6 +284,7 @@ class Design:
     material: Material = Material()
     extra: dict = field(default_factory=dict)  # sections owned by other parts (e.g. [cad])
     tolerances: Tolerances = Tolerances()
+    coning: Coning = Coning()
 
     def with_mesh(self, mesh: Mesh) -> "Design":
         return replace(self, mesh=mesh)
@@ -226,7 +299,7 @@ _GEAR_TYPES = {
     "rim_thickness": float,
     "bearing_thickness": float,
 }
-_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material", "tolerances"}
+_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material", "tolerances", "coning"}
 #: Sections read by later stages (CAD, FEM, report); kept as they are.
 _PASSTHROUGH_SECTIONS = {"cad", "fem", "report"}
 
@@ -288,15 +361,18 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
 
     _check_keys("gear", data["gear"], list(_GEAR_TYPES), required=list(_GEAR_TYPES))
     gear = Gear(**{k: _number("gear", k, data["gear"][k], t) for k, t in _GEAR_TYPES.items()})
-    _check_keys("mesh", data["mesh"], list(VARIABLES), required=list(VARIABLES))
-    mesh = Mesh(**{k: _number("mesh", k, data["mesh"][k]) for k in VARIABLES})
+    required = [v.name for v in VECTOR if v.default is None]
+    _check_keys("mesh", data["mesh"], list(VARIABLES), required=required)
+    mesh = Mesh(**{k: _number("mesh", k, v) for k, v in data["mesh"].items()})
 
     criteria = _section(
         data,
         "criteria",
         Criteria,
-        {"J0_um": float, "Jm_um": float, "Jc_um": float, "min_tip": float, "root_constraints": bool},
-    )
+        {"J0_um": float, "Jm_um": float, "Jc_um": float, "min_tip": float, "root_constraints": bool,
+         "objective": OBJECTIVES, "root_clearance": float},
+    )  # fmt: skip
+    coning = _section(data, "coning", Coning, {"law": CONING_LAWS, "design_section": float, "sections": int})
     material = _section(data, "material", Material, {"E_gpa": float, "nu": float})
 
     opt_table = dict(data.get("optimizer", {}))
@@ -327,7 +403,8 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
     optimizer = replace(optimizer, bounds=bounds)
 
     extra = {k: v for k, v in data.items() if k in _PASSTHROUGH_SECTIONS}
-    design = Design(name, gear, mesh, criteria, optimizer, material, extra, _tolerances(data.get("tolerances", {})))
+    design = Design(name, gear, mesh, criteria, optimizer, material, extra, _tolerances(data.get("tolerances", {})),
+                    coning)  # fmt: skip
     validate_design(design)
     return design
 
@@ -383,13 +460,13 @@ def validate_design(design: Design) -> None:
         if getattr(m, key) <= 0:
             raise DesignError(f"mesh.{key} = {getattr(m, key)}: must be positive")
     c = design.criteria
-    for key in ("J0_um", "Jm_um", "Jc_um", "min_tip"):
+    for key in ("J0_um", "Jm_um", "Jc_um", "min_tip", "root_clearance"):
         if getattr(c, key) < 0:
             raise DesignError(f"criteria.{key} = {getattr(c, key)}: must not be negative")
     o = design.optimizer
-    if o.population < 4:
+    if o.population is not None and o.population < 4:
         raise DesignError(f"optimizer.population = {o.population}: expected at least 4")
-    if o.generations < 1:
+    if o.generations is not None and o.generations < 1:
         raise DesignError(f"optimizer.generations = {o.generations}: expected at least 1")
     if o.local_starts < 1:
         raise DesignError(f"optimizer.local_starts = {o.local_starts}: expected at least 1")
@@ -406,6 +483,11 @@ def validate_design(design: Design) -> None:
         low = o.bounds[key][0]
         if low <= 0:
             raise DesignError(f"optimizer.bounds.{key} = {list(o.bounds[key])}: low must be positive")
+    k = design.coning
+    if not 0.0 <= k.design_section <= 1.0:
+        raise DesignError(f"coning.design_section = {k.design_section}: expected a fraction of the face width in [0, 1]")
+    if k.sections < 2:
+        raise DesignError(f"coning.sections = {k.sections}: expected at least 2 (the two ends of the face)")
     if design.material.E_gpa <= 0:
         raise DesignError(f"material.E_gpa = {design.material.E_gpa}: must be positive")
     if not 0 <= design.material.nu < 0.5:
@@ -428,7 +510,7 @@ def load_design(path: str | Path) -> Design:
 
 def design_to_dict(design: Design) -> dict:
     """The TOML tables of a design (inverse of :func:`design_from_dict`)."""
-    optimizer = asdict(design.optimizer)
+    optimizer = {k: v for k, v in asdict(design.optimizer).items() if v is not None}  # None: the default by objective
     bounds = optimizer.pop("bounds")
     optimizer["bounds"] = {k: [float(v[0]), float(v[1])] for k, v in bounds.items()}
     data = {
@@ -439,6 +521,10 @@ def design_to_dict(design: Design) -> dict:
         "material": asdict(design.material),
     }
     data.update(design.extra)
+    if design.coning != Coning():
+        coning = asdict(design.coning)
+        coning.pop("fe_profile")  # cached, not a file key
+        data["coning"] = coning
     if design.tolerances != Tolerances():
         data["tolerances"] = tolerances_to_dict(design.tolerances)
     return data
@@ -478,7 +564,13 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 
 __all__ = [
+    "VECTOR",
     "VARIABLES",
+    "PLANAR",
+    "MODIFICATION",
+    "OBJECTIVES",
+    "CONING_LAWS",
+    "Coning",
     "ALGORITHMS",
     "DesignError",
     "Gear",

@@ -137,6 +137,8 @@ def derive(gear: Gear, X, rim_thickness=None) -> Geometry:
     flexspline's root diameter, MODEL.md 9); then r, H and rf1 are arrays too.
     """
     X = np.atleast_2d(np.asarray(X, dtype=float))
+    if X.shape[1] != 6:
+        raise ValueError(f"planar designs have 6 columns (x1, x2, h1, h2, w, c), not {X.shape[1]}: a section's design")
     x1, x2, h1, h2, w, c = X.T
     m, alpha, z1, z2 = gear.module, gear.alpha, gear.z1, gear.z2
     delta = gear.rim_thickness if rim_thickness is None else np.asarray(rim_thickness, dtype=float)
@@ -221,7 +223,7 @@ def derive(gear: Gear, X, rim_thickness=None) -> Geometry:
 
 def derive_one(design: Design) -> Geometry:
     """Derived geometry of one design; raises DesignError if its outline cannot exist."""
-    geometry = derive(design.gear, design.mesh.vector()[None, :])
+    geometry = derive(design.gear, design.mesh.planar()[None, :])
     reason = geometry.invalid[0]
     if reason is not None:
         raise DesignError(f"[mesh] {_mesh_text(design)}: {reason}")

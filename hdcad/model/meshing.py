@@ -116,8 +116,9 @@ class Evaluation(NamedTuple):
     theta_exit: np.ndarray  # rad, NaN if the FS tip never clears the CS tip
     exit_clearance: np.ndarray  # g(theta_x), mm (-inf if no exit point)
     g_min: np.ndarray  # min of g over [0, 90 deg], mm; without curves a lower bound where above J0 + G_SKIP_MARGIN_MM
+    c_low: np.ndarray  # smallest c on the grid up to theta_peak, mm (inf where c is undefined there): a search's guide
     theta_g_min: np.ndarray  # rad
-    constraints: np.ndarray  # (n, 7) g1..g7 of constraints.CONSTRAINTS in their units (NaN for invalid designs)
+    constraints: np.ndarray  # (n, len(CONSTRAINTS)) of constraints.CONSTRAINTS in their units (NaN for invalid designs)
     valid: np.ndarray  # bool: the tooth outlines exist
     feasible: np.ndarray  # bool: valid and every active constraint >= 0
     window_min: np.ndarray  # (n, len(windows)) min of g over each cam-angle window, mm
@@ -132,7 +133,7 @@ class Evaluation(NamedTuple):
         Each constraint is turned into micrometres by its row of the constraints
         table (mm x 1000, modules x 1000 m); a missing exit point (g5 = -inf)
         counts 1000 um and a design whose outline cannot exist counts more than
-        any valid design. margins (7,), in the constraints' units, asks g >= margin
+        any valid design. margins (len(CONSTRAINTS),), in the constraints' units, asks g >= margin
         instead of g >= 0 (a robust design's safety margins).
         """
         shifted = self.constraints if margins is None else self.constraints - np.asarray(margins, dtype=float)
@@ -196,9 +197,13 @@ def evaluate(
         window_min[rows] = sub_win
 
     # the limited quantities in the table's order and units, less their limits
+    # g8: each tip's radial clearance at the other part's root circle on the major axis, where the tip goes
+    # deepest: the root fillets of the solids lie there, which the outlines of MODEL.md 2 leave out
+    root_clearance = np.minimum(geometry.rf2 - geometry.ra1_eff - geometry.w0,
+                                geometry.ra2_eff - geometry.rf1 - geometry.w0) / gear.module  # fmt: skip
     quantities = np.column_stack([
         geometry.tip_thickness_fs, geometry.tip_thickness_cs, out[:, kern.OUT_G_MIN] * 1e3, geometry.h0,
-        out[:, kern.OUT_EXIT_G] * 1e3, geometry.root_space_fs, geometry.root_space_cs,
+        out[:, kern.OUT_EXIT_G] * 1e3, geometry.root_space_fs, geometry.root_space_cs, root_clearance,
     ])  # fmt: skip
     cons = quantities - limits(criteria, gear.module)
     cons[~valid] = np.nan
@@ -218,6 +223,7 @@ def evaluate(
         theta_exit=out[:, kern.OUT_THETA_X],
         exit_clearance=out[:, kern.OUT_EXIT_G],
         g_min=out[:, kern.OUT_G_MIN],
+        c_low=out[:, kern.OUT_C_LOW],
         theta_g_min=out[:, kern.OUT_THETA_G_MIN],
         constraints=cons,
         valid=valid,

@@ -1,4 +1,4 @@
-"""Optimizers of the six meshing parameters (MODEL.md 6).
+"""Optimizers of the meshing parameters (MODEL.md 6), over one section or over the whole face (MODEL.md 10).
 
 Problem and algorithm are kept apart in pymoo's way: :class:`MeshingProblem`
 evaluates a whole population in one vectorised call; the GA is pymoo's
@@ -19,6 +19,17 @@ Two algorithms (design file `[optimizer] algorithm`, `hdcad optimize --algorithm
   to the apex of its feasible wedge (on the GA's grid, then on the analysis grid).
   The GA alone converges to the wedge's edge, at a distance from the apex that
   depends on its seed; the refinement removes that dependence.
+
+Over a face (hdcad.model.problem: coning, taper and crowning), a plateau of
+feasible designs surrounds the optimum where some section has no meshing run at
+all (its Phi_a is 0 whatever a small step does), with local optima on it. The GA
+and the first refinement therefore rank designs by F_face less GUIDE for every
+micrometre that a section's backlash stays above Jm where it has no run
+(FaceEvaluation.objective): the same F wherever every section meshes, a slope
+towards meshing where one does not, so the search starts where Phi_a lives.
+The guided refinement runs at most GUIDED_ITERATIONS steps; its best design is
+then refined on F_face itself. The GA is smaller over a face (FACE_GA_SIZE): a
+design costs one evaluation per section, and the refinement climbs the rest.
 """
 
 from __future__ import annotations
@@ -38,32 +49,40 @@ from pymoo.operators.mutation.pm import PM
 from pymoo.operators.sampling.rnd import FloatRandomSampling
 from pymoo.optimize import minimize
 
-from .design import ALGORITHMS, Design, DesignError, Mesh
-from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
+from .design import ALGORITHMS, VARIABLES, Design, DesignError
+from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG
+from .problem import SearchProblem
 from .refine import refine
 
-class MeshingProblem(Problem):
-    """Maximise F = alpha Phi_a - beta w0 (single objective) or (Phi_a, -w0) (two objectives)."""
+#: The plateau's slope of the search over a face: deg of Phi_a per um of backlash above Jm at a section
+#: without a meshing run (FaceEvaluation.objective), and the guided refinement's steps at most.
+GUIDE = 1.0
+GUIDED_ITERATIONS = 40
 
-    def __init__(self, design: Design, alpha: float, beta: float, multi: bool = False,
+
+class MeshingProblem(Problem):
+    """Maximise F = alpha Phi_a - beta w0 (single objective) or (Phi_a, -w0) (two objectives), Phi_a,face on a
+    face (hdcad.model.problem.SearchProblem gives the variables, the sections and the constraints)."""
+
+    def __init__(self, search: SearchProblem, alpha: float, beta: float, multi: bool = False,
                  theta_step_deg: float = OPTIMIZER_STEP_DEG):  # fmt: skip
-        low, high = design.optimizer.bounds_arrays()
-        super().__init__(n_var=6, n_obj=2 if multi else 1, n_ieq_constr=1, xl=low, xu=high, vectorized=True)
-        self.design = design
+        super().__init__(n_var=search.n_var, n_obj=2 if multi else 1, n_ieq_constr=1, xl=search.low, xu=search.high,
+                         vectorized=True)  # fmt: skip
+        self.search = search
         self.alpha = alpha
         self.beta = beta
         self.multi = multi
         self.theta_step_deg = theta_step_deg
+        self.guide = GUIDE if search.face else 0.0
 
     def _evaluate(self, X, out, *args, **kwargs):
-        ev = evaluate(self.design.gear, X, self.design.criteria, self.theta_step_deg, keep_curves=False)
-        phi_deg = np.nan_to_num(np.degrees(ev.phi_a), nan=0.0)
-        w0 = ev.geometry.w0
-        if self.multi:
-            out["F"] = np.column_stack([-phi_deg, w0])
+        fe = self.search.evaluate(X, self.theta_step_deg)
+        if self.multi:  # Phi_a (guided over a face) up, w0 down
+            out["F"] = np.column_stack([-fe.objective(1.0, 0.0, self.guide), fe.w0])
         else:
-            out["F"] = -(self.alpha * phi_deg - self.beta * w0)[:, None]
-        out["G"] = ev.violation(self.design.criteria, self.design.gear.module)[:, None]
+            out["F"] = -fe.objective(self.alpha, self.beta, self.guide)[:, None]
+        design = self.search.design
+        out["G"] = fe.violation(design.criteria, design.gear.module)[:, None]
 
 
 class _Progress(Callback):
@@ -116,6 +135,8 @@ class OptimizationResult:
     ga_F: float | None = None
     ga_feasible: bool | None = None
     front_seeded: bool = False  # the design came from a refinement of a Pareto-front design
+    objective: str = "section"  # "face" (F_face over the sections) or "section" (the design section's F)
+    variables: tuple = ()  # the free variables of the search (the rest as the design file has them)
 
 
 def _algorithm(design: Design, population: int, multi: bool):
@@ -144,8 +165,12 @@ def optimize(
     progress=None,
     algorithm: str | None = None,
     local_starts: int | None = None,
+    objective: str | None = None,
+    variables: tuple | None = None,
 ) -> OptimizationResult:
-    """Run an optimizer (module docstring); None takes the value from the design's [optimizer] section.
+    """Run an optimizer (module docstring); None takes the value from the design's [optimizer] section
+    (objective: from [criteria], "face" or "section"; variables: the free ones, the objective's if None;
+    hdcad.model.problem).
 
     progress: True for a bar on stderr, None for one only on a terminal, or a function
     called with (generation, generations) after each generation.
@@ -154,8 +179,6 @@ def optimize(
     alpha = opt.alpha if alpha is None else alpha
     beta = opt.beta if beta is None else beta
     seed = opt.seed if seed is None else seed
-    population = opt.population if population is None else population
-    generations = opt.generations if generations is None else generations
     algorithm = opt.algorithm if algorithm is None else algorithm
     local_starts = opt.local_starts if local_starts is None else local_starts
     if algorithm not in ALGORITHMS:
@@ -164,7 +187,11 @@ def optimize(
         raise DesignError(f"local_starts = {local_starts}: expected at least 1")
     if progress is None:
         progress = sys.stderr.isatty()
-    problem = MeshingProblem(design, alpha, beta)
+    search = SearchProblem(design, objective, variables)
+    sizes = opt.ga_size(search.face, algorithm)
+    population = sizes[0] if population is None else population
+    generations = sizes[1] if generations is None else generations
+    problem = MeshingProblem(search, alpha, beta)
     if callable(progress):
         callback = _Report(generations, progress)
     else:
@@ -184,17 +211,17 @@ def optimize(
         if callback is not None:
             callback.close()
     evaluations = int(res.algorithm.evaluator.n_eval)
-    x, F, feasible = _confirmed_best(design, res.algorithm.pop, alpha, beta)
+    x, F, feasible = _confirmed_best(search, res.algorithm.pop, alpha, beta)
     ga = {}
     if algorithm == "default":
-        ga = dict(ga_mesh=Mesh.from_vector(x), ga_F=F, ga_feasible=feasible)
-        starts = distinct_best(design, res.algorithm.pop, local_starts)
-        x_local, F_local, feasible_local, spent = local_optimum(design, starts, alpha, beta)
+        ga = dict(ga_mesh=search.mesh(x), ga_F=F, ga_feasible=feasible)
+        starts = distinct_best(search, res.algorithm.pop, local_starts)
+        x_local, F_local, feasible_local, spent = local_optimum(search, starts, alpha, beta)
         evaluations += spent
         if (feasible_local, F_local) > (feasible, F):
             x, F, feasible = x_local, F_local, feasible_local
     return OptimizationResult(
-        mesh=Mesh.from_vector(x),
+        mesh=search.mesh(x),
         F=F,
         feasible=feasible,
         evaluations=evaluations,
@@ -202,6 +229,8 @@ def optimize(
         alpha=alpha,
         beta=beta,
         algorithm=algorithm,
+        objective=search.objective,
+        variables=search.names,
         **ga,
     )
 
@@ -211,11 +240,11 @@ def optimize(
 DISTINCT = 0.02
 
 
-def distinct_best(design: Design, pop, count: int) -> np.ndarray:
+def distinct_best(search: SearchProblem, pop, count: int) -> np.ndarray:
     """The best designs of a pymoo population (feasibility first, then F), at most count, pairwise distinct."""
     X = pop.get("X")
     order = np.lexsort([pop.get("F")[:, 0], pop.get("CV")[:, 0]])
-    low, high = design.optimizer.bounds_arrays()
+    low, high = search.low, search.high
     unit = (X - low) / np.where(high > low, high - low, 1.0)
     chosen: list[int] = []
     for i in order:
@@ -226,23 +255,49 @@ def distinct_best(design: Design, pop, count: int) -> np.ndarray:
     return X[chosen]
 
 
-def local_optimum(design: Design, starts, alpha: float, beta: float, margins=None,
+def local_optimum(search: SearchProblem, starts, alpha: float, beta: float, margins=None,
                   fine: bool = True) -> tuple[np.ndarray, float, bool, int]:  # fmt: skip
-    """The best local optimum reached from the starts: refined on the GA's grid, then on the analysis grid
-    (fine=False: the GA's grid only).
+    """The best local optimum reached from the starts (free variables of the search): over a face first by the
+    guided refinement (GUIDED_ITERATIONS at most, the module docstring), then refined on the GA's grid, then on the
+    analysis grid (fine=False: the GA's grid only).
 
-    Returns the design vector, its F, whether it is feasible (g >= margins), and the model evaluations spent.
+    Returns the free-variable vector, its F, whether it is feasible (g >= margins), and the designs evaluated.
     """
-    coarse = refine(design, starts, alpha, beta, OPTIMIZER_STEP_DEG, margins=margins)
-    best = min(range(len(coarse.F)), key=lambda i: (coarse.violation[i], -coarse.F[i]))
+    spent = 0
+    if search.face:
+        guided = refine(search, starts, alpha, beta, OPTIMIZER_STEP_DEG, GUIDED_ITERATIONS, margins, GUIDE)
+        starts = guided.X[[_best(guided)]]
+        spent = guided.evaluations
+    coarse = refine(search, starts, alpha, beta, OPTIMIZER_STEP_DEG, margins=margins)
+    best = _best(coarse)
+    spent += coarse.evaluations
     if not fine:
-        return coarse.X[best], float(coarse.F[best]), bool(coarse.violation[best] == 0), coarse.evaluations
-    polished = refine(design, coarse.X[best], alpha, beta, ANALYSIS_STEP_DEG, margins=margins)
-    return (polished.X[0], float(polished.F[0]), bool(polished.violation[0] == 0),
-            coarse.evaluations + polished.evaluations)  # fmt: skip
+        return coarse.X[best], float(coarse.F[best]), bool(coarse.violation[best] == 0), spent
+    polished = refine(search, coarse.X[best], alpha, beta, ANALYSIS_STEP_DEG, margins=margins)
+    spent += polished.evaluations
+    found = (bool(polished.violation[0] == 0), float(polished.F[0]))
+    # the coarse grid's best can lose feasibility on the fine grid and the polish fall far from it: never end
+    # behind the best start the fine grid itself accepts
+    starts = np.atleast_2d(starts)
+    ev = search.evaluate(starts, ANALYSIS_STEP_DEG)
+    spent += len(starts)
+    F0 = ev.objective(alpha, beta)
+    if margins is None and ev.feasible.any():  # (with margins, the robust search's start, feasible means more)
+        i = int(np.flatnonzero(ev.feasible)[np.argmax(F0[ev.feasible])])
+        if (True, float(F0[i])) > found:
+            again = refine(search, starts[i], alpha, beta, ANALYSIS_STEP_DEG, margins=margins)
+            spent += again.evaluations
+            if (bool(again.violation[0] == 0), float(again.F[0])) > found:
+                polished = again
+    return polished.X[0], float(polished.F[0]), bool(polished.violation[0] == 0), spent
 
 
-def _confirmed_best(design: Design, pop, alpha: float, beta: float, candidates: int = 20):
+def _best(refined) -> int:
+    """The best of refined starts: feasibility first, then F."""
+    return min(range(len(refined.F)), key=lambda i: (refined.violation[i], -refined.F[i]))
+
+
+def _confirmed_best(search: SearchProblem, pop, alpha: float, beta: float, candidates: int = 20):
     """Best of the final population, confirmed on the analysis grid.
 
     The GA runs on the 0.25 deg grid; the leading designs are re-evaluated on
@@ -251,25 +306,29 @@ def _confirmed_best(design: Design, pop, alpha: float, beta: float, candidates: 
     """
     X = pop.get("X")
     order = np.lexsort([pop.get("F")[:, 0], pop.get("CV")[:, 0]])[:candidates]
-    ev = evaluate(design.gear, X[order], design.criteria, ANALYSIS_STEP_DEG, keep_curves=False)
+    ev = search.evaluate(X[order], ANALYSIS_STEP_DEG)
     F = ev.objective(alpha, beta)
     if ev.feasible.any():
         i = int(np.flatnonzero(ev.feasible)[np.argmax(F[ev.feasible])])
         return np.asarray(X[order[i]], dtype=float), float(F[i]), True
+    design = search.design
     violation = ev.violation(design.criteria, design.gear.module)
     i = int(np.argmin(violation))
     return np.asarray(X[order[i]], dtype=float), float(F[i]), False
 
 
 def pareto_front(design: Design, seed: int | None = None, population: int | None = None,
-                 generations: int | None = None) -> np.ndarray:  # fmt: skip
-    """Feasible non-dominated designs of (Phi_a up, w0 down): rows (x1..c, Phi_a deg, w0 mm)."""
+                 generations: int | None = None, objective: str | None = None) -> np.ndarray:  # fmt: skip
+    """Feasible non-dominated designs of (Phi_a up, w0 down), Phi_a,face on a face: rows (the design vector in the
+    order of VARIABLES, Phi_a deg, w0 mm)."""
     opt = design.optimizer
-    problem = MeshingProblem(design, opt.alpha, opt.beta, multi=True)
+    search = SearchProblem(design, objective)
+    problem = MeshingProblem(search, opt.alpha, opt.beta, multi=True)
+    sizes = opt.ga_size(search.face)
     res = minimize(
         problem,
-        _algorithm(design, opt.population if population is None else population, multi=True),
-        ("n_gen", opt.generations if generations is None else generations),
+        _algorithm(design, sizes[0] if population is None else population, multi=True),
+        ("n_gen", sizes[1] if generations is None else generations),
         seed=opt.seed if seed is None else seed,
         verbose=False,
     )
@@ -278,17 +337,25 @@ def pareto_front(design: Design, seed: int | None = None, population: int | None
     F = pop.get("F")
     cv = pop.get("CV")[:, 0]
     keep = cv <= 0.0
-    rows = np.column_stack([X[keep], -F[keep, 0], F[keep, 1]])
-    return rows[np.argsort(rows[:, 7])]
+    if not keep.any():
+        return np.zeros((0, len(VARIABLES) + 2))
+    phi = np.degrees(search.evaluate(X[keep]).phi_a_face) if problem.guide else -F[keep, 0]  # unguided Phi_a
+    rows = np.column_stack([search.full(X[keep]), phi, F[keep, 1]])
+    return rows[np.argsort(rows[:, FRONT_W0])]
+
+
+#: Columns of a Pareto front's rows after the design vector: Phi_a (deg) and w0 (mm).
+FRONT_PHI, FRONT_W0 = len(VARIABLES), len(VARIABLES) + 1
 
 
 def best_on_front(front: np.ndarray, alpha: float, beta: float) -> np.ndarray | None:
     """The row of a Pareto front (see pareto_front) that maximises alpha Phi_a - beta w0."""
     if not len(front):
         return None
-    return front[np.argmax(alpha * front[:, 6] - beta * front[:, 7])]
+    return front[np.argmax(alpha * front[:, FRONT_PHI] - beta * front[:, FRONT_W0])]
 
 
 def with_mesh(design: Design, result: OptimizationResult) -> Design:
-    """The design file of an optimization result (weights recorded in [optimizer])."""
-    return replace(design.with_mesh(result.mesh), optimizer=replace(design.optimizer, alpha=result.alpha, beta=result.beta))
+    """The design file of an optimization result (weights recorded in [optimizer], the objective in [criteria])."""
+    return replace(design.with_mesh(result.mesh), optimizer=replace(design.optimizer, alpha=result.alpha, beta=result.beta),
+                   criteria=replace(design.criteria, objective=result.objective))  # fmt: skip

@@ -14,10 +14,12 @@ import numpy as np
 
 from . import seed
 from .analysis import analyze
-from .constraints import BY_NAME
-from .design import VARIABLES, Design, Mesh
-from .meshing import ANALYSIS_STEP_DEG, evaluate
-from .optimize import OptimizationResult, best_on_front, local_optimum, optimize, pareto_front, with_mesh
+from .constraints import BY_NAME, CONSTRAINTS
+from .design import MODIFICATION, PLANAR, VARIABLES, Design, Mesh
+from .meshing import ANALYSIS_STEP_DEG
+from .optimize import (FRONT_PHI, FRONT_W0, OptimizationResult, best_on_front, local_optimum, optimize, pareto_front,
+                       with_mesh)  # fmt: skip
+from .problem import SearchProblem
 from .refine import Binding, binding
 
 
@@ -27,6 +29,23 @@ def _mesh_json(mesh: Mesh) -> dict:
 
 def _mesh_text(mesh: Mesh) -> str:
     return " ".join(f"{name}={getattr(mesh, name):.4f}" for name in VARIABLES)
+
+
+def objective_phi_deg(report: dict) -> float:
+    """The Phi_a an analysis's objective counts: Phi_a,face where the face objective judges several sections."""
+    return report["phi_a_face_deg"] if report["objective"]["kind"] == "face" else report["phi_a_deg"]
+
+
+def face_line(report: dict) -> str | None:
+    """The face's figures of an analysis in one line (None where the sections are all alike)."""
+    if "sections" not in report:
+        return None
+    phis = ", ".join(f"{s['phi_a_deg']:.2f}" for s in report["sections"])
+    failing = [f"u = {s['u']:g} ({', '.join(s['failed'])})" for s in report["sections"] if not s["feasible"]]
+    return (f"  over the face ({report['coning']['law']} coning): Phi_a,face = {report['phi_a_face_deg']:.3f} deg"
+            f" (sections from the open end: {phis}), smallest {report['phi_a_min_deg']:.3f} deg,"
+            f" F_face = {report['F_face']:.4f}; " + ("every section feasible" if not failing
+                                                     else "FAILS at " + "; ".join(failing)))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -46,10 +65,13 @@ class Optimum:
         r = self.result
         out = {
             "best": _mesh_json(r.mesh),
+            "objective": r.objective,
             "phi_a_deg": self.report["phi_a_deg"],
             "w0_mm": self.report["w0_mm"],
             "F": self.F,
             "feasible": self.report["feasible"],
+            **{k: self.report[k] for k in ("phi_a_face_deg", "phi_a_min_deg", "F_face", "feasible_face")
+               if k in self.report},
             "algorithm": r.algorithm,
             "active_constraints": self.binding.active,
             "at_bounds": self.binding.at_bounds,
@@ -81,26 +103,86 @@ class Optimum:
 
     def lines(self, local_starts: int) -> list[str]:
         r = self.result
-        lines = [f"hdcad optimize {self.design.name}: algorithm {r.algorithm}, alpha = {r.alpha}, beta = {r.beta},"
-                 f" {r.evaluations} evaluations in {r.seconds:.1f} s"]  # fmt: skip
+        what = "F_face over the face (MODEL.md 10)" if r.objective == "face" else "the design section's F"
+        lines = [f"hdcad optimize {self.design.name}: algorithm {r.algorithm}, objective {r.objective} ({what}),"
+                 f" alpha = {r.alpha}, beta = {r.beta}, {r.evaluations} evaluations in {r.seconds:.1f} s"]  # fmt: skip
         if r.ga_F is not None:
             lines.append(f"  the GA alone: F = {r.ga_F:.4f}; refined from its {local_starts} best distinct designs")
         lines += [
             f"  best {_mesh_text(r.mesh)}",
-            f"  Phi_a = {self.report['phi_a_deg']:.3f} deg, w0 = {self.report['w0_mm']:.4f} mm, F = {self.F:.4f},"
-            f" feasible: {'yes' if self.report['feasible'] else 'no'}",
+            f"  design section: Phi_a = {self.report['phi_a_deg']:.3f} deg, w0 = {self.report['w0_mm']:.4f} mm,"
+            f" F = {self.report['objective'].get('F_section', self.report['objective']['F']):.4f};"
+            f" feasible{' over the face' if 'sections' in self.report else ''}:"
+            f" {'yes' if self.report['feasible'] else 'no'}",
         ]  # fmt: skip
-        return lines + self.binding_lines()
+        face = face_line(self.report)
+        return lines + ([face] if face else []) + self.binding_lines()
 
 
 def _optimum(design: Design, result: OptimizationResult) -> Optimum:
     best = with_mesh(design, result)
-    return Optimum(best, result, analyze(best), binding(design, result.mesh.vector(), result.alpha, result.beta))
+    space = SearchProblem(best, result.objective, result.variables or None)
+    return Optimum(best, result, analyze(best), binding(space, space.free(result.mesh.vector())[0], result.alpha,
+                                                        result.beta))  # fmt: skip
 
 
 def find_optimum(design: Design, **settings) -> Optimum:
     """optimize(design, **settings) with the analysis of its design and what holds it."""
     return _optimum(design, optimize(design, **settings))
+
+
+#: The face designs compared by what the teeth's modification may do: the variables each adds to the six.
+MODIFICATION_STEPS = (("straight", ()), ("tapered", ("taper",)), ("tapered and crowned", MODIFICATION))
+
+
+@dataclass(frozen=True)
+class Modifications:
+    """What modifying the teeth along the face buys: the best face design with straight, tapered-only and tapered
+    and crowned teeth side by side, and the planar optimum (the design section's objective) over the face."""
+
+    rows: list  # (label, Optimum)
+
+    def to_json(self) -> list[dict]:
+        return [{"label": label, **optimum.to_json()} for label, optimum in self.rows]
+
+    def lines(self) -> list[str]:
+        lines = ["What the teeth's modification buys over the face (each the best design the face objective finds"
+                 " with those variables; the planar optimum judged over the face):",
+                 f"  {'design':<22} {'Phi_a,face':>10} {'smallest':>8} {'F_face':>8} {'w0 mm':>7} {'feasible':>8}"
+                 "  Phi_a by section from the open end, deg | taper crowning"]  # fmt: skip
+        for label, optimum in self.rows:
+            r, m = optimum.report, optimum.result.mesh
+            phis = " ".join(f"{s['phi_a_deg']:5.2f}" for s in r["sections"])
+            lines.append(f"  {label:<22} {r['phi_a_face_deg']:10.3f} {r['phi_a_min_deg']:8.3f} {r['F_face']:8.4f}"
+                         f" {r['w0_mm']:7.4f} {'yes' if r['feasible'] else 'no':>8}  {phis} | {m.taper:+.4f}"
+                         f" {m.crowning:+.4f}")  # fmt: skip
+            failing = [f"u = {s['u']:g}: {', '.join(s['failed'])} (min g {s['g_min_um']:.1f} um)"
+                       for s in r["sections"] if not s["feasible"]]  # fmt: skip
+            if failing:
+                lines.append(f"  {'':<22} fails at " + "; ".join(failing))
+        return lines
+
+
+def modification_study(design: Design, face_optimum: Optimum, **settings) -> Modifications | None:
+    """The straight and tapered-only face optima and the planar optimum beside the face optimum (its own run with
+    every variable), each analysed over the face; None without coning. settings: as for optimize."""
+    from .face import face_of
+
+    if face_of(design).law == "none" or face_optimum.result.objective != "face":
+        return None
+    straight = design.with_mesh(replace(design.mesh, taper=0.0, crowning=0.0))
+    rows = []
+    for label, added in MODIFICATION_STEPS:
+        if added == MODIFICATION:
+            rows.append((label, face_optimum))
+            continue
+        result = optimize(straight, objective="face", variables=PLANAR + added, progress=False, **settings)
+        rows.append((label, _optimum(straight, result)))
+    planar = optimize(straight, objective="section", progress=False, **settings)
+    planar_optimum = _optimum(straight, planar)
+    judged = replace(planar_optimum.design, criteria=replace(planar_optimum.design.criteria, objective="face"))
+    rows.append(("planar optimum", replace(planar_optimum, report=analyze(judged))))
+    return Modifications(rows)
 
 
 @dataclass(frozen=True)
@@ -121,11 +203,13 @@ class Case:
         return self.optimum.result.beta
 
     def figures(self, report: dict | None) -> dict | None:
-        """Phi_a, w0, F and feasibility of one of the case's designs under the case's weights."""
+        """Phi_a (the objective's: Phi_a,face over a face), w0, F and feasibility of one of the case's designs under
+        the case's weights."""
         if report is None:
             return None
-        return {"phi_a_deg": report["phi_a_deg"], "w0_mm": report["w0_mm"], "feasible": report["feasible"],
-                "F": self.alpha * report["phi_a_deg"] - self.beta * report["w0_mm"]}  # fmt: skip
+        phi = objective_phi_deg(report)
+        return {"phi_a_deg": phi, "w0_mm": report["w0_mm"], "feasible": report["feasible"],
+                "F": self.alpha * phi - self.beta * report["w0_mm"]}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -139,7 +223,7 @@ class Cases:
 
     @property
     def constraint_set(self) -> str:
-        return "g1..g7" if self.design.criteria.root_constraints else "g1..g5"
+        return f"g1..g{len(CONSTRAINTS)}" if self.design.criteria.root_constraints else "g1..g5"
 
     @property
     def algorithm(self) -> str:
@@ -170,7 +254,7 @@ class Cases:
         return {
             "design": self.design.name, "constraints": self.constraint_set, "algorithm": self.algorithm,
             "cases": self.cases_json(),
-            "front": [{"phi_a_deg": float(row[6]), "w0_mm": float(row[7])} for row in self.front],
+            "front": [{"phi_a_deg": float(row[FRONT_PHI]), "w0_mm": float(row[FRONT_W0])} for row in self.front],
             "front_summary": self.front_summary(),
             "seed_initial": {"phi_a_deg": i.phi_a_deg, "w0_mm": i.w0_mm, "fem_stress_mpa": i.fem_stress_mpa},
         }  # fmt: skip
@@ -216,9 +300,9 @@ class Cases:
             lines.append("* refined from the front's design, which was better than the optimizer's own")
         if len(self.front):
             f = self.front
-            lines.append(f"front: {len(f)} feasible non-dominated designs, Phi_a {f[:, 6].min():.3f} to {f[:, 6].max():.3f}"
-                         f" deg, w0 {f[:, 7].min():.4f} to {f[:, 7].max():.4f} mm; largest gap in Phi_a between"
-                         f" neighbours {self.largest_gap_deg:.3f} deg")  # fmt: skip
+            lines.append(f"front: {len(f)} feasible non-dominated designs, Phi_a {f[:, FRONT_PHI].min():.3f} to"
+                         f" {f[:, FRONT_PHI].max():.3f} deg, w0 {f[:, FRONT_W0].min():.4f} to {f[:, FRONT_W0].max():.4f}"
+                         f" mm; largest gap in Phi_a between neighbours {self.largest_gap_deg:.3f} deg")  # fmt: skip
         else:
             lines.append("front: no feasible design")
         for case in self.cases:
@@ -231,7 +315,7 @@ class Cases:
 
 def weight_cases(design: Design, weights=None, seed_number: int | None = None, population: int | None = None,
                  generations: int | None = None, algorithm: str | None = None,
-                 local_starts: int | None = None) -> Cases:  # fmt: skip
+                 local_starts: int | None = None, objective: str | None = None) -> Cases:  # fmt: skip
     """Optimize each weight case (label, alpha, beta), the seed's five by default, next to a Pareto front.
 
     One two-objective run serves every case: the best front design for a case's
@@ -240,8 +324,10 @@ def weight_cases(design: Design, weights=None, seed_number: int | None = None, p
     design is never behind the front's.
     """
     weights = [(c.label, c.alpha, c.beta) for c in seed.CASES] if weights is None else weights
-    run = dict(seed=seed_number, population=population, generations=generations)
+    run = dict(seed=seed_number, population=population, generations=generations, objective=objective)
     front = pareto_front(design, **run)
+    search = SearchProblem(design, objective)
+    judged = replace(design, criteria=replace(design.criteria, objective=search.objective))
     cases = []
     for label, alpha, beta in weights:
         result = optimize(design, alpha=alpha, beta=beta, algorithm=algorithm, local_starts=local_starts,
@@ -249,16 +335,17 @@ def weight_cases(design: Design, weights=None, seed_number: int | None = None, p
         row = best_on_front(front, alpha, beta)
         front_report = None
         if row is not None:
-            front_report = analyze(design.with_mesh(Mesh.from_vector(row[:6])))
-            ev = evaluate(design.gear, row[:6], design.criteria, ANALYSIS_STEP_DEG, keep_curves=False)
+            vector = row[: len(VARIABLES)]
+            front_report = analyze(judged.with_mesh(Mesh.from_vector(vector)))
+            ev = search.evaluate(search.free(vector), ANALYSIS_STEP_DEG)
             front_F = float(ev.objective(alpha, beta)[0])
             if result.algorithm == "default" and ev.feasible[0] and (not result.feasible or front_F > result.F):
-                x, F, feasible, spent = local_optimum(design, row[None, :6], alpha, beta)
+                x, F, feasible, spent = local_optimum(search, search.free(vector), alpha, beta)
                 if (feasible, F) > (result.feasible, result.F):
-                    result = replace(result, mesh=Mesh.from_vector(x), F=F, feasible=feasible,
+                    result = replace(result, mesh=search.mesh(x), F=F, feasible=feasible,
                                      evaluations=result.evaluations + spent, front_seeded=True)  # fmt: skip
-        ga = None if result.ga_mesh is None else analyze(design.with_mesh(result.ga_mesh))
+        ga = None if result.ga_mesh is None else analyze(with_mesh(design, replace(result, mesh=result.ga_mesh)))
         cases.append(Case(label, _optimum(design, result), ga, front_report))
-    phi = np.sort(front[:, 6]) if len(front) else np.zeros(0)
+    phi = np.sort(front[:, FRONT_PHI]) if len(front) else np.zeros(0)
     gap = float(np.max(np.diff(phi))) if phi.size > 1 else 0.0
     return Cases(design, cases, front, gap)

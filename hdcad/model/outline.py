@@ -89,6 +89,35 @@ class RingOutline(NamedTuple):
         """Area swept from the origin by one sector, 1/2 integral (x dy - y dx), mm^2 (exact)."""
         return sum(_sector_area(seg) for seg in self.segments)
 
+    def distance(self, points) -> np.ndarray:
+        """Distance (mm) of points (n, 2) to the whole ring's outline, from each segment's closed form: the
+        involute's generating line, its radial continuation, an arc's radius (an end point beyond a segment)."""
+        q = np.asarray(points, dtype=float).reshape(-1, 2)
+        pitch = 2 * math.pi / self.teeth
+        turn = -pitch * np.round(np.arctan2(q[:, 0], q[:, 1]) / pitch)  # each point into the sector about beta = 0
+        c, s = np.cos(turn), np.sin(turn)
+        q = np.column_stack([q[:, 0] * c + q[:, 1] * s, -q[:, 0] * s + q[:, 1] * c])
+        return np.min([_segment_distance(seg, q) for seg in self.segments], axis=0)
+
+
+def _segment_distance(seg, q: np.ndarray) -> np.ndarray:
+    """Distance of points q (n, 2) to one segment of an outline."""
+    ends = np.array([seg.point(seg.r0), seg.point(seg.r1)] if isinstance(seg, Involute) else
+                    [seg.points(2)[0], seg.points(2)[-1]])  # fmt: skip
+    to_ends = np.min(np.linalg.norm(q[:, None, :] - ends[None], axis=2), axis=1)
+    R = np.hypot(q[:, 0], q[:, 1])
+    if isinstance(seg, Involute):
+        lo, hi = sorted((seg.r0, seg.r1))
+        on = (R >= lo) & (R <= hi)
+        beta = np.arctan2(q[:, 0], q[:, 1])
+        radial = np.abs(R * np.sin(beta - seg.side * seg.K))  # the continuation below the base circle
+        return np.where(on, np.where(R >= seg.rb, seg.distance(q), radial), to_ends)
+    d = q - (seg.cx, seg.cy)
+    angle = np.arctan2(d[:, 0], d[:, 1])
+    lo, hi = sorted((seg.beta0, seg.beta1))
+    angle = lo + np.mod(angle - lo, 2 * math.pi)  # into [lo, lo + 2 pi)
+    return np.where(angle <= hi, np.abs(np.hypot(d[:, 0], d[:, 1]) - seg.radius), to_ends)
+
 
 def _sector_area(seg) -> float:
     """1/2 integral of (x dy - y dx) along a segment, in the beta convention (clockwise positive)."""
@@ -158,7 +187,8 @@ def _check_buildable(design: Design, g: Geometry) -> None:
         raise DesignError(f"{where}: CS root is fused (root space {g.root_space_cs:.4f} mm), cannot build")
 
 
-def _fillet_radius(root_space, requested):
+def fillet_radius(root_space: float, requested: float) -> float:
+    """The root fillet radius (mm) a root space allows: the requested one, at most 0.45 of the space."""
     # the fillet must fit in half the root space with room to spare
     return max(min(requested, 0.45 * root_space), 0.0)
 
@@ -174,7 +204,7 @@ def flexspline_outline(design: Design, fillet: float | None = None, geometry: Ge
     z = design.gear.z1
     m = design.gear.module
     rb, K, rf, ra = g.rb1, g.K1, g.rf1, g.ra1
-    rho = _fillet_radius(g.root_space_fs, (ROOT_FILLET if fillet is None else fillet) * m)
+    rho = fillet_radius(g.root_space_fs, (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)
     half_pitch = math.pi / z
     segs = []
@@ -213,7 +243,7 @@ def circular_spline_outline(design: Design, fillet: float | None = None,
     z = design.gear.z2
     m = design.gear.module
     rb, K, ra, rf = g.rb2, g.K2, g.ra2, g.rf2
-    rho = _fillet_radius(g.root_space_cs, (ROOT_FILLET if fillet is None else fillet) * m)
+    rho = fillet_radius(g.root_space_cs, (ROOT_FILLET if fillet is None else fillet) * m)
     tip_half = half_angle(K, rb, ra)  # space half-angle at the tip
     half_pitch = math.pi / z
     if rho > 0:

@@ -30,15 +30,15 @@ import numpy as np
 from scipy.optimize import linprog
 
 from . import constraints
-from .design import VARIABLES, Design
-from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG, evaluate
+from .meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG
+from .problem import SearchProblem
 
 #: Forward-difference step of the linearization (design units). The run ends and
 #: window minima it differentiates are converged far below its effect on them.
 FD_STEP = 1e-5
 #: Only local minima of g below J0 + this (um) become constraints of the linear model.
 WINDOW_MARGIN_UM = 20.0
-#: At most this many g windows per design (the lowest local minima).
+#: At most this many g windows per design and section (the lowest local minima).
 MAX_WINDOWS = 8
 #: Target margin of the linearized constraints (um): keeps the rounding of the
 #: model's own feasibility test on the safe side at no visible cost in F.
@@ -58,7 +58,7 @@ MAX_SLOPE = 1e9
 class Refined(NamedTuple):
     """Result of refining k starting designs."""
 
-    X: np.ndarray  # (k, 6) refined designs
+    X: np.ndarray  # (k, n_var) refined designs, in the problem's free variables
     F: np.ndarray  # (k,) objective on the refinement's grid (-inf where no outline)
     violation: np.ndarray  # (k,) total constraint violation, um (0 = feasible)
     iterations: int
@@ -69,30 +69,33 @@ class _Linear(NamedTuple):
     """Values and forward-difference gradients at k designs."""
 
     F: np.ndarray  # (k,)
-    dF: np.ndarray  # (k, 6)
-    G: np.ndarray  # (k, m) constraints in um, g3 replaced by its window pieces
-    dG: np.ndarray  # (k, m, 6)
+    dF: np.ndarray  # (k, n_var)
+    G: np.ndarray  # (k, m) constraints in um at every section, g3 replaced by its window pieces
+    dG: np.ndarray  # (k, m, n_var)
     violation: np.ndarray  # (k,) of the real model
 
 
 class Refiner:
-    """The linear models and the trial evaluations of one design problem.
+    """The linear models and the trial evaluations of one search problem.
 
     Args:
-        design: gear data, criteria and bounds.
-        alpha, beta: weights of F = alpha Phi_a[deg] - beta w0[mm].
+        problem: the free variables, their bounds and the sections (hdcad.model.problem).
+        alpha, beta: weights of F = alpha Phi_a[deg] - beta w0[mm] (Phi_a,face over a face).
         theta_step_deg: cam-angle grid of every evaluation.
-        margins: (7,) safety margins in the constraints' units: g >= margin instead of g >= 0.
+        margins: (len(CONSTRAINTS),) safety margins in the constraints' units: g >= margin instead of g >= 0, at every section.
     """
 
-    def __init__(self, design: Design, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
-                 margins=None):  # fmt: skip
+    def __init__(self, problem: SearchProblem, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
+                 margins=None, guide: float = 0.0):  # fmt: skip
         self.margins = np.zeros(len(constraints.CONSTRAINTS)) if margins is None else np.asarray(margins, dtype=float)
-        self.design = design
+        self.problem = problem
+        self.design = design = problem.design
         self.alpha = alpha
         self.beta = beta
+        self.guide = guide
         self.step = theta_step_deg
-        self.low, self.high = design.optimizer.bounds_arrays()
+        self.low, self.high = problem.low, problem.high
+        self.n = problem.n_var
         self.span = np.where(self.high > self.low, self.high - self.low, 1.0)
         self.scale = constraints.scale_um(design.gear.module)
         # g3 enters through its window pieces
@@ -100,20 +103,21 @@ class Refiner:
         self.smooth = [i for i, c in enumerate(constraints.CONSTRAINTS) if mask[i] and c.name != "g3"]
         self.evaluations = 0
 
-    def _evaluate(self, X, **kwargs):
-        self.evaluations += len(X)
-        return evaluate(self.design.gear, X, self.design.criteria, self.step, **kwargs)
+    def _evaluate(self, Z, **kwargs):
+        self.evaluations += len(Z)  # designs, each at every section
+        return self.problem.evaluate(Z, self.step, **kwargs)
 
-    def windows(self, X) -> np.ndarray:
-        """(k, MAX_WINDOWS, 2) cam-angle windows of the pieces of g3 at each design.
+    def windows(self, Z) -> np.ndarray:
+        """(k, N, MAX_WINDOWS, 2) cam-angle windows of the pieces of g3 at each design and section.
 
         The grid's local minima of g split [0, 90 deg] at the midpoints between
         them; the windows of the lowest minima below J0 + WINDOW_MARGIN_UM are
         kept, the rest are empty (lo > hi).
         """
-        ev = self._evaluate(X, keep_curves=True)
+        fe = self._evaluate(Z, keep_curves=True)
+        ev = fe.evaluation
         theta = ev.theta
-        out = np.tile(np.array([1.0, 0.0]), (len(X), MAX_WINDOWS, 1))
+        out = np.tile(np.array([1.0, 0.0]), (len(ev.clearance), MAX_WINDOWS, 1))
         for i, g in enumerate(ev.clearance):
             g = np.nan_to_num(g * 1e3 - self.design.criteria.J0_um, nan=np.inf)
             padded = np.concatenate([[np.inf], g, [np.inf]])
@@ -124,22 +128,23 @@ class Refiner:
             lowest = [j for j in np.argsort(g[minima], kind="stable")[:MAX_WINDOWS] if g[minima[j]] < WINDOW_MARGIN_UM]
             for slot, j in enumerate(lowest):
                 out[i, slot] = edges[j], edges[j + 1]
-        return out
+        return out.reshape(len(Z), fe.sections.count, MAX_WINDOWS, 2)
 
-    def linearize(self, X, windows) -> _Linear:
-        """F, the smooth constraints and the g windows with their gradients, all k stencils in one call."""
-        k = len(X)
-        offsets = np.vstack([np.zeros(6), FD_STEP * np.eye(6)])
-        stencil = (X[:, None, :] + offsets[None]).reshape(-1, 6)
-        ev = self._evaluate(stencil, keep_curves=False, windows=np.repeat(windows, 7, axis=0))
-        F = np.where(ev.valid, np.nan_to_num(ev.objective(self.alpha, self.beta), nan=-np.inf), -np.inf)
-        cons = (ev.constraints - self.margins) * self.scale
+    def linearize(self, Z, windows) -> _Linear:
+        """F, the smooth constraints and the g windows of every section with their gradients, all k stencils in
+        one call."""
+        k, n = len(Z), self.n
+        offsets = np.vstack([np.zeros(n), FD_STEP * np.eye(n)])
+        stencil = (Z[:, None, :] + offsets[None]).reshape(-1, n)
+        fe = self._evaluate(stencil, windows=np.repeat(windows, n + 1, axis=0))
+        F = np.where(fe.valid, np.nan_to_num(fe.objective(self.alpha, self.beta, self.guide), nan=-np.inf), -np.inf)
+        cons = (fe.constraints - self.margins) * self.scale  # (k (n + 1), N, constraints)
         g3_limit = self.design.criteria.J0_um + self.margins[constraints.NAMES.index("g3")]
-        G = np.hstack([cons[:, self.smooth], ev.window_min * 1e3 - g3_limit])
+        G = np.concatenate([cons[..., self.smooth], fe.window_min * 1e3 - g3_limit], axis=2).reshape(len(stencil), -1)
         # an empty window holds +inf and never binds; -inf (no exit point) and NaN (no outline) are far violated
-        G = np.nan_to_num(G, nan=-1e6, neginf=-1e6, posinf=1e6).reshape(k, 7, -1)
-        F = F.reshape(k, 7)
-        violation = ev.violation(self.design.criteria, self.design.gear.module, self.margins).reshape(k, 7)[:, 0]
+        G = np.nan_to_num(G, nan=-1e6, neginf=-1e6, posinf=1e6).reshape(k, n + 1, -1)
+        F = F.reshape(k, n + 1)
+        violation = fe.violation(self.design.criteria, self.design.gear.module, self.margins).reshape(k, n + 1)[:, 0]
         # a stencil point without an outline (F = -inf, G = -1e6) gives a steep but finite slope
         with np.errstate(invalid="ignore"):
             dF = np.clip(np.nan_to_num((F[:, 1:] - F[:, :1]) / FD_STEP), -MAX_SLOPE, MAX_SLOPE)
@@ -148,30 +153,30 @@ class Refiner:
 
     def step_to(self, x, dF, G, dG, trust) -> np.ndarray:
         """The best step of the linear model in the box of half-width trust * span (elastic constraints)."""
-        m = len(G)
+        m, n = len(G), self.n
         cost = np.concatenate([-dF, np.full(m, VIOLATION_PRICE)])
         a_ub = np.hstack([-dG, -np.eye(m)])
         b_ub = G - TARGET_MARGIN_UM
         reach = trust * self.span
-        bounds = [(max(self.low[i] - x[i], -reach[i]), min(self.high[i] - x[i], reach[i])) for i in range(6)]
+        bounds = [(max(self.low[i] - x[i], -reach[i]), min(self.high[i] - x[i], reach[i])) for i in range(n)]
         res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds + [(0.0, None)] * m, method="highs")
-        return res.x[:6] if res.status == 0 else np.zeros(6)
+        return res.x[:n] if res.status == 0 else np.zeros(n)
 
     def correction(self, z, G, dG) -> np.ndarray | None:
         """The smallest step (l1 in units of the spans) from z onto its own linearized constraints."""
-        m = len(G)
+        m, n = len(G), self.n
         inv = np.diag(1.0 / self.span)
-        # variables: step d (6), its size t (6) with |d_i| / span_i <= t_i, slack s (m)
-        cost = np.concatenate([np.zeros(6), np.ones(6), np.full(m, VIOLATION_PRICE)])
+        # variables: step d (n), its size t (n) with |d_i| / span_i <= t_i, slack s (m)
+        cost = np.concatenate([np.zeros(n), np.ones(n), np.full(m, VIOLATION_PRICE)])
         a_ub = np.vstack([
-            np.hstack([-dG, np.zeros((m, 6)), -np.eye(m)]),
-            np.hstack([inv, -np.eye(6), np.zeros((6, m))]),
-            np.hstack([-inv, -np.eye(6), np.zeros((6, m))]),
+            np.hstack([-dG, np.zeros((m, n)), -np.eye(m)]),
+            np.hstack([inv, -np.eye(n), np.zeros((n, m))]),
+            np.hstack([-inv, -np.eye(n), np.zeros((n, m))]),
         ])  # fmt: skip
-        b_ub = np.concatenate([G - TARGET_MARGIN_UM, np.zeros(12)])
-        bounds = [(self.low[i] - z[i], self.high[i] - z[i]) for i in range(6)] + [(0.0, None)] * (6 + m)
+        b_ub = np.concatenate([G - TARGET_MARGIN_UM, np.zeros(2 * n)])
+        bounds = [(self.low[i] - z[i], self.high[i] - z[i]) for i in range(n)] + [(0.0, None)] * (n + m)
         res = linprog(cost, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
-        return z + res.x[:6] if res.status == 0 else None
+        return z + res.x[:n] if res.status == 0 else None
 
 
 def _better(violation_new, F_new, violation_old, F_old):
@@ -179,22 +184,23 @@ def _better(violation_new, F_new, violation_old, F_old):
     return np.where(violation_old > 0, violation_new < violation_old, (violation_new == 0) & (F_new > F_old))
 
 
-def refine(design: Design, X0, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
-           max_iterations: int = 300, margins=None) -> Refined:  # fmt: skip
-    """Refine every row of X0 (k, 6) to a local optimum of F on the constraint boundary.
+def refine(problem: SearchProblem, X0, alpha: float, beta: float, theta_step_deg: float = OPTIMIZER_STEP_DEG,
+           max_iterations: int = 300, margins=None, guide: float = 0.0) -> Refined:  # fmt: skip
+    """Refine every row of X0 (k, n_var) to a local optimum of F on the constraint boundary.
 
     The starts advance in lockstep, so each iteration is one population call of
     the model for all of them. A start never gets worse (see the module's account).
 
     Args:
-        design: gear data, criteria and bounds; its own mesh is not used.
-        X0: starting designs, inside or outside the feasible set.
+        problem: the free variables, their bounds and the sections.
+        X0: starting designs in the problem's free variables, inside or outside the feasible set.
         alpha, beta: weights of F (Phi_a in deg, w0 in mm).
         theta_step_deg: cam-angle grid of the model.
         max_iterations: iterations at most.
-        margins: (7,) safety margins in the constraints' units (Refiner).
+        margins: (len(CONSTRAINTS),) safety margins in the constraints' units (Refiner).
+        guide: the plateau's slope of FaceEvaluation.objective (0: F itself).
     """
-    ref = Refiner(design, alpha, beta, theta_step_deg, margins)
+    ref = Refiner(problem, alpha, beta, theta_step_deg, margins, guide)
     X = np.clip(np.array(X0, dtype=float, ndmin=2), ref.low, ref.high)
     k = len(X)
     windows = ref.windows(X)
@@ -234,7 +240,7 @@ def refine(design: Design, X0, alpha: float, beta: float, theta_step_deg: float 
         if moved.size:
             # the windows follow the minima of g; the linear model is rebuilt where they changed
             fresh = ref.windows(X[moved])
-            changed = moved[np.any(np.abs(fresh - windows[moved]) > 0, axis=(1, 2))]
+            changed = moved[np.any(np.abs(fresh - windows[moved]) > 0, axis=(1, 2, 3))]
             windows[moved] = fresh
             if changed.size:
                 again = ref.linearize(X[changed], windows[changed])
@@ -263,7 +269,7 @@ class Binding(NamedTuple):
         return [name for name, gain in self.bound_gain.items() if gain > BINDING_GAIN]
 
 
-def binding(design: Design, x, alpha: float, beta: float, theta_step_deg: float = ANALYSIS_STEP_DEG) -> Binding:
+def binding(problem: SearchProblem, x, alpha: float, beta: float, theta_step_deg: float = ANALYSIS_STEP_DEG) -> Binding:
     """Active constraints, variables on a bound, and what widening each of those bounds would gain.
 
     The gains are the multipliers of the bounds in the linear model at x: the
@@ -271,28 +277,30 @@ def binding(design: Design, x, alpha: float, beta: float, theta_step_deg: float 
     constraint still held. A variable on a bound with no gain sits there only
     because F does not depend on it near x.
     """
+    design = problem.design
     x = np.asarray(x, dtype=float)
-    ref = Refiner(design, alpha, beta, theta_step_deg)
-    ev = evaluate(design.gear, x, design.criteria, theta_step_deg, keep_curves=False)
-    margins = ev.constraints[0]
+    ref = Refiner(problem, alpha, beta, theta_step_deg)
+    fe = problem.evaluate(x, theta_step_deg)
+    margins = np.nanmin(np.where(np.isneginf(fe.constraints[0]), -np.inf, fe.constraints[0]), axis=0)  # worst section
     limits = constraints.limits(design.criteria, design.gear.module)
     floor = 1.0 / constraints.scale_um(design.gear.module)  # 1 um in each constraint's unit, for a zero limit
     mask = constraints.active_mask(design.criteria)
     active = [c.name for i, c in enumerate(constraints.CONSTRAINTS)
               if mask[i] and np.isfinite(margins[i]) and margins[i] < ACTIVE_FRACTION * max(limits[i], floor[i])]  # fmt: skip
     at_bounds = {}
-    for i, name in enumerate(VARIABLES):
+    names = problem.names
+    for i, name in enumerate(names):
         if x[i] <= ref.low[i] + ON_BOUND * ref.span[i]:
             at_bounds[name] = "lower"
         elif x[i] >= ref.high[i] - ON_BOUND * ref.span[i]:
             at_bounds[name] = "upper"
     gain = dict.fromkeys(at_bounds, 0.0)
-    if at_bounds and ev.feasible[0]:
+    if at_bounds and fe.feasible[0]:
         lin = ref.linearize(x[None], ref.windows(x[None]))
         m = lin.G.shape[1]
-        rows = [VARIABLES.index(name) for name in at_bounds]
-        sides = [1.0 if at_bounds[VARIABLES[i]] == "upper" else -1.0 for i in rows]
-        a_bound = np.zeros((len(rows), 6))
+        rows = [names.index(name) for name in at_bounds]
+        sides = [1.0 if at_bounds[names[i]] == "upper" else -1.0 for i in rows]
+        a_bound = np.zeros((len(rows), len(names)))
         a_bound[np.arange(len(rows)), rows] = sides
         reach = 1e-3 * ref.span
         res = linprog(-lin.dF[0], A_ub=np.vstack([-lin.dG[0], a_bound]),
@@ -300,5 +308,5 @@ def binding(design: Design, x, alpha: float, beta: float, theta_step_deg: float 
                       bounds=list(zip(-reach, reach)), method="highs")  # fmt: skip
         if res.status == 0:
             for j, i in enumerate(rows):
-                gain[VARIABLES[i]] = max(-float(res.ineqlin.marginals[m + j]), 0.0)
+                gain[names[i]] = max(-float(res.ineqlin.marginals[m + j]), 0.0)
     return Binding(active, at_bounds, gain)

@@ -31,7 +31,13 @@ this one stays on the yield's boundary, where Phi_a lives.
 
 It starts from the nominal optimum moved inwards by safety margins: each active
 constraint's drop at its START_QUANTILE over the sample, as margins of the
-nominal refinement (hdcad.model.refine), twice. Every robust evaluation of
+nominal refinement (hdcad.model.refine), twice.
+
+Over a face (MODEL.md 10) the search moves the six variables of a section, the
+taper and crowning staying the nominal optimum's, and it evaluates the sample to
+first order (FirstOrderSamples): every section of every sample at every step
+would cost a thousand times more. The last push of x1, the figures on the
+search's sample and the independent check use the whole model. Every robust evaluation of
 several designs is one population call of the model (designs x samples), so a
 distributed engine can take it.
 """
@@ -45,10 +51,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .constraints import active_mask, scale_um
-from .design import Design, Mesh
+from .design import PLANAR, VARIABLES, Design, Mesh
 from .meshing import OPTIMIZER_STEP_DEG
-from .optimize import local_optimum, optimize
-from .tolerance import Figures, evaluate_samples
+from .optimize import GUIDE, local_optimum, optimize
+from .problem import SearchProblem
+from .face import evaluate_face
+from .tolerance import Figures, SampleEvaluation, evaluate_samples
 
 #: Binomial standard errors of the target added to the yield the search asks for on its own sample.
 RESERVE = 2.0
@@ -72,37 +80,105 @@ class RobustFigures:
     margin_um: np.ndarray  # the (1 - y_search)-quantile of each sample's worst margin, um (>= 0: yield met)
 
 
-class RobustProblem:
-    """The robust figures of a design on a fixed sample of deviations (common random numbers)."""
+class FirstOrderSamples:
+    """evaluate_samples to first order in the deviations: a face's search evaluates each design at every section
+    with no deviation and with each varying one alone (a micrometre), and takes every sample's figures from that
+    linear model, section by section: Phi_a, each smooth constraint, and g3 as the smallest of its window pieces
+    (hdcad.model.refine), each piece linear. The deviations of MODEL.md 9 are a few micrometres, where the model
+    is smooth in them except where a section's meshing run appears or vanishes; the robust result is checked on
+    an independent sample with the whole model (robust_optimum)."""
 
-    def __init__(self, design: Design, deviations: np.ndarray, alpha: float, beta: float, quantile: float,
+    #: Deviation (um) of the one-at-a-time evaluations.
+    STEP_UM = 1.0
+
+    def __init__(self, search: SearchProblem):
+        from .refine import Refiner
+
+        self.search = search
+        self.refiner = Refiner(search, 1.0, 0.0)
+
+    def __call__(self, design, X, deviations, theta_step_deg, sections=None) -> SampleEvaluation:
+        from .constraints import NAMES
+        from .tolerance import perturb
+
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        D = np.asarray(deviations, dtype=float)
+        k, n, m = len(X), len(D), D.shape[1]
+        varying = np.flatnonzero(np.ptp(D, axis=0) > 0)
+        basis = np.zeros((1 + len(varying), m))
+        basis[1 + np.arange(len(varying)), varying] = self.STEP_UM
+        self.rows_per_design = len(basis)  # the designs' cost, in manufactured designs evaluated
+        rows = np.repeat(X, len(basis), axis=0)
+        Xp, rim = perturb(design, rows, np.tile(basis, (k, 1)))
+        self.refiner.step = theta_step_deg
+        windows = np.repeat(self.refiner.windows(self.search.free(X)), len(basis), axis=0)
+        fe = evaluate_face(design, Xp, sections, theta_step_deg, windows=windows, rim_thickness=rim)
+        N = fe.sections.count
+        g3 = NAMES.index("g3")
+        # per design, section and figure: the value with no deviation and its slope along each varying key
+        cons = fe.constraints.reshape(k, len(basis), N, -1)
+        pieces = np.nan_to_num(fe.window_min.reshape(k, len(basis), N, -1), posinf=1.0)  # an empty window never binds
+        phi = np.degrees(fe.phi_a).reshape(k, len(basis), N)
+        exit_g = fe.exit_clearance.reshape(k, len(basis), N)
+
+        def sampled(values):  # (k, 1 + v, N, ...) -> (k, n, N, ...) along the sample's deviations of the varying keys
+            slope = (values[:, 1:] - values[:, :1]) / self.STEP_UM
+            return values[:, :1] + np.einsum("nv,kv...->kn...", D[:, varying] - basis[0, varying], slope)
+
+        c = sampled(np.where(np.isfinite(cons), cons, -1e3))
+        g_min = sampled(pieces).min(axis=-1)  # mm
+        c[..., g3] = g_min * 1e3 - design.criteria.J0_um
+        phi_n = np.maximum(sampled(phi), 0.0)
+        mask = active_mask(design.criteria)
+        feasible = np.all(c[..., mask] >= 0.0, axis=(-1, -2))
+        phi_face = phi_n @ fe.sections.weights
+        w0 = np.repeat(X[:, 4] * design.gear.module, n)
+        return SampleEvaluation(np.tile(D, (k, 1)), phi_face.ravel(), np.where(feasible, phi_face, 0.0).ravel(),
+                                feasible.ravel(), c.min(axis=2).reshape(k * n, -1), g_min.min(axis=2).ravel() * 1e3,
+                                sampled(exit_g).min(axis=2).ravel() * 1e3, w0)  # fmt: skip
+
+
+class RobustProblem:
+    """The robust figures of a design on a fixed sample of deviations (common random numbers), over the search's
+    sections (a sample fails where any section fails) and in its free variables."""
+
+    def __init__(self, search: SearchProblem, deviations: np.ndarray, alpha: float, beta: float, quantile: float,
                  yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG, evaluator=None):  # fmt: skip
-        # evaluator: evaluate_samples or a drop-in that spreads it (hdcad.sweep.cluster.ClusterEvaluator)
-        self.evaluate = evaluate_samples if evaluator is None else evaluator
-        self.design, self.deviations = design, deviations
+        # evaluator: evaluate_samples, or a drop-in that spreads it (hdcad.sweep.cluster.ClusterEvaluator); over a
+        # face FirstOrderSamples, where the whole sample at every section costs too much for a search
+        if evaluator is None:
+            evaluator = FirstOrderSamples(search) if search.face else evaluate_samples
+        self.evaluate = evaluator
+        self.search = search
+        self.design, self.deviations = design, deviations = search.design, deviations
         self.alpha, self.beta, self.quantile, self.yield_search = alpha, beta, quantile, yield_search
         self.step = theta_step_deg
         self.mask = active_mask(design.criteria)
         self.scale = scale_um(design.gear.module)
         self.evaluations = 0
 
-    def figures(self, X) -> RobustFigures:
-        """Every design of X (k, 6) on the whole sample, in one call of the model."""
-        X = np.atleast_2d(X)
+    def figures(self, Z) -> RobustFigures:
+        """Every design of Z (k, n_var; the search's free variables) on the whole sample, in one call of the model."""
+        X = self.search.full(Z)
         n = len(self.deviations)
-        ev = self.evaluate(self.design, X, self.deviations, self.step)
-        self.evaluations += len(X) * n
+        ev = self.evaluate(self.design, X, self.deviations, self.step, self.search.sections)
+        self.evaluations += len(X) * getattr(self.evaluate, "rows_per_design", n)
         delivered = ev.delivered_deg.reshape(len(X), n)
         g = np.where(np.isneginf(ev.constraints), -1e3, np.nan_to_num(ev.constraints, nan=-1e3)) * self.scale
         worst = g[:, self.mask].min(axis=1).reshape(len(X), n)
         q = np.quantile(delivered, self.quantile, axis=1)
         w0 = X[:, 4] * self.design.gear.module
-        return RobustFigures(self.alpha * q - self.beta * w0, q, ev.feasible.reshape(len(X), n).mean(axis=1),
+        R = self.alpha * q - self.beta * w0
+        if self.search.face:  # the plateau's guide of the nominal designs (hdcad.model.optimize)
+            nominal = self.search.evaluate(Z)
+            R = R + nominal.objective(1.0, 0.0, GUIDE) - nominal.objective(1.0, 0.0)
+        return RobustFigures(R, q, ev.feasible.reshape(len(X), n).mean(axis=1),
                              np.quantile(worst, 1.0 - self.yield_search, axis=1))  # fmt: skip
 
-    def drops(self, x) -> np.ndarray:
+    def drops(self, z) -> np.ndarray:
         """Each active constraint's fall at START_QUANTILE of the sample, from its nominal value (units of g)."""
-        ev = evaluate_samples(self.design, x, np.vstack([np.zeros((1, 7)), self.deviations]), self.step)
+        ev = evaluate_samples(self.design, self.search.full(z), np.vstack([np.zeros((1, 7)), self.deviations]),
+                              self.step, self.search.sections)  # fmt: skip
         cons = np.where(np.isneginf(ev.constraints), -1e3, ev.constraints)
         low = np.nanquantile(cons[1:], START_QUANTILE, axis=0)
         return np.where(self.mask, np.maximum(cons[0] - low, 0.0), 0.0)
@@ -121,8 +197,8 @@ class RobustResult:
     seconds: float
 
     def to_json(self) -> dict:
-        return {"best": {k: getattr(self.design.mesh, k) for k in ("x1", "x2", "h1", "h2", "w", "c")},
-                "nominal_best": {k: getattr(self.nominal_mesh, k) for k in ("x1", "x2", "h1", "h2", "w", "c")},
+        return {"best": {k: getattr(self.design.mesh, k) for k in VARIABLES},
+                "nominal_best": {k: getattr(self.nominal_mesh, k) for k in VARIABLES},
                 "search": self.search, "check": self.check, "settings": self.settings,
                 "evaluations": self.evaluations, "seconds": self.seconds}  # fmt: skip
 
@@ -134,7 +210,7 @@ class RobustResult:
             f"hdcad optimize --robust {self.design.name}: maximise {st['alpha']} Q{100 * st['quantile']:g}(delivered Phi_a)"
             f" - {st['beta']} w0 at a yield of at least {100 * st['yield_target']:g} % ({st['search_samples']} common"
             f" samples, searched at {100 * st['yield_search']:.2f} %); {self.evaluations} evaluations in {self.seconds:.0f} s",
-            f"  best x1={m.x1:.4f} x2={m.x2:.4f} h1={m.h1:.4f} h2={m.h2:.4f} w={m.w:.4f} c={m.c:.4f}",
+            f"  best {' '.join(f'{k}={getattr(m, k):.4f}' for k in VARIABLES)}",
             f"  on the search's sample: yield {100 * s['yield']:.2f} %, delivered Phi_a at {100 * st['quantile']:g} %"
             f" {s['quantile_deg']:.3f} deg, R = {s['R']:.4f}",
             f"  independent check, {c['samples']} samples: yield {100 * c['yield']:.2f} % (+-{100 * c['yield_se']:.2f} %)"
@@ -144,7 +220,8 @@ class RobustResult:
 
 
 def fit_push(problem: RobustProblem, Y: np.ndarray, guess: np.ndarray, low: float, high: float):
-    """For each row of Y (k, 5: x2, h1, h2, w, c) the largest x1 in [low, high] with M >= 0, and its figures.
+    """For each row of Y (k, n_var - 1: the free variables after x1) the largest x1 in [low, high] with M >= 0, and
+    its figures.
 
     Regula falsi on M(x1) from a bracket about the guess, every step one model call for all rows; a row
     without M >= 0 anywhere in the bracket gets R = -inf.
@@ -171,7 +248,7 @@ def fit_push(problem: RobustProblem, Y: np.ndarray, guess: np.ndarray, low: floa
 
 
 def robust_search(problem: RobustProblem, x0, low, high, max_iterations: int = 200) -> np.ndarray:
-    """The compass search over (x2, h1, h2, w, c), x1 pushed to the yield's boundary (module docstring).
+    """The compass search over the free variables after x1, x1 pushed to the yield's boundary (module docstring).
 
     It ends when its step falls below MIN_STEP; max_iterations, a count and not a time so that the result
     does not depend on the machine's load, is a safeguard far above the dozen or so steps it takes on the XB60.
@@ -227,19 +304,27 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
         result = optimize(design, alpha=alpha, beta=beta, progress=False, **optimizer_settings)
         nominal, evaluations = result.mesh, result.evaluations
     y_search = min(yield_target + RESERVE * math.sqrt(yield_target * (1 - yield_target) / samples), 1.0 - 1.0 / samples)
-    problem = RobustProblem(design, tol.sample(samples, seed), alpha, beta, quantile, y_search, evaluator=evaluator)
-    low, high = opt.bounds_arrays()
-    x = nominal.vector()
+    # over a face the search moves the six variables of a section: the taper and crowning keep the nominal optimum's
+    space = SearchProblem(design.with_mesh(nominal), optimizer_settings.get("objective"), PLANAR)
+    problem = RobustProblem(space, tol.sample(samples, seed), alpha, beta, quantile, y_search, evaluator=evaluator)
+    low, high = space.low, space.high
+    x = space.free(nominal.vector())[0]
     for _ in range(2):  # the start: the nominal optimum inside safety margins
-        x, *_, spent = local_optimum(design, x[None], alpha, beta, margins=problem.drops(x), fine=False)
+        x, *_, spent = local_optimum(space, x[None], alpha, beta, margins=problem.drops(x), fine=False)
         evaluations += spent
     x = robust_search(problem, x, low, high)
+    if isinstance(problem.evaluate, FirstOrderSamples):  # the last push of x1 on the whole model, the same sample
+        evaluations += problem.evaluations
+        problem = RobustProblem(space, problem.deviations, alpha, beta, quantile, y_search, evaluator=evaluate_samples)
+        x1, _, _ = fit_push(problem, x[None, 1:], x[:1], low[0], high[0])
+        x = np.concatenate([x1, x[1:]])
     found = problem.figures(x)
     search = {"yield": float(found.yield_[0]), "quantile_deg": float(found.quantile_deg[0]), "R": float(found.R[0]),
               "yield_margin_um": float(found.margin_um[0])}  # fmt: skip
     fresh = tol.sample(CHECK_SAMPLES, seed + 1_000_003)  # independent of the search's sample
-    check_eval = evaluate_samples(design, x, fresh, OPTIMIZER_STEP_DEG)
-    nominal_eval = evaluate_samples(design, x, np.zeros((1, 7)), OPTIMIZER_STEP_DEG)
+    best_vector = space.full(x)
+    check_eval = evaluate_samples(design, best_vector, fresh, OPTIMIZER_STEP_DEG, space.sections)
+    nominal_eval = evaluate_samples(design, best_vector, np.zeros((1, 7)), OPTIMIZER_STEP_DEG, space.sections)
     y = float(check_eval.feasible.mean())
     se = math.sqrt(max(yield_target * (1 - yield_target), 1e-12) / CHECK_SAMPLES)
     check = {
@@ -254,7 +339,7 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
                 "yield_search": y_search, "search_samples": samples, "seed": seed}  # fmt: skip
     from dataclasses import replace
 
-    best = replace(design.with_mesh(Mesh.from_vector(x)), optimizer=replace(opt, alpha=alpha, beta=beta))
+    best = replace(design.with_mesh(Mesh.from_vector(best_vector[0])), optimizer=replace(opt, alpha=alpha, beta=beta))
     return RobustResult(best, nominal, search, check, settings, evaluations + problem.evaluations + CHECK_SAMPLES,
                         time.perf_counter() - start)  # fmt: skip
 

@@ -56,6 +56,26 @@ def cad_table(design: Design) -> dict:
     return table
 
 
+def _axial_defaults(D: float) -> dict:
+    """The defaults of the cup's axial sizes (the face width's coning needs them before any geometry)."""
+    return dict(face_width=round(D / 6.0, 1), cup_length=round(0.7 * D, 1), diaphragm_thickness=round(0.02 * D, 2))
+
+
+def axial_sizes(design: Design) -> tuple[float, float, float]:
+    """Face width, cup length and diaphragm thickness (mm) of the [cad] section, defaults filled in and checked:
+    what the coning of MODEL.md 10 reads, without deriving the geometry."""
+    table = cad_table(design)
+    sizes = {**_axial_defaults(design.gear.bore_diameter), **{k: v for k, v in table.items() if k in
+                                                                   ("face_width", "cup_length", "diaphragm_thickness")}}
+    for key, value in sizes.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise DesignError(f"cad.{key} = {value!r}: expected a positive number")
+    face, cup, diaphragm = (float(sizes[k]) for k in ("face_width", "cup_length", "diaphragm_thickness"))
+    if face >= cup - diaphragm:
+        raise DesignError(f"cad.face_width = {face}: must be shorter than the cup ({cup} mm less the diaphragm)")
+    return face, cup, diaphragm
+
+
 def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
     """The value each [cad] key takes when the file leaves it out, the other keys as the file sets them."""
     gear = design.gear
@@ -63,14 +83,15 @@ def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
     geo = derive_one(design).at(0) if geometry is None else geometry
     rf2 = geo.rf2
     table = cad_table(design)
-    face = table.get("face_width", round(D / 6.0, 1))
+    axial = _axial_defaults(D)
+    face = table.get("face_width", axial["face_width"])
     cs_outer = table.get("cs_outer_diameter", round(2 * rf2 + 0.3 * D, 1))
     cam_bore = table.get("cam_bore", round(0.25 * D, 1))
     return dict(
-        face_width=round(D / 6.0, 1),
-        cup_length=round(0.7 * D, 1),
+        face_width=axial["face_width"],
+        cup_length=axial["cup_length"],
         wall_thickness=gear.rim_thickness,
-        diaphragm_thickness=round(0.02 * D, 2),
+        diaphragm_thickness=axial["diaphragm_thickness"],
         hub_diameter=round(0.45 * D, 1),
         hub_thickness=round(0.1 * D, 1),
         hub_bore=round(0.2 * D, 1),
@@ -141,5 +162,3 @@ def _check_sizes(design, geo, s: CadSizes):
         raise DesignError(f"cad.bearing_edge_radius = {s.bearing_edge_radius}: must be under a quarter of the cam width")
     if not s.keyway_width < s.cam_bore:
         raise DesignError(f"cad.keyway_width = {s.keyway_width}: must be narrower than the bore {s.cam_bore}")
-
-

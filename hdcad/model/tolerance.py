@@ -15,7 +15,8 @@ import numpy as np
 
 from .constraints import NAMES, active_mask
 from .design import DISTRIBUTIONS, TOLERANCE_KEYS as KEYS, Design, Tolerances  # noqa: F401  (re-exported)
-from .meshing import OPTIMIZER_STEP_DEG, evaluate
+from .face import Sections, evaluate_face, evaluation_sections
+from .meshing import OPTIMIZER_STEP_DEG
 
 #: Quantiles reported of every figure.
 QUANTILES = (0.05, 0.50, 0.95)
@@ -28,15 +29,17 @@ ANGULAR_WG_ANGLES = 4
 
 
 def perturb(design: Design, X, deviations) -> tuple[np.ndarray, np.ndarray]:
-    """The manufactured designs of MODEL.md 9: design vectors (n, 6) and rim thicknesses (n,) mm.
+    """The manufactured designs of MODEL.md 9: design vectors (n, k) and rim thicknesses (n,) mm.
 
-    X: one design vector (6,) or one per sample (n, 6); deviations (n, 7) in um.
+    X: one design vector (k,) or one per sample (n, k), the six planar variables first (k = 6, or the whole
+    design vector: the taper and crowning are not toleranced); deviations (n, 7) in um.
     """
     gear = design.gear
     m, tan_a = gear.module, np.tan(gear.alpha)
     d = np.atleast_2d(np.asarray(deviations, dtype=float)) * 1e-3  # mm
     ds1, de2, ddf1, dda1, dda2, ddf2, dw0 = d.T
-    X = np.broadcast_to(np.asarray(X, dtype=float), (len(d), 6)).copy()
+    X = np.asarray(X, dtype=float)
+    X = np.broadcast_to(X, (len(d), X.shape[-1])).copy()
     X[:, 0] += ds1 / (2 * m * tan_a)
     X[:, 1] += de2 / (2 * m * tan_a)
     X[:, 2] += (dda1 - ddf1) / (2 * m)  # h1: the tip follows its own drawing, not the root's
@@ -63,33 +66,38 @@ class Figures(NamedTuple):
 
 
 class SampleEvaluation(NamedTuple):
-    """Every sample of one design: its Phi_a (deg), feasibility, constraints and clearances."""
+    """Every sample of one design: its Phi_a (deg), feasibility, constraints and clearances, over the sections
+    the design is judged at (a face: Phi_a,face, and each constraint and clearance at its worst section)."""
 
     deviations: np.ndarray  # (n, 7) um
     phi_a_deg: np.ndarray
-    delivered_deg: np.ndarray  # Phi_a where every active constraint holds, else 0
+    delivered_deg: np.ndarray  # Phi_a where every active constraint holds at every section, else 0
     feasible: np.ndarray
-    constraints: np.ndarray  # (n, 7)
+    constraints: np.ndarray  # (n, len(CONSTRAINTS)), the worst section's
     min_clearance_um: np.ndarray
     exit_clearance_um: np.ndarray
     w0_mm: np.ndarray
 
 
-def evaluate_samples(design: Design, X, deviations, theta_step_deg: float = OPTIMIZER_STEP_DEG) -> SampleEvaluation:
+def evaluate_samples(design: Design, X, deviations, theta_step_deg: float = OPTIMIZER_STEP_DEG,
+                     sections: Sections | None = None) -> SampleEvaluation:  # fmt: skip
     """The model on the manufactured designs of one or several design vectors (one call for all).
 
-    X (6,) with deviations (n, 7), or X (k, 6) with the same deviations for each: then every field
-    has k * n rows, design by design.
+    X (len(VARIABLES),) with deviations (n, 7), or X (k, len(VARIABLES)) with the same deviations for each: then
+    every field has k * n rows, design by design. sections: where each sample is judged (MODEL.md 10; the whole
+    face of the design if None): a sample fails when any section fails.
     """
     X = np.atleast_2d(np.asarray(X, dtype=float))
     D = np.asarray(deviations, dtype=float)
     rows = np.repeat(X, len(D), axis=0)
     devs = np.tile(D, (len(X), 1))
     Xp, delta = perturb(design, rows, devs)
-    ev = evaluate(design.gear, Xp, design.criteria, theta_step_deg, keep_curves=False, rim_thickness=delta)
-    phi = np.degrees(np.nan_to_num(ev.phi_a, nan=0.0))
-    return SampleEvaluation(devs, phi, np.where(ev.feasible, phi, 0.0), ev.feasible, ev.constraints,
-                            ev.g_min * 1e3, ev.exit_clearance * 1e3, ev.geometry.w0)  # fmt: skip
+    sections = evaluation_sections(design, "face") if sections is None else sections
+    fe = evaluate_face(design, Xp, sections, theta_step_deg, rim_thickness=delta)
+    phi = np.degrees(fe.phi_a_face)
+    feasible = fe.feasible
+    return SampleEvaluation(devs, phi, np.where(feasible, phi, 0.0), feasible, fe.constraints.min(axis=1),
+                            fe.g_min.min(axis=1) * 1e3, fe.exit_clearance.min(axis=1) * 1e3, fe.w0)  # fmt: skip
 
 
 def shares(deviations: np.ndarray, values: np.ndarray, keys) -> tuple[dict, float]:
@@ -214,7 +222,7 @@ def angular_samples(design: Design, deviations) -> np.ndarray:
     from .geometry import derive
     from .meshing import pack
 
-    Xp, delta = perturb(design, design.mesh.vector(), deviations)
+    Xp, delta = perturb(design, design.mesh.planar(), deviations)  # the design section's
     geometry = derive(design.gear, Xp, delta)
     valid = np.array([reason is None for reason in geometry.invalid], dtype=bool)
     out = np.full(len(Xp), np.nan)

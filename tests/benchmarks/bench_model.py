@@ -51,7 +51,7 @@ def main() -> None:
           f" all valid)")  # fmt: skip
 
     warnings.simplefilter("ignore")
-    ref = Reference(design.gear, design.mesh.vector())
+    ref = Reference(design.gear, design.mesh.planar())
     thetas = np.radians(np.linspace(0.0, 90.0, 7))
     start = time.perf_counter()
     for t in thetas:

@@ -1,18 +1,23 @@
-"""The default optimizer against a long independent global search, on three drive sizes.
+"""The default optimizer against a long independent global search, on three drive sizes, over the design section
+(the seed's objective) and over the whole face (MODEL.md 10: linear coning, taper and crowning).
 
 Run: .venv/bin/python tests/benchmarks/bench_optimizer.py [--seeds 5] [--reference-evaluations 120000]
+     [--objective section|face|both] [--reference-seeds 3]
 
 For XB60 case III (alpha 1, beta 1.5) and a ratio-50 and a ratio-160 drive
-(tests/benchmarks/ratio50.toml, ratio160.toml; the template's bounds), it prints:
+(tests/benchmarks/ratio50.toml, ratio160.toml; the template's bounds, taper in
+[-1, 1] and crowning in [-3, 3]), for each objective, it prints:
 
 - the default algorithm (`hdcad optimize`'s, the design file's settings) for each
   seed: F on the analysis grid, its wall time, and the seed's GA alone (the
   default's first stage, the same run);
 - the spread of F over the seeds and the median wall time;
 - the reference: scipy's differential evolution on the same model and bounds
-  (the GA's grid, death penalty, at least 100,000 evaluations), then a bounded
-  Nelder-Mead polish on the analysis grid with feasible designs only; its F and
-  the default's shortfall from it (positive: the default is behind);
+  (the GA's grid, death penalty, at least 100,000 designs, each evaluated at every
+  section over a face), then a bounded Nelder-Mead polish on the analysis grid with
+  feasible designs only, the best of --reference-seeds such runs over a face (one
+  run can stall on the plateau of designs that do not mesh at every section); its
+  F and the default's shortfall from it (positive: the default is behind);
 - the seed's plain GA (population 400, 100 generations) timed through the command
   line, start-up included, and the default's time as a ratio of it.
 """
@@ -30,9 +35,13 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
 
-from hdcad.model import evaluate, load_design
+from dataclasses import replace
+
+from hdcad.model import load_design
+from hdcad.model.design import Coning
 from hdcad.model.meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG
 from hdcad.model.optimize import optimize
+from hdcad.model.problem import SearchProblem
 
 ROOT = Path(__file__).resolve().parents[2]
 DRIVES = {
@@ -44,14 +53,16 @@ ALPHA, BETA = 1.0, 1.5
 
 
 def reference(design, evaluations: int, seed: int = 12345) -> tuple[float, np.ndarray, int]:
-    """Differential evolution on the GA's grid, then a feasible-only Nelder-Mead polish on the analysis grid."""
-    low, high = design.optimizer.bounds_arrays()
+    """Differential evolution on the GA's grid, then a feasible-only Nelder-Mead polish on the analysis grid, on
+    the design's own search problem (the section's six variables, or the face's eight at every section)."""
+    search = SearchProblem(design)
+    low, high = search.low, search.high
     spent = 0
 
     def penalized(X, step):
         nonlocal spent
         X = np.atleast_2d(X)
-        ev = evaluate(design.gear, X, design.criteria, step, keep_curves=False)
+        ev = search.evaluate(X, step)
         spent += len(X)
         F = np.nan_to_num(ev.objective(ALPHA, BETA), nan=0.0)
         return np.where(ev.feasible, -F, 1e3 + ev.violation(design.criteria, design.gear.module))
@@ -84,12 +95,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--reference-evaluations", type=int, default=120_000)
+    parser.add_argument("--reference-seeds", type=int, default=3, help="differential evolutions over a face")
+    parser.add_argument("--objective", choices=("section", "face", "both"), default="both")
     args = parser.parse_args()
     optimize(load_design(DRIVES["XB60 (ratio 75)"]), population=8, generations=1, local_starts=1, progress=False)
+    objectives = ("section", "face") if args.objective == "both" else (args.objective,)
 
     summary = {}
-    for label, path in DRIVES.items():
+    for objective, (name, path) in ((o, d) for o in objectives for d in DRIVES.items()):
+        label = f"{name}, {objective}"
         design = load_design(path)
+        # over a face: the linear coning of MODEL.md 10; over the design section alone: the planar model
+        coning = Coning("linear") if objective == "face" else Coning()
+        design = replace(design, coning=coning, criteria=replace(design.criteria, objective=objective))
         runs = []
         for seed in range(1, args.seeds + 1):
             start = time.perf_counter()
@@ -99,7 +117,10 @@ def main() -> None:
             print(f"{label}, seed {seed}: default F = {result.F:.4f} (feasible: {result.feasible}) in {wall:.1f} s;"
                   f" the GA alone F = {result.ga_F:.4f}", flush=True)  # fmt: skip
         start = time.perf_counter()
-        ref_F, ref_x, spent = reference(design, args.reference_evaluations)
+        tries = [reference(design, args.reference_evaluations, 12345 + k)
+                 for k in range(args.reference_seeds if objective == "face" else 1)]  # fmt: skip
+        ref_F, ref_x, _ = max(tries, key=lambda t: t[0])
+        spent = sum(t[2] for t in tries)
         ref_wall = time.perf_counter() - start
         F = [r.F for _, r, _ in runs]
         walls = [w for *_, w in runs]
@@ -108,12 +129,13 @@ def main() -> None:
                           "ga_F": [r.ga_F for _, r, _ in runs]}  # fmt: skip
         print(f"{label}: default F {min(F):.4f} .. {max(F):.4f} over {len(F)} seeds (spread {max(F) - min(F):.5f}),"
               f" wall {statistics.median(walls):.1f} s median, {max(walls):.1f} s at most", flush=True)  # fmt: skip
-        print(f"{label}: reference (differential evolution, {spent} evaluations, Nelder-Mead polish on the analysis"
-              f" grid) F = {ref_F:.4f} in {ref_wall:.0f} s at x = {np.round(ref_x, 4).tolist()};"
-              f" shortfall of the default's worst seed: {ref_F - min(F):+.5f} (target: under 0.01)", flush=True)  # fmt: skip
+        print(f"{label}: reference (differential evolution, {len(tries)} run(s), {spent} designs, Nelder-Mead polish on"
+              f" the analysis grid) F = {ref_F:.4f} in {ref_wall:.0f} s (each run: {', '.join(f'{t[0]:.4f}' for t in tries)})"
+              f" at x = {np.round(ref_x, 4).tolist()}; shortfall of the default's worst seed: {ref_F - min(F):+.5f}"
+              " (target: under 0.01)", flush=True)  # fmt: skip
 
     seed_seconds = [seed_run_seconds(DRIVES["XB60 (ratio 75)"]) for _ in range(3)]
-    default_median = summary["XB60 (ratio 75)"]["median_seconds"]
+    default_median = summary[f"XB60 (ratio 75), {objectives[0]}"]["median_seconds"]
     print(f"seed's GA, 400 x 100 through the command line: {statistics.median(seed_seconds):.1f} s median of 3"
           f" (start-up included); the default's median run on XB60 takes {default_median / statistics.median(seed_seconds):.2f}"
           " times as long (in-process)")  # fmt: skip
