@@ -23,12 +23,21 @@ from dataclasses import asdict, is_dataclass
 from functools import cached_property
 from pathlib import Path
 
+from dataclasses import replace
+
+import numpy as np
+
 from .model.analysis import analyze
 from .model.design import Design, DesignError, Mesh, design_from_dict, load_design
+from .model.face import Face, evaluation_sections, face_of, profile_shift
 from .model.geometry import Geometry, derive_one
 from .model.kinematics import CamKinematics
-from .model.outline import RingOutline, circular_spline_outline, flexspline_outline
+from .model.outline import RingOutline, circular_spline_outline, fillet_radius, flexspline_outline
 from .model.sizes import CadSizes, cad_sizes
+
+#: Sections of a modified tooth ring's solid, evenly spaced over the face, besides the model's own sections:
+#: x1(u) is quadratic, so a smooth surface through them is the exact one to far below a micrometre.
+SOLID_SECTIONS = 9
 
 #: The design file's sections a Drive takes as keywords.
 SECTIONS = ("gear", "mesh", "criteria", "optimizer", "material", "cad", "fem", "report")
@@ -108,9 +117,46 @@ class Drive:
         return cad_sizes(self.design, self.geometry)
 
     @cached_property
+    def face(self) -> Face:
+        """The face width's sections and coning (hdcad/MODEL.md 10)."""
+        return face_of(self.design)
+
+    @cached_property
+    def solid_sections(self) -> np.ndarray:
+        """The sections u (0 at the open end) the flexspline's solid passes through: with teeth modified along
+        the face, the model's sections and SOLID_SECTIONS evenly spaced ones; else the open end alone."""
+        if not self.mesh.modified:
+            return np.array([0.0])
+        model = evaluation_sections(self.design, "face").u
+        return np.unique(np.round(np.concatenate([model, np.linspace(0.0, 1.0, SOLID_SECTIONS)]), 12))
+
+    @cached_property
+    def _fillet_modules(self) -> float:
+        """The FS root fillet (modules): the [cad] one, or the largest every solid section's root space allows."""
+        requested = self.sizes.root_fillet
+        if not self.mesh.modified:
+            return requested
+        m = self.gear.module
+        spaces = [derive_one(self._section_design(u)).at(0).root_space_fs for u in self.solid_sections]
+        return min(fillet_radius(space, requested * m) for space in spaces) / m
+
+    def _section_design(self, u: float) -> Design:
+        """The design with the FS profile shift of section u and straight teeth (the other radii are u's too)."""
+        mesh = self.mesh
+        x1 = float(profile_shift(mesh.x1, mesh.taper, mesh.crowning, u, self.face.design_section))
+        return self.design.with_mesh(replace(mesh, x1=x1, taper=0.0, crowning=0.0))
+
+    @cached_property
     def flexspline_outline(self) -> RingOutline:
-        """One pitch sector of the flexspline's tooth ring, with the [cad] root fillet."""
-        return flexspline_outline(self.design, self.sizes.root_fillet, self.geometry)
+        """One pitch sector of the flexspline's tooth ring at the design section, with the [cad] root fillet (with
+        teeth modified along the face, the one fillet every section has)."""
+        return flexspline_outline(self.design, self._fillet_modules, self.geometry)
+
+    def flexspline_section_outline(self, u: float) -> RingOutline:
+        """The flexspline's tooth ring at section u: the outline of hdcad/MODEL.md 2 with x1(u) (MODEL.md 10)."""
+        if not self.mesh.modified:
+            return self.flexspline_outline
+        return flexspline_outline(self._section_design(u), self._fillet_modules)
 
     @cached_property
     def circular_spline_outline(self) -> RingOutline:
@@ -126,3 +172,5 @@ class Drive:
         """Raise DesignError before any CAD call where a solid cannot be built (outline or sizes)."""
         self.flexspline_outline
         self.circular_spline_outline
+        for u in self.solid_sections:
+            self.flexspline_section_outline(float(u))

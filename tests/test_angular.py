@@ -43,7 +43,7 @@ def test_turns_equal_a_brute_force_on_the_dense_outlines(optimum):
     root lies within 0.05 arcsec of it, and the teeth nearest to contact at rest are still apart just before."""
     wg_deg = 0.3
     a = angular_backlash(optimum, [wg_deg])
-    ref = Reference(optimum.gear, optimum.mesh.vector())
+    ref = Reference(optimum.gear, optimum.mesh.planar())
     rest = np.array([ref.clearance(ref.turned_placement(_tooth_u(optimum, k, wg_deg), 0.0)) if
                      abs(_tooth_u(optimum, k, wg_deg)) < math.radians(25) else np.inf
                      for k in range(optimum.gear.z1 // 2)])  # fmt: skip
@@ -87,7 +87,7 @@ def test_angular_backlash_is_symmetric_over_the_pitch_and_periodic(optimum):
 
 
 def test_overlap_at_rest_has_no_backlash(optimum):
-    tight = optimum.with_mesh(replace(optimum.mesh, w=optimum.mesh.w - 0.05))
+    tight = optimum.with_mesh(replace(optimum.mesh, x1=optimum.mesh.x1 + 0.05))  # a thicker FS tooth
     a = angular_backlash(tight, [0.0])
     assert a.rest_clearance_um[0] < 0 and np.isnan(a.total_arcsec[0]) and math.isnan(a.largest_arcsec)
     assert a.to_json()["largest_arcsec"] is None
@@ -127,7 +127,7 @@ def test_ray_cast_measures_a_known_gap(cad, optimum):
     theta = math.radians(20.0)
     M = pair.placement(theta)
     c = pair.tip_backlash(M) * 1e3
-    assert c == pytest.approx(curves(drive.gear, drive.mesh.vector(), [theta])[0][0, 0] * 1e3, abs=0.5)
+    assert c == pytest.approx(curves(drive.gear, drive.mesh.planar(), [theta])[0][0, 0] * 1e3, abs=0.5)
     n = M[:2, :2] @ drive.kinematics.tip_ray[1]
     moved = M.copy()
     moved[:2, 3] -= 5e-3 * n

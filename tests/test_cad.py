@@ -40,7 +40,7 @@ def exported(drive, tmp_path_factory):
 
 
 def test_design_is_feasible(design):
-    ev = evaluate(design.gear, design.mesh.vector(), design.criteria)
+    ev = evaluate(design.gear, design.mesh.planar(), design.criteria)
     assert ev.feasible[0]
 
 
@@ -100,7 +100,7 @@ def test_volumes_equal_the_analytic_ones(design, drive):
           - s.cs_bolt_count * math.pi * (s.cs_bolt_diameter / 2) ** 2) * s.face_width  # fmt: skip
     assert prism_volume(drive.circular_spline) == pytest.approx(cs, rel=1e-6)
 
-    geo = derive(design.gear, [design.mesh.vector()])
+    geo = derive(design.gear, [design.mesh.planar()])
     a, b = geo.a[0], geo.b[0]
     r, w = s.cam_bore / 2, s.keyway_width / 2
     top = math.sqrt(r * r - w * w)
@@ -114,7 +114,7 @@ def _section_edges(shape, z):
 
 
 def test_radii_tooth_counts_and_cam_axes(design, drive):
-    geo = derive(design.gear, [design.mesh.vector()])
+    geo = derive(design.gear, [design.mesh.planar()])
     s = cad_sizes(design)
     fs_edges = _section_edges(drive.flexspline, s.face_width / 2)
     radii = np.array([math.hypot(*tuple(e @ t)[:2]) for e in fs_edges for t in np.linspace(0, 1, 9)])
@@ -171,7 +171,7 @@ def _flank_deviation(edges, outline, rb, K, r_lo, r_hi):
 
 
 def test_flank_deviation_on_the_exported_step_is_below_0_1_um(design, exported):
-    geo = derive(design.gear, [design.mesh.vector()])
+    geo = derive(design.gear, [design.mesh.planar()])
     s = cad_sizes(design)
     fs = import_step(exported / "flexspline.step")
     fs_outline = flexspline_outline(design, s.root_fillet)
@@ -205,7 +205,7 @@ def test_step_and_stl_round_trip(drive, exported):
 
 
 def test_deformed_rim_places_teeth_on_the_cam(design, drive):
-    geo = derive(design.gear, [design.mesh.vector()])
+    geo = derive(design.gear, [design.mesh.planar()])
     rim = drive.deformed
     assert len(rim.solids()) == design.gear.z1
     # the tooth on the major axis: its tip reaches ra1 + w0 straight up
@@ -376,7 +376,7 @@ def test_parts_work_in_builder_and_algebra_mode(design):
 
 
 def test_wave_generator_with_bearing_rings(design):
-    geo = derive(design.gear, [design.mesh.vector()])
+    geo = derive(design.gear, [design.mesh.planar()])
     with_bearing = Design(design.name, design.gear, design.mesh, extra={"cad": {"bearing": True}})
     wg = WaveGenerator(with_bearing)
     solids = wg.solids()

@@ -7,7 +7,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, planar
 
 pytest.importorskip("build123d")
 
@@ -22,7 +22,8 @@ INTERFERING = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9358, 0.799)
 
 @pytest.fixture(scope="module")
 def base():
-    return load_design(ROOT / "templates" / "xb60-initial.toml")
+    """The template judged in its design section (the face's sections: tests/test_face_solids.py)."""
+    return planar(load_design(ROOT / "templates" / "xb60-initial.toml"))
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +58,7 @@ def test_mesh_clearance_agrees_with_the_analytic_one_on_a_lobe(feasible, feasibl
     assert r.teeth_in_contact == int(np.sum(ring.clearance_um <= feasible.criteria.Jm_um)) > 0
     assert r.contact_ratio == pytest.approx(r.teeth_in_contact / z1)
     # the design's own minimum clearance (about 2.5 um) is seen on the solids
-    ev = evaluate(feasible.gear, FEASIBLE.vector(), feasible.criteria)
+    ev = evaluate(feasible.gear, FEASIBLE.planar(), feasible.criteria)
     assert min(ring.clearance_um.min(), r.rings[1].clearance_um.min()) >= ev.g_min[0] * 1e3 - AGREEMENT_UM
 
 
@@ -72,7 +73,7 @@ def test_ring_placement_equals_the_kinematic_placement(feasible):
 
 
 def test_deliberate_interference_is_reported_as_overlap(interfering):
-    ev = evaluate(interfering.gear, INTERFERING.vector(), interfering.criteria)
+    ev = evaluate(interfering.gear, INTERFERING.planar(), interfering.criteria)
     worst = math.degrees(ev.theta_g_min[0])
     assert ev.g_min[0] < -5e-3  # about -10 um
     thetas = [10.0, worst - 1.0, worst, worst + 0.5]
@@ -110,7 +111,8 @@ def test_check_command_json_plot_and_exit_status(base, tmp_path):
     assert out.returncode == 1, out.stderr  # the whole-ring check finds overlapping solids
     data = json.loads(out.stdout)
     assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio", "backlash_points",
-                         "backlash_max_abs_diff_um", "backlash_passed", "angular_backlash"}  # fmt: skip
+                         "backlash_max_abs_diff_um", "backlash_passed", "angular_backlash", "sections"}  # fmt: skip
+    assert data["sections"] == []  # the design section alone
     # the teeth overlap at rest: no angular backlash, on the model or the solids
     assert data["angular_backlash"]["model_largest_arcsec"] is None and not data["angular_backlash"]["passed"]
     assert [p["theta_deg"] for p in data["points"]] == [10.0, 57.5]

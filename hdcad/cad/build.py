@@ -13,7 +13,8 @@ from build123d import Axis, Compound, Unit, export_step, export_stl
 
 from ..drive import Drive
 from ..model.design import Design, DesignError
-from .parts import CircularSpline, Flexspline, WaveGenerator, deformed_rim, ring_wire
+from ..model.face import evaluation_sections
+from .parts import CircularSpline, Flexspline, WaveGenerator, deformed_rim, ring_wire, section_deviation
 
 FORMATS = ("step", "stl", "dxf")
 
@@ -67,28 +68,51 @@ def _write_stl(shape, path, tolerance):
         raise DesignError(f"{path.name}: the STL writer failed")
 
 
+def dxf_profiles(part) -> list[tuple[str, object]]:
+    """The outlines a part's DXF carries, (layer, RingOutline): the tooth ring; for flexspline teeth modified
+    along the face its two end sections (the open end at z = 0, the inner end at z = face width)."""
+    drive = part.drive
+    if isinstance(part, Flexspline) and drive.mesh.modified:
+        return [("OPEN_END", drive.flexspline_section_outline(0.0)), ("INNER_END", drive.flexspline_section_outline(1.0))]
+    return [("0", part.outline)]
+
+
 def _write_dxf(part, path):
     """The tooth ring's profile as DXF entities that are the solid's own curves: every flank the very
-    B-spline of the STEP file (degree, knots and poles), every arc an ARC, every line a LINE.
+    B-spline of the STEP file (degree, knots and poles), every arc an ARC, every line a LINE; one layer per
+    outline of dxf_profiles.
 
     (build123d's ExportDXF lowers B-splines to degree 2, which moves an involute flank by about 0.2 um.)
     """
+    doc = _dxf_document()
+    for layer, outline in dxf_profiles(part):
+        if layer != "0":
+            doc.layers.add(layer)
+        _add_dxf_ring(doc.modelspace(), ring_wire(outline)[0], layer, path)
+    doc.saveas(str(path))
+
+
+def _dxf_document():
+    import ezdxf
+
+    return ezdxf.new("R2010", units=ezdxf.units.MM)
+
+
+def _add_dxf_ring(msp, wire, layer: str, path) -> None:
+    """Every edge of a ring's wire as its DXF entity on a layer."""
     import math
 
-    import ezdxf
     from OCP.BRepAdaptor import BRepAdaptor_Curve
     from OCP.GeomAbs import GeomAbs_BSplineCurve, GeomAbs_Circle, GeomAbs_Line
 
-    wire, _ = ring_wire(part.outline)
-    doc = ezdxf.new("R2010", units=ezdxf.units.MM)
-    msp = doc.modelspace()
+    attributes = {"layer": layer}
     for edge in wire.edges():
         curve = BRepAdaptor_Curve(edge.wrapped)
         first, last = curve.FirstParameter(), curve.LastParameter()
         start, end = curve.Value(first), curve.Value(last)
         kind = curve.GetType()
         if kind == GeomAbs_Line:
-            msp.add_line((start.X(), start.Y()), (end.X(), end.Y()))
+            msp.add_line((start.X(), start.Y()), (end.X(), end.Y()), dxfattribs=attributes)
         elif kind == GeomAbs_Circle:
             circle = curve.Circle()
             c = circle.Location()
@@ -96,7 +120,7 @@ def _write_dxf(part, path):
             a1 = math.degrees(math.atan2(end.Y() - c.Y(), end.X() - c.X()))
             if circle.Axis().Direction().Z() < 0:  # parameters run clockwise: DXF arcs run counter-clockwise
                 a0, a1 = a1, a0
-            msp.add_arc((c.X(), c.Y()), circle.Radius(), a0, a1)
+            msp.add_arc((c.X(), c.Y()), circle.Radius(), a0, a1, dxfattribs=attributes)
         elif kind == GeomAbs_BSplineCurve:
             spline = curve.BSpline()
             if abs(first - spline.FirstParameter()) > 1e-12 or abs(last - spline.LastParameter()) > 1e-12:
@@ -106,12 +130,11 @@ def _write_dxf(part, path):
             knots = [spline.Knot(i) for i in range(1, spline.NbKnots() + 1) for _ in range(spline.Multiplicity(i))]
             if spline.IsRational():
                 weights = [spline.Weight(i) for i in range(1, spline.NbPoles() + 1)]
-                msp.add_rational_spline(poles, weights, degree=spline.Degree(), knots=knots)
+                msp.add_rational_spline(poles, weights, degree=spline.Degree(), knots=knots, dxfattribs=attributes)
             else:
-                msp.add_open_spline(poles, degree=spline.Degree(), knots=knots)
+                msp.add_open_spline(poles, degree=spline.Degree(), knots=knots, dxfattribs=attributes)
         else:
             raise DesignError(f"{path.name}: an edge of kind {kind} has no DXF entity here")
-    doc.saveas(str(path))
 
 
 def export_set(drive: DriveSet, out_dir: Path, formats=("step", "stl"), stl_tolerance: float = 1e-3) -> list[Path]:
@@ -215,7 +238,8 @@ def _write_group(group, parts, staging, stl_tolerance):
 
 @dataclass(frozen=True)
 class Built:
-    """What `hdcad build` made: the files, the parts' volumes and validity, the flank deviation."""
+    """What `hdcad build` made: the files, the parts' volumes and validity, the flank deviation, and for teeth
+    modified along the face the deviation of the flexspline's surfaces at each section and midway."""
 
     drive: Drive
     files: list
@@ -223,16 +247,24 @@ class Built:
     flank_deviation_um: float
     seconds: float
     out_dir: Path
+    section_deviation_um: dict = None  # u -> largest distance from the exact outline of the section, um
 
     def to_json(self) -> dict:
+        sections = None if self.section_deviation_um is None else \
+            [{"u": u, "deviation_um": d} for u, d in self.section_deviation_um.items()]
         return {"files": [str(f) for f in self.files], "seconds": self.seconds, "parts": self.parts,
-                "flank_deviation_um": self.flank_deviation_um}  # fmt: skip
+                "flank_deviation_um": self.flank_deviation_um, "section_deviation": sections}  # fmt: skip
 
     def lines(self) -> list[str]:
         lines = [f"hdcad build {self.drive.name}: {len(self.files)} files in {self.out_dir} ({self.seconds:.1f} s)"]
         for name, p in self.parts.items():
             lines.append(f"  {name}: volume {p['volume_mm3']:.3f} mm^3, valid: {'yes' if p['valid'] else 'NO'}")
         lines.append(f"  largest flank deviation from the involute: {self.flank_deviation_um:.4f} um")
+        if self.section_deviation_um:
+            worst = max(self.section_deviation_um.values())
+            lines.append(f"  the flexspline's teeth modified along the face, a loft through {len(self.drive.solid_sections)}"
+                         f" sections: largest distance from the exact outline of each section (MODEL.md 10), at the"
+                         f" {len(self.section_deviation_um)} model sections and midway between them: {worst:.4f} um")  # fmt: skip
         return lines
 
 
@@ -250,4 +282,13 @@ def build(drive: Drive | Design, out_dir: Path, formats=("step", "stl"), stl_tol
              for name, p in (("flexspline", made.flexspline), ("circular_spline", made.circular_spline),
                              ("wave_generator", made.wave_generator))}  # fmt: skip
     deviation = max(made.flexspline.flank_deviation, made.circular_spline.flank_deviation) * 1e3
-    return Built(drive, files, parts, deviation, time.perf_counter() - start, Path(out_dir))
+    sections = None
+    if drive.mesh.modified:
+        sections = {u: d * 1e3 for u, d in section_deviation(made.flexspline, drive, measured_sections(drive)).items()}
+    return Built(drive, files, parts, deviation, time.perf_counter() - start, Path(out_dir), sections)
+
+
+def measured_sections(drive: Drive) -> list[float]:
+    """The sections where the modified teeth's surfaces are measured: the model's and midway between them."""
+    u = evaluation_sections(drive.design, "face").u
+    return sorted(set(map(float, u)) | set(map(float, 0.5 * (u[:-1] + u[1:]))))

@@ -22,10 +22,13 @@ and measures, on the meshes:
   reports first contact with the CS, by bisection to 0.1 arcsec, on a finer
   tessellation (0.02 um).
 
-The solids are straight prisms, so at mid face width these are the distances of
+Straight teeth are prisms, so at mid face width these are the distances of
 the 2D outlines; the mesh value differs from the analytic g only by the flank
 B-splines' deviation (under 0.05 um) and the tessellation's chords (under the
-deflection).
+deflection). Where the face has several sections (MODEL.md 10), the same meshes
+are cut at each section's axial position and measured in the plane, the FS cut
+placed by that section's kinematics (hdcad.cad.sections); teeth modified along
+the face are measured so at the design section too, angular backlash included.
 """
 
 from __future__ import annotations
@@ -42,7 +45,9 @@ from ..drive import Drive
 from ..model import curves
 from ..model.angular import ARCSEC, AngularBacklash, angular_backlash, lipschitz
 from ..model.design import Design
+from ..model.face import evaluation_sections
 from .parts import CircularSpline, tooth_solid
+from .sections import SectionPair
 
 #: Linear deflection of the tessellation (mm) and its angular deflection (rad).
 MESH_DEFLECTION_MM = 1e-4
@@ -134,6 +139,10 @@ class ToothPair:
     def triangles(self) -> int:
         return len(self.tooth.faces) + len(self.sector.faces)
 
+    def section(self, u: float) -> SectionPair:
+        """These meshes cut at section u of the face, the FS placed by that section's kinematics (MODEL.md 10)."""
+        return SectionPair(self.drive, u, self.tooth, self.sector, self.deflection_mm)
+
     def clearance(self, M: np.ndarray) -> tuple[float, bool]:
         """Signed clearance (mm) of the tooth placed by M against the sector, and whether they overlap."""
         if not self._manager.in_collision_single(self.tooth, transform=M):
@@ -219,6 +228,11 @@ class CheckResult:
     backlash_mesh_um: np.ndarray = None
     backlash_max_abs_diff_um: float = math.nan  # where either is below COMPARE_BELOW_UM (inf: one undefined)
     angular: SolidBacklash | None = None  # the angular backlash on the solids beside the model's
+    sections: tuple = ()  # SectionCheck at every section of the face, where it has several
+
+    @property
+    def sections_passed(self) -> bool:
+        return all(s.passed for s in self.sections)
 
     @property
     def backlash_passed(self) -> bool:
@@ -226,10 +240,12 @@ class CheckResult:
 
     @property
     def overlapping(self) -> bool:
-        return any(ring.overlapping for ring in self.rings)
+        """Solids overlap somewhere: in the design section's whole-ring check or at any section of the face."""
+        return any(ring.overlapping for ring in self.rings) or any(s.overlapping for s in self.sections)
 
     def to_json(self) -> dict:
         return {
+            "sections": [s.to_json() for s in self.sections],
             "points": [
                 {"theta_deg": float(t), "analytic_um": float(a), "mesh_um": float(m)}
                 for t, a, m in zip(self.theta_deg, self.analytic_um, self.mesh_um)
@@ -346,10 +362,11 @@ def _ring_touches(pair: ToothPair, wg: float, turn: float, spaces: np.ndarray, r
 
 
 def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection_mm: float = BACKLASH_DEFLECTION_MM,
-                           resolution_arcsec: float = 0.1) -> SolidBacklash:  # fmt: skip
+                           resolution_arcsec: float = 0.1, section: bool | None = None) -> SolidBacklash:  # fmt: skip
     """The turns of the placed FS ring (meshes) that first touch the CS, in each direction, by bisection.
 
-    At each wave-generator angle (default: the model's, over one pitch of the tooth
+    section: measure on the cut at the design section (None: where the teeth are modified along
+    the face, no prisms). At each wave-generator angle (default: the model's, over one pitch of the tooth
     pattern) the ring at rest must be apart; each direction is bracketed from the
     model's turn and bisected on fcl's collision test until the bracket is under
     resolution_arcsec. The tessellation is finer than the clearance check's: a chord
@@ -358,6 +375,8 @@ def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection
     start = time.perf_counter()
     drive = Drive.of(drive)
     pair = ToothPair(drive, deflection_mm)
+    if drive.mesh.modified if section is None else section:  # modified teeth are no prisms: their cut, in the plane
+        pair = pair.section(drive.face.design_section)
     model = angular_backlash(drive.design, wg_angles_deg, drive._geometry)
     plus, minus = np.full(len(model.wg_angle_deg), math.nan), np.full(len(model.wg_angle_deg), math.nan)
     limit = math.pi / drive.gear.z1
@@ -367,7 +386,7 @@ def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection
         wg = math.radians(angle)
         cams = kin.tooth_cam_angles(wg)
         spaces = np.array([_in_sector(row, drive.geometry.r, drive.gear.z2)[1] for row in kin.tooth_placements(wg, cams)])
-        rest = curves(drive.gear, drive.mesh.vector(), cams)[1][0]
+        rest = curves(drive.gear, drive.mesh.planar(), cams)[1][0]
         order = np.argsort(rest)
 
         def touches(turn):
@@ -392,30 +411,43 @@ def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection
     return SolidBacklash(model, plus, minus, deflection_mm, time.perf_counter() - start)
 
 
-def check(
-    drive: Drive | Design,
-    thetas_deg=None,
-    wg_angle_deg: float = 0.0,
-    deflection_mm: float = MESH_DEFLECTION_MM,
-    ring_angles_deg=None,
-    angular: bool = True,
-    angular_wg_deg=None,
-) -> CheckResult:
-    """Mesh clearance and tip-normal backlash against the analytic g and c at the sampled cam angles, the
-    whole-ring check, and (angular) the angular backlash on the solids against the model's.
+@dataclass(frozen=True)
+class SectionCheck:
+    """The mesh check at one section of the face (hdcad.cad.sections): the lobe's teeth and the whole ring."""
 
-    thetas_deg None: every FS tooth of one lobe (cam angle 0 to 90 deg) at the
-    wave-generator angle, measured in the whole-ring placement. ring_angles_deg
-    None: the requested angle plus a quarter, half and three quarters of the FS
-    tooth pitch.
-    """
-    start = time.perf_counter()
-    drive = Drive.of(drive)
-    pair = ToothPair(drive, deflection_mm)
-    gear = drive.gear
-    if ring_angles_deg is None:
-        pitch = 360.0 / gear.z1
-        ring_angles_deg = [wg_angle_deg + f * pitch for f in RING_PITCH_FRACTIONS]
+    u: float
+    z_mm: float
+    theta_deg: np.ndarray
+    analytic_um: np.ndarray  # g of the section's equivalent design (MODEL.md 10)
+    mesh_um: np.ndarray
+    max_abs_diff_um: float
+    backlash_analytic_um: np.ndarray
+    backlash_mesh_um: np.ndarray
+    backlash_max_abs_diff_um: float
+    rings: tuple
+
+    @property
+    def passed(self) -> bool:
+        return self.max_abs_diff_um <= AGREEMENT_UM and self.backlash_max_abs_diff_um <= AGREEMENT_UM
+
+    @property
+    def overlapping(self) -> bool:
+        return any(ring.overlapping for ring in self.rings)
+
+    def to_json(self) -> dict:
+        return {"u": self.u, "z_mm": self.z_mm, "max_abs_diff_um": self.max_abs_diff_um,
+                "backlash_max_abs_diff_um": _finite(self.backlash_max_abs_diff_um), "passed": self.passed,
+                "overlapping": self.overlapping,
+                "smallest_clearance_um": float(min(ring.clearance_um.min() for ring in self.rings)),
+                "points": [{"theta_deg": float(t), "analytic_um": float(a), "mesh_um": float(m),
+                            "backlash_analytic_um": _finite(ca), "backlash_mesh_um": _finite(cm)}
+                           for t, a, m, ca, cm in zip(self.theta_deg, self.analytic_um, self.mesh_um,
+                                                      self.backlash_analytic_um, self.backlash_mesh_um)]}  # fmt: skip
+
+
+def _measure(pair, thetas_deg, ring_angles_deg) -> dict:
+    """The lobe's teeth (or the given cam angles) and the whole ring at the angles, on one pair's meshes or cuts."""
+    drive = pair.drive
     rings = [ring_check(pair, a) for a in ring_angles_deg]
     main = rings[0]
     if thetas_deg is None:
@@ -428,31 +460,71 @@ def check(
         theta = np.asarray(thetas_deg, dtype=float)
         transforms = [pair.placement(math.radians(t)) for t in theta]
         mesh_um = np.array([pair.clearance(M)[0] * 1e3 for M in transforms])
-    c, g = curves(gear, drive.mesh.vector(), np.radians(theta))
-    analytic_um = g[0] * 1e3
-    c_analytic = c[0] * 1e3
+    c, g = curves(drive.gear, drive.mesh.planar(), np.radians(theta))
+    analytic_um, c_analytic = g[0] * 1e3, c[0] * 1e3
     c_mesh = np.array([pair.tip_backlash(M) * 1e3 for M in transforms])
-    c_max = _largest_difference(c_analytic, c_mesh)
     compared = (analytic_um < COMPARE_BELOW_UM) | (mesh_um < COMPARE_BELOW_UM)
     diff = np.abs(mesh_um - analytic_um)[compared]
-    max_diff = float(diff.max()) if diff.size else 0.0
-    in_contact = main.in_contact(drive.criteria.Jm_um)
+    return dict(theta_deg=theta, analytic_um=analytic_um, mesh_um=mesh_um, compared=int(diff.size),
+                max_abs_diff_um=float(diff.max()) if diff.size else 0.0, backlash_analytic_um=c_analytic,
+                backlash_mesh_um=c_mesh, backlash_max_abs_diff_um=_largest_difference(c_analytic, c_mesh),
+                rings=tuple(rings))  # fmt: skip
+
+
+def check(
+    drive: Drive | Design,
+    thetas_deg=None,
+    wg_angle_deg: float = 0.0,
+    deflection_mm: float = MESH_DEFLECTION_MM,
+    ring_angles_deg=None,
+    angular: bool = True,
+    angular_wg_deg=None,
+    sections: bool = True,
+) -> CheckResult:
+    """Mesh clearance and tip-normal backlash against the analytic g and c at the sampled cam angles, the
+    whole-ring check, and (angular) the angular backlash on the solids against the model's; with sections, the
+    same at every section of the face where it has several (MODEL.md 10; hdcad.cad.sections).
+
+    thetas_deg None: every FS tooth of one lobe (cam angle 0 to 90 deg) at the
+    wave-generator angle, measured in the whole-ring placement. ring_angles_deg
+    None: the requested angle plus a quarter, half and three quarters of the FS
+    tooth pitch. The design section is measured on the 3D meshes where the teeth
+    are straight prisms, else on their cut at the design section.
+    """
+    start = time.perf_counter()
+    drive = Drive.of(drive)
+    pair = ToothPair(drive, deflection_mm)
+    gear = drive.gear
+    if ring_angles_deg is None:
+        pitch = 360.0 / gear.z1
+        ring_angles_deg = [wg_angle_deg + f * pitch for f in RING_PITCH_FRACTIONS]
+    face = evaluation_sections(drive.design, "face")
+    main_pair = pair.section(face.design_section) if drive.mesh.modified else pair
+    main = _measure(main_pair, thetas_deg, ring_angles_deg)
+    in_contact = main["rings"][0].in_contact(drive.criteria.Jm_um)
+    checked = []
+    if sections and face.count > 1:
+        for u in face.u:
+            at = _measure(pair.section(float(u)), None, ring_angles_deg)
+            at.pop("compared")
+            checked.append(SectionCheck(float(u), pair.section(float(u)).z, **at))
     return CheckResult(
-        theta_deg=theta,
-        analytic_um=analytic_um,
-        mesh_um=mesh_um,
-        max_abs_diff_um=max_diff,
-        passed=bool(diff.size) and max_diff <= AGREEMENT_UM,
+        theta_deg=main["theta_deg"],
+        analytic_um=main["analytic_um"],
+        mesh_um=main["mesh_um"],
+        max_abs_diff_um=main["max_abs_diff_um"],
+        passed=bool(main["compared"]) and main["max_abs_diff_um"] <= AGREEMENT_UM,
         teeth_in_contact=in_contact,
         contact_ratio=in_contact / gear.z1,
-        rings=tuple(rings),
+        rings=main["rings"],
         deflection_mm=deflection_mm,
         triangles=pair.triangles,
         seconds=time.perf_counter() - start,
-        backlash_analytic_um=c_analytic,
-        backlash_mesh_um=c_mesh,
-        backlash_max_abs_diff_um=c_max,
+        backlash_analytic_um=main["backlash_analytic_um"],
+        backlash_mesh_um=main["backlash_mesh_um"],
+        backlash_max_abs_diff_um=main["backlash_max_abs_diff_um"],
         angular=solid_angular_backlash(drive, wg_angles_deg=angular_wg_deg) if angular else None,
+        sections=tuple(checked),
     )
 
 
@@ -503,6 +575,16 @@ def summary_text(result: CheckResult, drive: Drive | Design) -> str:
                      f" -> {'PASS' if result.backlash_passed else 'FAIL'}")  # fmt: skip
     if result.angular is not None:
         lines += angular_lines(result.angular)
+    if result.sections:
+        lines.append(f"the face's sections (hdcad/MODEL.md 10): the meshes cut at each, the FS placed by the section's"
+                     f" kinematics, against the section's model (limit {AGREEMENT_UM} um):")  # fmt: skip
+        for sec in result.sections:
+            smallest = min(ring.clearance_um.min() for ring in sec.rings)
+            pairs = sorted({pair for ring in sec.rings for pair in ring.overlapping})
+            lines.append(f"  u = {sec.u:5.3f} (z = {sec.z_mm:6.3f} mm): g differs by at most {sec.max_abs_diff_um:.3f} um,"
+                         f" c by {sec.backlash_max_abs_diff_um:.3f} um -> {'PASS' if sec.passed else 'FAIL'};"
+                         f" whole ring at {len(sec.rings)} wave-generator angles: smallest clearance {smallest:.3f} um, "
+                         + (f"OVERLAP in {len(pairs)} tooth pairs" if pairs else "no overlap"))  # fmt: skip
     lines.append("geometry: REJECTED (solids overlap)" if result.overlapping else "geometry: accepted (no overlap)")
     lines.append(f"{result.seconds:.1f} s")
     return "\n".join(lines)

@@ -5,6 +5,14 @@ sector's edges, in one wire) extruded once; the flanks are B-splines
 interpolating the analytic involute at roll angles chosen until the measured
 deviation is below FLANK_TOLERANCE. Radii, tooth thickness and cam semi-axes come
 from hdcad.model (MODEL.md 2); nothing here recomputes geometry by another formula.
+
+Flexspline teeth modified along the face (taper, crowning; MODEL.md 10) are one
+loft instead of one extrusion: OCCT's smooth ThruSections through the ring's
+outline at each of the drive's solid sections (Drive.solid_sections), each the
+exact outline of its section. Along the face a section changes only by the
+profile shift x1(u), which turns each flank about the axis by an angle quadratic
+in u, so the loft's surfaces between the sections are the exact ones to far
+below a micrometre (hdcad build measures it on the solid).
 """
 
 from __future__ import annotations
@@ -155,6 +163,76 @@ def _kernel_errors(what: str):
         raise DesignError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
 
 
+def _loft(wires: list) -> Solid:
+    """The smooth solid through closed wires at increasing heights (OCCT ThruSections; the wires' edges
+    correspond one to one, so no wire is re-parametrised)."""
+    from OCP.BRepOffsetAPI import BRepOffsetAPI_ThruSections
+
+    loft = BRepOffsetAPI_ThruSections(True, False, LOFT_PRECISION)
+    loft.CheckCompatibility(False)
+    for wire in wires:
+        loft.AddWire(wire.wrapped)
+    loft.Build()
+    if not loft.IsDone():
+        raise DesignError("flexspline: the loft through the sections of the modified teeth failed")
+    return Solid(loft.Shape())
+
+
+#: Precision (mm) of the loft's approximation of its surfaces through the section curves.
+LOFT_PRECISION = 1e-7
+
+
+def modified_ring(drive: Drive) -> tuple[Solid, float]:
+    """The flexspline's tooth ring with teeth modified along the face, bore included, and the largest flank
+    deviation of its section outlines (mm): a loft through every solid section's exact outline."""
+    F = drive.sizes.face_width
+    wires, worst = [], 0.0
+    for u in drive.solid_sections:
+        wire, deviation = ring_wire(drive.flexspline_section_outline(float(u)))
+        wires.append(wire.moved(Location((0, 0, float(u) * F))))
+        worst = max(worst, deviation)
+    r_in = drive.gear.bore_diameter / 2
+    bore = Solid.make_cylinder(r_in, F + 2.0, Plane(origin=(0, 0, -1.0), z_dir=(0, 0, 1)))
+    return _loft(wires).cut(bore), worst
+
+
+def section_deviation(shape, drive: Drive, us, samples: int = 16) -> dict:
+    """The largest distance (mm) of a flexspline's lofted tooth faces, at each section u of the face, from the
+    exact outline of that section (MODEL.md 10: MODEL.md 2 with x1(u)).
+
+    Each lofted face is a B-spline surface whose iso-parametric curves across the face lie in planes of constant z
+    (its poles of one row share their height); the curve at z = u face_width is found on every face and sampled.
+    Works on any solid holding the faces, a STEP file read back included.
+    """
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomAbs import GeomAbs_BSplineSurface
+    from OCP.BRepAdaptor import BRepAdaptor_Surface
+
+    F = drive.sizes.face_width
+    targets = {float(u): [] for u in us}
+    for face in shape.faces():
+        if BRepAdaptor_Surface(face.wrapped).GetType() != GeomAbs_BSplineSurface:
+            continue
+        surface = BRep_Tool.Surface_s(face.wrapped)
+        s0, s1, v0, v1 = surface.Bounds()
+        middle = 0.5 * (s0 + s1)
+        v_table = np.linspace(v0, v1, 33)
+        z_table = np.array([surface.Value(middle, v).Z() for v in v_table])
+        if z_table[0] > z_table[-1]:
+            v_table, z_table = v_table[::-1], z_table[::-1]
+        for u in targets:
+            z = u * F
+            v = float(np.interp(z, z_table, v_table))
+            for _ in range(3):  # Newton on z(v), from the table's estimate
+                d1 = surface.DN(middle, v, 0, 1).Z()
+                if abs(d1) < 1e-14:
+                    break
+                v = min(max(v - (surface.Value(middle, v).Z() - z) / d1, min(v0, v1)), max(v0, v1))
+            targets[u] += [(p.X(), p.Y()) for p in (surface.Value(s, v) for s in np.linspace(s0, s1, samples))]
+    return {u: float(drive.flexspline_section_outline(u).distance(np.array(points)).max()) if points else math.nan
+            for u, points in targets.items()}  # fmt: skip
+
+
 class Flexspline(BasePartObject):
     """Flexspline cup as manufactured (undeformed), axis along Z, teeth at the open end (z = 0).
 
@@ -162,7 +240,9 @@ class Flexspline(BasePartObject):
         drive: the drive (a Design is resolved to one); sizes from its [cad] section, mm.
         rotation, align, mode: as for any build123d part.
 
-    Attributes: drive, ra1, rf1, rb1, r1 (mm), teeth, sizes, outline, flank_deviation (mm).
+    Attributes: drive, ra1, rf1, rb1, r1 (mm), teeth, sizes, outline (the design section's), flank_deviation (mm).
+    With teeth modified along the face (MODEL.md 10) the rim is a loft through the exact outline of every one of
+    drive.solid_sections (z = u face_width).
     """
 
     def __init__(self, drive: Drive | Design, rotation=(0, 0, 0), align=None, mode: Mode = Mode.ADD):
@@ -174,8 +254,11 @@ class Flexspline(BasePartObject):
         self.r1, self.rb1, self.rf1, self.ra1 = geo.r1, geo.rb1, geo.rf1, geo.ra1
         Db = drive.gear.bore_diameter
         with _kernel_errors("flexspline"):
-            wire, self.flank_deviation = ring_wire(self.outline)
-            rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
+            if drive.mesh.modified:
+                rim, self.flank_deviation = modified_ring(drive)
+            else:
+                wire, self.flank_deviation = ring_wire(self.outline)
+                rim = _extrude(Face(wire, [_circle_wire(Db / 2)]), sizes.face_width)
             body = _cup_body(Db, sizes)
             solid = _glued_fuse(rim, body)
         super().__init__(part=solid, rotation=rotation, align=align, mode=mode)
@@ -318,23 +401,30 @@ def _keyed_bore(s: CadSizes) -> Wire:
 
 
 def tooth_solid(drive: Drive | Design) -> Solid:
-    """One FS tooth with its pitch sector of rim, down to the bore, undeformed (local frame)."""
+    """One FS tooth with its pitch sector of rim, down to the bore, undeformed (local frame); with teeth
+    modified along the face, a loft through the solid sections as the ring's."""
     drive = Drive.of(drive)
-    outline = drive.flexspline_outline
-    edges, _ = sector_edges(outline)
-    half = math.pi / outline.teeth
+    half = math.pi / drive.gear.z1
     r_in = drive.gear.bore_diameter / 2
     rf = drive.geometry.rf1
     right_root = _point(rf * math.sin(half), rf * math.cos(half))
     left_root = _point(-rf * math.sin(half), rf * math.cos(half))
     right_in = _point(r_in * math.sin(half), r_in * math.cos(half))
     left_in = _point(-r_in * math.sin(half), r_in * math.cos(half))
-    closing = [
-        Edge.make_line(right_root, right_in),
-        Edge.make_three_point_arc(right_in, _point(0.0, r_in), left_in),
-        Edge.make_line(left_in, left_root),
-    ]
-    return _extrude(Face(Wire(edges + closing)), drive.sizes.face_width)
+
+    def sector_wire(outline: RingOutline) -> Wire:
+        closing = [
+            Edge.make_line(right_root, right_in),
+            Edge.make_three_point_arc(right_in, _point(0.0, r_in), left_in),
+            Edge.make_line(left_in, left_root),
+        ]
+        return Wire(sector_edges(outline)[0] + closing)
+
+    F = drive.sizes.face_width
+    if not drive.mesh.modified:
+        return _extrude(Face(sector_wire(drive.flexspline_outline)), F)
+    return _loft([sector_wire(drive.flexspline_section_outline(float(u))).moved(Location((0, 0, float(u) * F)))
+                  for u in drive.solid_sections])  # fmt: skip
 
 
 def deformed_rim(drive: Drive | Design, wg_angle: float = 0.0) -> Compound:
