@@ -86,7 +86,7 @@ def cylinders(design, tmp_path_factory):
     """The free cylinder at the seed's w0 and at 1.25 times it."""
     tool("ccx")
     tmp = tmp_path_factory.mktemp("cylinder")
-    x = design.mesh.vector()
+    x = design.mesh.planar()
     x[4] *= 1.25
     more = design.with_mesh(Mesh.from_vector(x))
     return [cup.CupStudy(d, COARSE, free_cylinder=True).run_staged(tmp / name) for name, d in (("w", design), ("w125", more))]
@@ -192,3 +192,73 @@ def test_report_shows_the_cup(cup_run, tmp_path):
     html = page.read_text()
     assert "The 3D cup on the rigid bearing" in html
     assert f"{cup_run[0]['max_von_mises_mpa']:.1f} MPa" in html
+
+
+@needs_ccx
+def test_cup_gives_the_coning_at_every_section_beside_the_linear_law(cup_run):
+    """The bore's radial displacement on the major axis at the face's sections (MODEL.md 10), its ratio to the
+    linear law w0 l(u)/l_d, both read from the same profile the summary carries."""
+    c = cup_run[1]["cup"]
+    rows = c["sections"]
+    assert [row["u"] for row in rows] == [0.0, 0.25, 0.5, 0.75, 1.0]
+    z, radial = np.array(c["bore_profile_mm"]).T
+    assert z[0] == 0.0 and z[-1] == pytest.approx(10.0) and np.all(np.diff(z) > 0)
+    lo, ld = 42.0 - 1.2, 42.0 - 1.2 - 5.0
+    for row in rows:
+        assert row["z_mm"] == pytest.approx(10.0 * row["u"])
+        assert row["fe_radial_mm"] == pytest.approx(np.interp(row["z_mm"], z, radial), abs=1e-12)
+        assert row["linear_mm"] == pytest.approx(c["w0_mm"] * (lo - 10.0 * row["u"]) / ld, rel=1e-12)
+        assert row["ratio"] == pytest.approx(row["fe_radial_mm"] / row["linear_mm"], rel=1e-12)
+    assert rows[0]["fe_radial_mm"] == pytest.approx(c["major_axis_radial_mm"][0], abs=1e-12)
+    assert rows[0]["fe_radial_mm"] > rows[-1]["fe_radial_mm"]  # it cones: more deformation at the open end
+
+
+@pytest.fixture(scope="module")
+def fe_law(design, cup_run, tmp_path_factory):
+    """A design file of law "fe" and an empty cache folder."""
+    tool("ccx")
+    tmp = tmp_path_factory.mktemp("fe-law")
+    path = tmp / "initial-fe.toml"
+    path.write_text((ROOT / "templates" / "xb60-initial.toml").read_text().replace('law = "linear"', 'law = "fe"'))
+    return path, tmp / "cache"
+
+
+@needs_ccx
+def test_law_fe_solves_the_cup_once_caches_it_and_says_so(fe_law, cup_run):
+    import os
+
+    path, cache = fe_law
+    env = dict(os.environ, HDCAD_CACHE=str(cache))
+    runs = [subprocess.run([sys.executable, "-m", "hdcad.cli", "analyze", str(path), "--json"], capture_output=True,
+                           text=True, env=env) for _ in range(2)]  # fmt: skip
+    assert all(r.returncode == 0 for r in runs), runs[0].stderr
+    assert "solved in" in runs[0].stderr and "cached in" in runs[0].stderr
+    assert "from the cache" in runs[1].stderr and "solving" not in runs[1].stderr
+    assert len(list((cache / "coning").glob("*.json"))) == 1
+    first, second = (json.loads(r.stdout) for r in runs)
+    assert first["sections"] == second["sections"]
+    # s(u): the cup's own profile of `hdcad fem --cup` (the same cup, the same mesh), relative to the design section
+    z, radial = np.array(cup_run[1]["cup"]["bore_profile_mm"]).T
+    at = lambda u: np.interp(10.0 * u, z, radial)  # noqa: E731
+    for row in first["sections"]:
+        assert row["scale"] == pytest.approx(at(row["u"]) / at(0.5), rel=1e-9)
+    assert first["coning"]["law"] == "fe"
+
+
+def test_law_fe_without_calculix_exits_1_and_writes_nothing(tmp_path):
+    import os
+    import shutil
+
+    path = tmp_path / "fe.toml"
+    path.write_text((ROOT / "templates" / "xb60-initial.toml").read_text().replace('law = "linear"', 'law = "fe"'))
+    bin_dir = tmp_path / "bin"  # this interpreter, and no ccx
+    bin_dir.mkdir()
+    env = dict(os.environ, HDCAD_CACHE=str(tmp_path / "cache"), PATH=str(bin_dir))
+    out = tmp_path / "best.toml"
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "optimize", str(path), "-o", str(out)], capture_output=True,
+                         text=True, env=env)  # fmt: skip
+    assert run.returncode == 1, run.stderr
+    lines = [line for line in run.stderr.strip().splitlines() if line.startswith("hdcad: error")]
+    assert len(lines) == 1 and "ccx" in lines[0]
+    assert not out.exists() and not (tmp_path / "cache").exists()
+    assert shutil.which("ccx", path=str(bin_dir)) is None

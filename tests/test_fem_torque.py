@@ -98,7 +98,7 @@ def test_no_load_clearance_on_the_meshes_is_the_model_g(loaded):
     # as the kinematics place it (no folding into 0..90 deg here: the placement covers the whole turn)
     cam = Drive(design).kinematics.tooth_cam_angles(0.0)[[r["tooth"] for r in rows]]
     assert cam.min() < -1.0 and cam.max() > 1.0  # teeth of both flanks and lobes
-    _, g = curves(design.gear, design.mesh.vector(), cam)
+    _, g = curves(design.gear, design.mesh.planar(), cam)
     np.testing.assert_allclose(model, g[0] * 1e3, rtol=0, atol=1e-6)
 
 

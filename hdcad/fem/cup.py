@@ -81,6 +81,8 @@ class CupResult:
     ring_theory_mpa: float
     major_radial_mm: tuple  # radial displacement of the bore on the major axis at z = 0 and at the bearing's inner edge
     w0_mm: float
+    bore_profile_mm: tuple  # (z from the open end, radial displacement) of the bore on the major axis over the teeth
+    sections: tuple  # (u, z, FE radial displacement, the linear law's w0 s(u)) at the face's sections (MODEL.md 10)
     contact_pressure_mpa: float
     contact_beta_deg: tuple  # (from, to) deg from the major axis of the contact on the bearing's open half and inner half, or None
     warp_mm: tuple  # the diaphragm edge's axial warping amplitude, and the inextensional shell's R A' / 4 (None for the free cylinder)
@@ -99,6 +101,9 @@ class CupResult:
         return {**self.to_json(), "location_rz_mm": list(self.location_rz), "location_beta_deg": self.location_beta_deg,
                 "rim_hoop_mpa": self.rim_hoop_mpa, "open_end_hoop_mpa": self.mid_hoop_mpa,
                 "major_axis_radial_mm": list(self.major_radial_mm), "w0_mm": self.w0_mm,
+                "bore_profile_mm": [list(p) for p in self.bore_profile_mm],
+                "sections": [{"u": u, "z_mm": z, "fe_radial_mm": fe, "linear_mm": lin, "ratio": fe / lin}
+                             for u, z, fe, lin in self.sections],
                 "max_contact_pressure_mpa": self.contact_pressure_mpa,
                 "contact_beta_deg": {"open_half": self.contact_beta_deg[0], "inner_half": self.contact_beta_deg[1]},
                 "diaphragm_warp_mm": self.warp_mm[0], "inextensional_warp_mm": self.warp_mm[1],
@@ -415,6 +420,9 @@ class CupStudy(Study):
         bore_major = cup[(np.abs(r[cup] - p.r_in) < tol) & (np.abs(x[cup]) < tol)]
         at_end = bore_major[np.argmin(z[bore_major])]
         at_edge = bore_major[np.argmin(np.abs(z[bore_major] - p.cam_width))]
+        teeth = bore_major[z[bore_major] <= p.face_width + tol]
+        teeth = teeth[np.argsort(z[teeth])]
+        profile = tuple((float(z[n]), float(radial[n])) for n in teeth)
         pressure = np.nan_to_num(last.get("CONTACT", np.zeros((len(nodes), 4)))[:, 3])
         touching = cup[(np.abs(r[cup] - p.r_in) < tol) & (pressure[cup] > 0.01 * max(pressure.max(), 1e-12))]
         halves = (z[touching] < p.cam_width / 2, z[touching] >= p.cam_width / 2)
@@ -445,6 +453,8 @@ class CupStudy(Study):
             ring_theory_mpa=ring_theory_mpa(self.drive),
             major_radial_mm=(float(radial[at_end]), float(radial[at_edge])),
             w0_mm=self.drive.geometry.w0,
+            bore_profile_mm=profile,
+            sections=self._sections(profile),
             contact_pressure_mpa=float(pressure.max()),
             contact_beta_deg=tuple(spans),
             warp_mm=warp,
@@ -456,6 +466,22 @@ class CupStudy(Study):
             seconds=seconds,
             directory=folder,
         )
+
+    def _sections(self, profile) -> tuple:
+        """(u, z, the FE's radial displacement, the linear law's w0 s(u)) at the face's sections (MODEL.md 10)."""
+        if self.free_cylinder:
+            return ()
+        from dataclasses import replace
+
+        from ..model.face import face_of
+
+        design = self.drive.design
+        face = face_of(replace(design, coning=replace(design.coning, law="linear", fe_profile=None)))
+        rows = face.sections()
+        z, radial = np.array(profile).T
+        w0 = self.drive.geometry.w0
+        return tuple((float(u), float(u * face.face_width), float(np.interp(u * face.face_width, z, radial)),
+                      float(w0 * s)) for u, s in zip(rows.u, rows.scale))  # fmt: skip
 
     def lines(self, r: CupResult) -> list[str]:
         rr, zz = r.location_rz
@@ -475,6 +501,11 @@ class CupStudy(Study):
         if not r.free_cylinder:
             lines.append(f"  the diaphragm's edge warps axially by +-{abs(r.warp_mm[0]) * 1e3:.1f} um; the wall as an"
                          f" inextensional shell (u = -R A'/4 for its ovalization A): {abs(r.warp_mm[1]) * 1e3:.1f} um")  # fmt: skip
+            lines.append("  coning at the face's sections (hdcad/MODEL.md 10; u = 0 at the open end): the bore's radial"
+                         " displacement on the major axis against the linear law w0 l(u)/l_d")
+            for u, z, fe, lin in r.sections:
+                lines.append(f"    u = {u:5.3f} ({z:5.2f} mm): FE {fe * 1e3:7.1f} um, linear {lin * 1e3:7.1f} um, ratio"
+                             f" {fe / lin:.4f}, FE - w0 {(fe - r.w0_mm) * 1e3:+6.1f} um")  # fmt: skip
         return lines
 
     def convergence_line(self, r: CupResult) -> str:

@@ -158,7 +158,7 @@ def _window(drive: Drive, window: float):
     z2 = drive.gear.z2
     cam = drive.kinematics.tooth_cam_angles(0.0)
     folded = np.abs((cam + math.pi / 2) % math.pi - math.pi / 2)  # both lobes, both flanks: g is even
-    _, g = curves(drive.gear, drive.mesh.vector(), folded)
+    _, g = curves(drive.gear, drive.mesh.planar(), folded)
     teeth = np.flatnonzero(g[0] < window)
     placed = drive.kinematics.tooth_placements(0.0, cam)[teeth, :2]
     facing = _nearest(placed, z2)
