@@ -31,15 +31,17 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The XB60 drive: the seed's designs analysed, the optimum and the weight cases, its tolerance
-# analysis and the robust optimum, the solids, the mesh check, one solve of each FE model at its
-# default mesh, the report and summary.md.
+# The XB60 drive: the seed's designs analysed, the face optimum (and the design section's, judged over
+# the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
+# check, one solve of each FE model at its default mesh, the report and summary.md.
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt
 	$(HD) analyze templates/xb60-seed-optimum.toml --plot $(OUT)/seed-optimum.png > $(OUT)/seed-optimum.txt
 	$(HD) optimize $(INITIAL) -o $(OUT)/optimum.toml > $(OUT)/optimize.txt
+	$(HD) optimize $(INITIAL) --objective section -o $(OUT)/planar.toml > $(OUT)/planar.txt
 	$(HD) analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
+	$(HD) analyze $(OUT)/planar.toml > $(OUT)/planar-face.txt
 	$(HD) optimize $(INITIAL) --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json > $(OUT)/cases.txt
 	$(HD) tolerance $(OUT)/optimum.toml --plot $(OUT)/tolerance.png > $(OUT)/tolerance.txt
 	$(HD) optimize $(INITIAL) --robust -o $(OUT)/robust.toml > $(OUT)/robust.txt
@@ -53,7 +55,7 @@ run: $(STAMP) system
 		$(OUT)/fem-cup.txt
 	$(HD) report $(OUT)/optimum.toml --compare $(INITIAL) --optimization $(OUT)/cases.json \
 		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
-		--robust $(OUT)/robust.toml -o $(OUT)/report.html --summary $(OUT)/summary.md
+		--robust $(OUT)/robust.toml --planar $(OUT)/planar.toml -o $(OUT)/report.html --summary $(OUT)/summary.md
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
 test: $(STAMP) system

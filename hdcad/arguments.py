@@ -55,6 +55,14 @@ def _algorithm(text):
     return text
 
 
+def _objective(text):
+    from .model.design import OBJECTIVES
+
+    if text not in OBJECTIVES:
+        raise argparse.ArgumentTypeError(f"--objective = {text!r}: expected one of {', '.join(OBJECTIVES)}")
+    return text
+
+
 def _angle_list(text):
     values = []
     for item in text.split(","):
@@ -89,6 +97,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "optimize", "optimization of the meshing parameters")
     p.add_argument("--algorithm", type=_algorithm, metavar="NAME", help="default (GA, then refinement) or seed (GA)")
+    p.add_argument("--objective", type=_objective, metavar="NAME",
+                   help="face (F over the whole face width) or section (the design section's F); default: [criteria]")
     p.add_argument("--alpha", type=_number("--alpha"))
     p.add_argument("--beta", type=_number("--beta"))
     p.add_argument("--seed", type=int)
@@ -100,7 +110,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--robust", action="store_true", help="the robust optimum under the file's [tolerances]")
     p.add_argument("--scheduler", metavar="ADDRESS", help="with --robust: spread its sample evaluation over a cluster")
     p.add_argument("--pareto", **out, help="add a two-objective run and plot its front into a PNG")
-    p.add_argument("--no-root-constraints", action="store_true", help="drop g6 and g7 (the seed's constraints only)")
+    p.add_argument("--no-root-constraints", action="store_true", help="drop g6 to g8 (the seed's constraints only)")
     p.add_argument("--results", **out, help="with --cases: write the cases and the front as JSON (for hdcad report)")
 
     p = _command(sub, "tolerance", "manufacturing tolerances: Monte Carlo yield, quantiles, sensitivities")
@@ -129,6 +139,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
     p.add_argument("--robust", type=Path, metavar="ROBUST.toml", help="a robust optimum beside this design")
+    p.add_argument("--planar", type=Path, metavar="PLANAR.toml",
+                   help="the design section's optimum (optimize --objective section) beside this design over its face")
 
     p = _command(sub, "sweep", "a product-line sweep: one optimization per point, on Dask distributed")
     p.add_argument("-o", "--output", **out, help="output folder (default exports/<sweep name>/)")

@@ -21,9 +21,16 @@ EXIT_FAILURE = 1
 
 
 def _drive(path: Path):
+    """The drive of a design file; with `[coning] law = "fe"`, its coning from the 3D cup (cached, or solved now)."""
     from .drive import Drive
+    from .model.design import load_design
 
-    return Drive.from_file(path)
+    design = load_design(path)
+    if design.coning.law == "fe":
+        from .fem.coning import with_fe_coning
+
+        design = with_fe_coning(design)
+    return Drive(design)
 
 
 def _output(path: Path | None, what: str, folder: bool = False) -> None:
@@ -57,7 +64,7 @@ def cmd_optimize(args) -> int:
     if args.no_root_constraints:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
     run = dict(population=args.population, generations=args.generations, algorithm=args.algorithm,
-               local_starts=args.local_starts)  # fmt: skip
+               local_starts=args.local_starts, objective=args.objective)  # fmt: skip
     if args.scheduler is not None and not args.robust:
         raise UsageError("--scheduler: only with --robust")
     if args.robust:
@@ -70,25 +77,32 @@ def cmd_optimize(args) -> int:
             write_text_atomic(args.results, json.dumps(outcome.results_json(), indent=1))
         print(json.dumps({"cases": outcome.cases_json(), "front": outcome.front_summary()}) if args.json
               else "\n".join(outcome.lines()))  # fmt: skip
-        points = [(c.label, c.optimum.report["phi_a_deg"], c.optimum.report["w0_mm"]) for c in outcome.cases]
+        figures = [(c.label, c.figures(c.optimum.report)) for c in outcome.cases]
+        points = [(label, f["phi_a_deg"], f["w0_mm"]) for label, f in figures]
         front = outcome.front
     else:
-        from .model.optimum import find_optimum
+        from .model.optimum import find_optimum, modification_study, objective_phi_deg
 
-        best = find_optimum(design, alpha=args.alpha, beta=args.beta, seed=args.seed, **run)
+        settings = dict(alpha=args.alpha, beta=args.beta, seed=args.seed, **run)
+        best = find_optimum(design, **settings)
+        settings.pop("objective")
+        study = modification_study(design, best, **settings)
         if args.output is not None:
             write_design(best.design, args.output)
         starts = design.optimizer.local_starts if args.local_starts is None else args.local_starts
         lines = best.lines(starts) + ([f"  written to {args.output}"] if args.output is not None else [])
-        print(json.dumps(best.to_json()) if args.json else "\n".join(lines))
-        points = [("optimum", best.report["phi_a_deg"], best.report["w0_mm"])]
+        lines += study.lines() if study is not None else []
+        out = best.to_json() | ({"modifications": study.to_json()} if study is not None else {})
+        print(json.dumps(out) if args.json else "\n".join(lines))
+        points = [("optimum", objective_phi_deg(best.report), best.report["w0_mm"])]
         front = None
     if args.pareto is not None:
         from .model.optimize import pareto_front
         from .plots import pareto_figure, save_atomic
 
         if front is None:
-            front = pareto_front(design, seed=args.seed, population=args.population, generations=args.generations)
+            front = pareto_front(design, seed=args.seed, population=args.population, generations=args.generations,
+                                 objective=args.objective)  # fmt: skip
         save_atomic(pareto_figure(front, points, title=f"{design.name}: Pareto front"), args.pareto)
         if not args.json:
             print(f"Pareto front: {len(front)} feasible non-dominated designs, plotted in {args.pareto}")
@@ -189,12 +203,14 @@ def cmd_report(args) -> int:
     drive = _drive(args.file)
     compare = _drive(args.compare) if args.compare is not None else None
     robust = _drive(args.robust) if args.robust is not None else None
+    planar = _drive(args.planar) if args.planar is not None else None
     from .report import build_pages, load_fem, load_optimization
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
     fem = [load_fem(path) for path in args.fem or []]
     out = args.output or Path("exports") / drive.name / "report.html"
-    html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem, robust)
+    html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem, robust,
+                                 planar)  # fmt: skip
     write_text_atomic(out, html)
     if args.summary is not None:
         write_text_atomic(args.summary, markdown)

@@ -106,6 +106,96 @@ def pareto_figure(front, cases, seed_points=None, title: str = ""):
     return fig
 
 
+def sections_figure(report: dict, criteria, title: str = ""):
+    """c(theta) (top) and g(theta) (below) of every section of the face on one plot (MODEL.md 10).
+
+    Args:
+        report: an analysis with its sections (hdcad.model.analysis.analyze).
+        criteria: the Criteria whose lines are drawn (um).
+    """
+    import matplotlib
+
+    fig, (top, bottom) = _figure(2, 1, figsize=(8, 6.4), sharex=True)
+    theta = np.asarray(report["theta_deg"])
+    colours = matplotlib.colormaps["viridis"]
+    rows = report["sections"]
+    for k, row in enumerate(rows):
+        colour = colours(k / max(len(rows) - 1, 1))
+        c = np.array([np.nan if v is None else v for v in row["backlash_um"]])
+        g = np.array([np.nan if v is None else v for v in row["clearance_um"]])
+        label = (f"u = {row['u']:g}{' (design)' if row['design_section'] else ''}: w0 {row['w0_um']:.1f} um,"
+                 f" Phi_a {row['phi_a_deg']:.2f} deg")  # fmt: skip
+        top.plot(theta, c, color=colour, lw=1.4, label=label)
+        bottom.plot(theta, g, color=colour, lw=1.2, label=f"u = {row['u']:g}: min g {row['g_min_um']:.2f} um")
+    top.axhline(criteria.Jm_um, color="0.4", lw=0.9, ls="-.")
+    top.annotate(f"Jm = {criteria.Jm_um:g} um", (89.5, criteria.Jm_um), ha="right", va="bottom", fontsize=8)
+    for value, name in ((criteria.J0_um, "J0"), (0.0, "")):
+        bottom.axhline(value, color="0.4" if name else "k", lw=0.9 if name else 0.6, ls=":" if name else "-")
+    bottom.annotate(f"J0 = {criteria.J0_um:g} um", (89.5, criteria.J0_um), ha="right", va="bottom", fontsize=8)
+    top.set_ylim(-10.0, 40.0)
+    g_all = [v for row in rows for v in row["clearance_um"] if v is not None]
+    bottom.set_ylim(max(-40.0, min(g_all, default=-10.0) - 2.0), 40.0)
+    bottom.set_xlim(0, 90)
+    bottom.set_xlabel("cam angle theta (deg)")
+    top.set_ylabel("backlash c (um)")
+    bottom.set_ylabel("clearance g (um)")
+    top.set_title(title or "c and g of every section of the face (u = 0 at the open end)")
+    for ax in (top, bottom):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
+
+
+def modified_teeth_figure(drive, exaggeration: float = 20.0, title: str = ""):
+    """The FS tooth modified along the face: its outline at the open end, the design section and the inner end
+    (the change about the design section's outline magnified), and the profile shift, the tooth thickness and the
+    coning's w0 along the face (MODEL.md 10)."""
+    from dataclasses import replace
+
+    from .model.face import face_of, profile_shift
+    from .model.outline import flexspline_outline
+
+    design = drive.design
+    face = face_of(design)
+    mesh, u_d = design.mesh, face.design_section
+    fig, (left, right) = _figure(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1.0, 1.2]})
+    base = drive.flexspline_outline.sector_points(80)
+    for u, colour, name in ((0.0, "C3", "open end, u = 0"), (u_d, "k", f"design section, u = {u_d:g}"),
+                            (1.0, "C0", "inner end, u = 1")):  # fmt: skip
+        x1 = float(profile_shift(mesh.x1, mesh.taper, mesh.crowning, u, u_d))
+        section = replace(design.with_mesh(replace(mesh, x1=x1)))
+        pts = flexspline_outline(section, drive.sizes.root_fillet).sector_points(80)
+        shown = base + exaggeration * (pts - base)
+        left.plot(shown[:, 0], shown[:, 1], color=colour, lw=1.2, label=name)
+    g = drive.geometry
+    left.set_ylim(g.rf1 - 0.3 * drive.gear.module, g.ra1 + 0.3 * drive.gear.module)
+    left.set_aspect("equal")
+    left.set_xlabel("x (mm)")
+    left.set_ylabel("y (mm)")
+    left.set_title(f"FS tooth, changes along the face x{exaggeration:g}", fontsize=10)
+    left.legend(fontsize=8, loc="lower center")
+    u = np.linspace(0.0, 1.0, 101)
+    x1u = profile_shift(mesh.x1, mesh.taper, mesh.crowning, u, u_d)
+    ds_um = 2 * drive.gear.module * np.tan(drive.gear.alpha) * (x1u - mesh.x1) * 1e3  # s1 = m (pi/2 + 2 x1 tan alpha)
+    right.plot(u, ds_um, color="C2", lw=1.6, label="FS tooth thickness on the reference circle, change (um)")
+    w0 = drive.geometry.w0
+    right.plot(u, (face.scale(u) - 1.0) * w0 * 1e3, color="C1", lw=1.2, ls="--",
+               label=f"coning: w0(u) - w0 (um), {face.law} law")  # fmt: skip
+    for k in face.sections().u:
+        right.axvline(k, color="0.8", lw=0.6)
+    right.axhline(0.0, color="k", lw=0.6)
+    right.set_xlabel("u, fraction of the face width from the open end")
+    right.set_ylabel("um")
+    right.set_title(f"taper {mesh.taper:+.4f}, crowning {mesh.crowning:+.4f}: x1 from {x1u[0]:.4f} (open end) to"
+                    f" {x1u[-1]:.4f}", fontsize=10)  # fmt: skip
+    right.grid(alpha=0.3)
+    right.legend(fontsize=8)
+    fig.suptitle(title or f"{drive.name}: the flexspline's teeth along the face", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
 def check_figure(report, criteria, result, title: str = ""):
     """Analytic c(theta) and g(theta) with c and g measured on the meshes as points, and (where the check
     measured it) the angular backlash of the model and of the solids over the wave-generator angle.
@@ -183,7 +273,7 @@ def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_title(title or f"{drive.name}: FS teeth (blue) in the CS (grey) around the major axis, true scale")
-    _, g = curves(drive.gear, drive.mesh.vector(), cams[list(teeth)])
+    _, g = curves(drive.gear, drive.mesh.planar(), cams[list(teeth)])
     fs_dense = fs.sector_points(3000)
     cs_dense = np.vstack([rotate(cs.sector_points(3000), 2 * np.pi * j / z2) for j in range(-3, 5)])
     cs_tree = cKDTree(cs_dense)
@@ -261,19 +351,22 @@ def tolerance_figure(analysis, nominal: dict, title: str = ""):
     crit = analysis.design.criteria
     fig, axes = _figure(1, 3, figsize=(13, 4.2))
     ax = axes[0]
+    face = "sections" in nominal
+    phi_nominal = nominal["phi_a_face_deg"] if face else nominal["phi_a_deg"]
     ax.hist(s.phi_a_deg, bins=60, color="C0", alpha=0.75)
-    ax.axvline(nominal["phi_a_deg"], color="k", lw=1.2, label=f"nominal {nominal['phi_a_deg']:.2f} deg")
+    ax.axvline(phi_nominal, color="k", lw=1.2, label=f"nominal {phi_nominal:.2f} deg")
     ax.axvline(data["phi_a_deg"]["p05"], color="C3", ls="--", lw=1.0, label=f"5 % {data['phi_a_deg']['p05']:.2f} deg")
-    ax.set_xlabel("Phi_a (deg)")
+    ax.set_xlabel("Phi_a,face over the face (deg)" if face else "Phi_a (deg)")
     ax.set_ylabel("samples")
     ax.legend(fontsize=8)
     ax = axes[1]
     g = np.nan_to_num(s.min_clearance_um, nan=-1e3)
     ax.hist(np.clip(g, -10, None), bins=60, color="C2", alpha=0.75)
-    g_nominal = nominal["constraints"]["g3"] + crit.J0_um
+    g_nominal = (min((row["g_min_um"] for row in nominal["sections"] if row["g_min_um"] is not None), default=np.nan)
+                 if face else nominal["constraints"]["g3"] + crit.J0_um)  # fmt: skip
     ax.axvline(g_nominal, color="k", lw=1.2, label=f"nominal {g_nominal:.2f} um")
     ax.axvline(crit.J0_um, color="C3", lw=1.2, label=f"J0 = {crit.J0_um:g} um")
-    ax.set_xlabel("min clearance g (um)")
+    ax.set_xlabel("min clearance g over the face (um)" if face else "min clearance g (um)")
     ax.legend(fontsize=8)
     ax.set_title(f"yield {100 * data['yield']:.1f} % of {data['samples']} samples", fontsize=10)
     ax = axes[2]

@@ -17,6 +17,8 @@ import json
 import math
 from pathlib import Path
 
+from dataclasses import replace
+
 import numpy as np
 
 from .drive import Drive
@@ -58,6 +60,12 @@ def constraint_rows(design: Design, report: dict) -> list[dict]:
 
 
 def _summary(design: Design, report: dict, extra: dict) -> dict:
+    """The figures the page and the summary give of a design; the verdict is over the whole face."""
+    failed = [name for name, v in report["constraints"].items() if v is None or v < 0]
+    for row in report.get("sections", []):
+        if not row["design_section"]:
+            failed += [f"{name} at u = {row['u']:g}" for name in row["failed"]]
+    face = "sections" in report
     return {
         "name": design.name,
         "phi_a_deg": report["phi_a_deg"],
@@ -66,9 +74,17 @@ def _summary(design: Design, report: dict, extra: dict) -> dict:
         "stress_ring_mpa": report["stress_ring_mpa"],
         "stress_seed_mpa": extra["stress_seed_mpa"],
         "F": report["objective"]["F"],
+        "objective": report["objective"]["kind"],
         "feasible": report["feasible"],
-        "failed": [name for name, v in report["constraints"].items() if v is None or v < 0],
+        "failed": failed,
         "angular_backlash_arcsec": report["angular_backlash"]["largest_arcsec"],
+        "face": face,
+        "sections": len(report["sections"]) if face else 1,
+        "phi_a_face_deg": report.get("phi_a_face_deg"),
+        "phi_a_min_deg": report.get("phi_a_min_deg"),
+        "F_face": report.get("F_face"),
+        "taper": design.mesh.taper,
+        "crowning": design.mesh.crowning,
     }
 
 
@@ -100,15 +116,18 @@ def build_pages(
     solids: bool = True,
     fem: list[dict] | dict | None = None,
     robust: Drive | Design | None = None,
+    planar: Drive | Design | None = None,
 ) -> tuple[str, str]:
     """The HTML design review of one drive and the Markdown summary of the same numbers.
 
     With [tolerances] in the drive's design the page has a tolerance section, and with robust (a robust
-    optimum's design) the two side by side.
+    optimum's design) the two side by side. Where the drive's face has sections (MODEL.md 10) the page shows
+    them, and with planar (the design section's optimum) that design judged over the same face beside it.
     """
     import jinja2
 
-    from .plots import backlash_figure, check_figure, closeup_figure, pareto_figure, ring_figure
+    from .plots import (backlash_figure, check_figure, closeup_figure, modified_teeth_figure, pareto_figure,
+                        ring_figure, sections_figure)  # fmt: skip
 
     drive = Drive.of(drive)
     design = drive.design
@@ -122,8 +141,22 @@ def build_pages(
         curves.append((compare.name, compare.analysis))
         other = _summary(compare.design, compare.analysis, details(compare.design, compare.analysis))
     title = f"{drive.name}" + (f" against {compare.name}" if compare is not None else "")
-    figures = dict.fromkeys(("backlash", "pareto", "closeup", "ring", "check"))
+    figures = dict.fromkeys(("backlash", "pareto", "closeup", "ring", "check", "sections", "teeth"))
     figures["backlash"] = _png(backlash_figure(curves, design.criteria, f"c(theta) and g(theta): {title}"))
+    face = None
+    if "sections" in report:
+        figures["sections"] = _png(sections_figure(report, design.criteria, f"{drive.name}: c and g of every section"
+                                                   " of the face (u = 0 at the open end)"))  # fmt: skip
+        if design.mesh.modified:
+            figures["teeth"] = _attempt("picture of the modified teeth", lambda: _png(modified_teeth_figure(drive)), notes)
+        face = {"rows": report["sections"], "coning": report["coning"], "planar": None}
+        if planar is not None:
+            planar = Drive.of(planar)
+            judged = Drive(replace(planar.design, coning=design.coning, extra={**planar.design.extra,
+                                                                              "cad": design.extra.get("cad", {})}))
+            analysis = judged.analysis
+            face["planar"] = {"name": planar.name, "report": analysis, "mesh": planar.mesh,
+                              "summary": _summary(planar.design, analysis, details(planar.design, analysis))}
 
     cases = None
     if optimization is not None:
@@ -182,6 +215,7 @@ def build_pages(
         check_limits=check_limits,
         fems=[fem] if isinstance(fem, dict) else list(fem or []),
         tolerance=tolerance,
+        face=face,
         inspection=report["inspection"],
         seed=seed,
         notes=notes,

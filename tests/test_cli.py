@@ -15,6 +15,10 @@ ANALYZE_KEYS = {
     "theta_deg", "backlash_um", "clearance_um", "phi_a_deg", "phi_a_total_deg", "phi_a_step_deg",
     "theta_exit_deg", "exit_clearance_um", "constraints", "feasible", "stress_ring_mpa", "objective", "inspection", "angular_backlash",
 }  # fmt: skip
+#: Where the sections of the face differ (MODEL.md 10).
+FACE_KEYS = {"coning", "sections", "phi_a_face_deg", "phi_a_min_deg", "F_face", "feasible_face", "feasible_section"}
+SECTION_KEYS = {"u", "distance_mm", "scale", "weight", "design_section", "w0_um", "x1", "phi_a_deg", "g_min_um",
+                "exit_clearance_um", "constraints", "failed", "feasible", "backlash_um", "clearance_um"}  # fmt: skip
 
 
 def hdcad(*args, cwd=None):
@@ -27,13 +31,26 @@ def test_analyze_json_contract(tmp_path):
     out = hdcad("analyze", TEMPLATE, "--json", "--theta-step", "0.25")
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert set(data) == ANALYZE_KEYS
+    assert set(data) == ANALYZE_KEYS | FACE_KEYS
     assert data["theta_deg"][0] == 0.0 and data["theta_deg"][-1] == 90.0 and len(data["theta_deg"]) == 361
     assert len(data["backlash_um"]) == len(data["clearance_um"]) == 361
-    assert set(data["constraints"]) == {f"g{i}" for i in range(1, 8)}
-    assert set(data["objective"]) == {"alpha", "beta", "F"}
-    assert data["objective"]["F"] == pytest.approx(data["phi_a_deg"] - 1.5 * data["w0_mm"])
+    assert set(data["constraints"]) == {f"g{i}" for i in range(1, 9)}
+    assert set(data["objective"]) == {"alpha", "beta", "F", "F_section", "kind"}
+    assert data["objective"]["F_section"] == pytest.approx(data["phi_a_deg"] - 1.5 * data["w0_mm"])
+    assert data["objective"]["kind"] == "face" and data["objective"]["F"] == data["F_face"]
+    assert data["F_face"] == pytest.approx(data["phi_a_face_deg"] - 1.5 * data["w0_mm"])
+    assert len(data["sections"]) == 5 and all(set(row) == SECTION_KEYS for row in data["sections"])
+    assert all(len(row["backlash_um"]) == 361 for row in data["sections"])
     assert data["feasible"] is False  # the seed's initial design: fused FS root under this model
+
+
+def test_analyze_without_coning_gives_the_planar_contract(tmp_path):
+    flat = tmp_path / "flat.toml"
+    flat.write_text(TEMPLATE.read_text().replace('law = "linear"', 'law = "none"'))
+    data = json.loads(hdcad("analyze", flat, "--json", "--theta-step", "0.25").stdout)
+    assert set(data) == ANALYZE_KEYS
+    assert set(data["objective"]) == {"alpha", "beta", "F", "kind"} and data["objective"]["kind"] == "section"
+    assert data["objective"]["F"] == pytest.approx(data["phi_a_deg"] - 1.5 * data["w0_mm"])
 
 
 def test_analyze_summary_and_plot(tmp_path):
@@ -53,10 +70,16 @@ def test_optimize_writes_a_design_that_analyze_accepts(tmp_path):
     out = hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "3", "--json", "-o", best)
     assert out.returncode == 0, out.stderr
     data = json.loads(out.stdout)
-    assert set(data) == {"best", "phi_a_deg", "w0_mm", "F", "feasible", "algorithm", "active_constraints", "at_bounds",
-                         "bound_gain", "binding_bounds", "evaluations", "seconds", "ga"}  # fmt: skip
-    assert set(data["best"]) == {"x1", "x2", "h1", "h2", "w", "c"}
-    assert data["algorithm"] == "default" and data["F"] >= data["ga"]["F"]
+    assert set(data) == {"best", "objective", "phi_a_deg", "w0_mm", "F", "feasible", "phi_a_face_deg", "phi_a_min_deg",
+                         "F_face", "feasible_face", "algorithm", "active_constraints", "at_bounds", "bound_gain",
+                         "binding_bounds", "evaluations", "seconds", "ga", "modifications"}  # fmt: skip
+    assert set(data["best"]) == {"x1", "x2", "h1", "h2", "w", "c", "taper", "crowning"}
+    assert data["algorithm"] == "default" and data["F"] >= data["ga"]["F"] and data["F"] == data["F_face"]
+    labels = [row["label"] for row in data["modifications"]]
+    assert labels == ["straight", "tapered", "tapered and crowned", "planar optimum"]
+    straight, tapered, full, flat = data["modifications"]
+    assert straight["best"]["taper"] == straight["best"]["crowning"] == tapered["best"]["crowning"] == 0.0
+    assert full["best"] == data["best"] and flat["objective"] == "section"
     again = json.loads(hdcad("analyze", best, "--json").stdout)
     assert again["phi_a_deg"] == pytest.approx(data["phi_a_deg"])
     assert again["w0_mm"] == pytest.approx(data["best"]["w"] * 0.4)
@@ -66,8 +89,9 @@ def test_optimize_same_seed_same_output():
     runs = [hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "5", "--json") for _ in range(2)]
     assert all(r.returncode == 0 for r in runs), runs[0].stderr
     first, second = (json.loads(r.stdout) for r in runs)
-    first.pop("seconds")
-    second.pop("seconds")
+    for run in (first, second):
+        for part in (run, *run["modifications"]):
+            part.pop("seconds")
     assert first == second
 
 
@@ -78,11 +102,13 @@ def test_optimize_says_what_holds_the_optimum():
     assert re.search(r"active constraints .*g3 .*g4 ", out.stdout)
     assert re.search(r"c = 0\.9000 on its upper bound .* it binds, F would rise by about [0-9.]+ per unit of c; "
                      r"widen optimizer\.bounds\.c above 0\.9", out.stdout), out.stdout  # fmt: skip
-    seed = hdcad("optimize", TEMPLATE, "--algorithm", "seed", "--json")
+    assert re.search(r"feasible over the face: yes", out.stdout)
+    # the seed's GA alone with the default's budget over the face ends below the default
+    seed = hdcad("optimize", TEMPLATE, "--algorithm", "seed", "--population", "100", "--generations", "40", "--json")
     assert seed.returncode == 0, seed.stderr
     data = json.loads(seed.stdout)
-    assert data["algorithm"] == "seed" and data["evaluations"] == 400 * 100 and "ga" not in data
-    F = float(re.search(r"F = ([0-9.]+), feasible: yes", out.stdout).group(1))
+    assert data["algorithm"] == "seed" and data["evaluations"] == 100 * 40 and "ga" not in data
+    F = float(re.search(r"F_face = ([0-9.]+); every section feasible", out.stdout).group(1))
     assert F > data["F"]
 
 

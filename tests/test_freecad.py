@@ -60,7 +60,7 @@ def session(home, optimum_file, tmp_path_factory):
     scratch.mkdir()
     settings = {
         "design": str(optimum_file), "change": CHANGE, "impossible": IMPOSSIBLE, "face_width": 12.0,
-        "exported": str(folder / "exported.toml"), "fcstd": str(folder / "drive.FCStd"), "reopened_module": 0.59,
+        "exported": str(folder / "exported.toml"), "fcstd": str(folder / "drive.FCStd"), "reopened_module": 0.605,
         "out": str(folder / "seen.json"),
     }  # fmt: skip
     env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "TMPDIR": str(scratch)}
@@ -199,7 +199,14 @@ def test_a_cad_size_set_is_kept_and_the_sizes_that_follow_it_move(session):
 def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
     seen, settings, scratch = session
     assert seen["reopened_group"] == ["Flexspline", "CircularSpline", "WaveGenerator"]
-    assert seen["reopened"]["properties"] == seen["face_width"]["properties"]
+    before, after = seen["face_width"]["properties"], seen["reopened"]["properties"]
+    assert after.keys() == before.keys()
+    for name, (section, value) in before.items():  # a FreeCAD document keeps a float to 16 significant digits
+        assert after[name][0] == section
+        if isinstance(value, float):
+            assert after[name][1] == pytest.approx(value, rel=1e-15, abs=1e-300), name
+        else:
+            assert after[name][1] == value, name
     rebuilt = seen["reopened_rebuilt"]
     assert rebuilt["state"] == UP_TO_DATE
     drive = Drive(design_from_dict(_changed(optimum_file, **{**CHANGE, "module": settings["reopened_module"]},
@@ -303,8 +310,11 @@ def test_a_new_drive_that_cannot_be_built_is_in_error_and_analysed(gui, template
 
 def test_optimize_shows_its_generations_and_writes_the_optimum_back(gui, optimum_file, built):
     seen = gui[0]
-    steps = [int(m.split("generation ")[1].split("/")[0]) for m in seen["status"] if "optimize: generation" in m]
-    assert len(steps) >= 5 and steps == sorted(steps) and steps[-1] >= 90
+    shown = [m.split("generation ")[1].split(",")[0].split("/") for m in seen["status"] if "optimize: generation" in m]
+    steps, totals = [int(k) for k, _ in shown], {int(n) for _, n in shown}
+    design = load_design(ROOT / "templates" / "xb60-initial.toml")
+    assert totals == {design.optimizer.ga_size(face=True)[1]}  # the face objective's GA
+    assert len(steps) >= 5 and steps == sorted(steps) and steps[-1] >= 0.9 * max(totals)
     assert any(m.startswith("hdcad optimize: done") for m in seen["status"])
     optimized = seen["optimized"]
     assert optimized["state"] == UP_TO_DATE
@@ -319,7 +329,7 @@ def test_optimize_shows_its_generations_and_writes_the_optimum_back(gui, optimum
 
 def test_check_and_report_run_from_the_workbench(gui):
     seen = gui[0]
-    assert "geometry: accepted (no overlap)" in seen["check_report"]
+    assert "geometry: accepted (no overlap)" in seen["check_report"], seen["check_report"][-3000:]
     assert len(seen["browser"]) == 1 and seen["browser"][0].endswith("xb60-initial.html")
     assert seen["report_file"] > 100_000
 

@@ -20,7 +20,11 @@ from hdcad.report import build_report, constraint_rows  # noqa: E402
 from hdcad.model.analysis import analyze  # noqa: E402
 
 INITIAL = ROOT / "templates" / "xb60-initial.toml"
-FEASIBLE = Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799)
+#: The template's face optimum (linear coning, tapered and crowned teeth), its teeth 0.002 thinner: feasible at every
+#: section with a margin.
+FEASIBLE = Mesh(2.0116, 2.0736, 2.0446, 1.56, 1.035, 0.9, -0.3133, -0.0762)
+#: The design section's optimum: straight teeth, interfering along the face.
+PLANAR = Mesh(2.59, 2.5178, 1.9, 1.5030, 0.8924, 0.9)
 
 
 def hdcad(*args, cwd=None):
@@ -33,6 +37,7 @@ def files(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     feasible = out / "feasible.toml"
     write_design(load_design(INITIAL).with_mesh(FEASIBLE), feasible)
+    write_design(load_design(INITIAL).with_mesh(PLANAR), out / "planar.toml")
     cases = out / "cases.json"
     run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--local-starts", "2",
                 "--results", cases)
@@ -52,7 +57,8 @@ def feasible_html(files, request):
     extra = ["--fem", fem] if fem else []
     if fem:  # and the loaded solve's summary beside the deformation's
         extra += ["--fem", request.getfixturevalue("torque_run")[3] / "summary.json"]
-    run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, *extra, "-o", page)
+    run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, "--planar", out / "planar.toml", *extra,
+                "-o", page)  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert str(page) in run.stdout
     return page
@@ -68,8 +74,13 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
     assert not re.search(r'(src|href)="(?!data:)', html)
     assert "<link" not in html and "<script" not in html and "url(" not in html
     images = _inline_images(html)
-    # c/g against the initial design, close view, whole ring, mesh check, tolerances, Pareto front
-    assert len(images) == 6
+    # c/g against the initial design, the face's sections and modified teeth, close view, whole ring, mesh check,
+    # tolerances, Pareto front
+    assert len(images) == 8
+    assert 'id="face-table"' in html and "feasible at every section" in html and 'id="fig-teeth"' in html
+    # the design section's optimum beside it, judged over the same face: it interferes at the ends
+    planar = re.search(r'<table id="face-planar-table">(.*?)</table>', html, re.S).group(1)
+    assert planar.count('class="fail"') >= 2 and "fails g3" in planar
     for src in images:
         assert src.startswith("data:image/png;base64,")
         assert base64.b64decode(src.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
@@ -122,8 +133,9 @@ def test_infeasible_report_shows_failed_constraints_first(tmp_path):
     assert [row["passed"] for row in rows] == sorted(row["passed"] for row in rows)
     # an outline with fused roots has no solid: said, not drawn
     assert "views of the solids: not available" in html and "fused" in html
-    # the c/g plot and the tolerance figure only (the template carries example tolerances; none is delivered)
-    assert html.count("<img ") == 2 and "<svg" not in html
+    # the c/g plot, the face's sections and the tolerance figure (the template carries example tolerances; none is
+    # delivered)
+    assert html.count("<img ") == 3 and "<svg" not in html
     assert 'id="tolerance"' in html and "0.00 %" in html
     path = tmp_path / "initial.html"
     run = hdcad("report", INITIAL, "-o", path)
@@ -194,7 +206,7 @@ def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, ch
         browser.close()
     assert all(url.startswith(("file:", "data:")) for url in requests)
     assert layout["scroll"] <= layout["inner"]  # nothing overflows the page sideways
-    assert len(layout["images"]) == 6 and len(layout["svgs"]) == 3
+    assert len(layout["images"]) == 8 and len(layout["svgs"]) == 3
     for loaded, left, right, w in layout["images"]:
         assert loaded and left >= 0 and right <= width and w > 0.5 * min(width, 1100) - 60
     for left, right, height in layout["svgs"]:

@@ -131,7 +131,8 @@ def test_embedded_default_writes_every_point_the_tables_and_the_page(embedded):
         assert design.mesh.x1 == pytest.approx(r["x1"]) and design.gear.z1 == r["z1"]
         assert f'href="{r["design_file"]}"' in page
         assert table[rows.index(r)]["F"] == pytest.approx(r["F"])
-        assert r["F"] == pytest.approx(r["alpha"] * r["phi_a_deg"] - r["beta"] * r["w0_mm"])
+        phi = r["phi_a_face_deg"] if r["objective"] == "face" else r["phi_a_deg"]  # the objective's Phi_a
+        assert r["F"] == pytest.approx(r["alpha"] * phi - r["beta"] * r["w0_mm"])
     assert page.count("data:image/png;base64,") == 2
 
 
@@ -244,28 +245,32 @@ def test_rules_are_arithmetic_only():
 
 def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
     """The population call (designs x common samples) split into tasks on the real workers, gathered in order:
-    the very numbers of one local call."""
+    the very numbers of one local call; the robust figures built on them agree to rounding."""
     import numpy as np
     from distributed import Client
 
+    from hdcad.model.problem import SearchProblem
     from hdcad.model.robust import RobustProblem
     from hdcad.model.tolerance import evaluate_samples
     from hdcad.sweep.cluster import ClusterEvaluator
 
     design = load_design(ROOT / "templates" / "xb60-seed-optimum.toml")
+    search = SearchProblem(design)  # the whole face: every sample at every section
+    assert search.face
     deviations = design.tolerances.sample(300, 2)
-    X = design.mesh.vector() + np.random.default_rng(1).normal(0, 0.01, (7, 6))
+    Z = search.free(design.mesh.vector()) + np.random.default_rng(1).normal(0, 0.01, (7, search.n_var))
+    X = search.full(Z)
     with Client(cluster.address, timeout=30) as client:
         evaluator = ClusterEvaluator(client)
-        spread = evaluator(design, X, deviations, 0.25)
-        local = evaluate_samples(design, X, deviations, 0.25)
+        spread = evaluator(design, X, deviations, 0.25, search.sections)
+        local = evaluate_samples(design, X, deviations, 0.25, search.sections)
         for field in local._fields:
             np.testing.assert_array_equal(getattr(spread, field), getattr(local, field), err_msg=field)
         assert evaluator.tasks == 4  # two chunks per worker
-        far = RobustProblem(design, deviations, 1.0, 1.5, 0.05, 0.99, evaluator=evaluator).figures(X)
-        near = RobustProblem(design, deviations, 1.0, 1.5, 0.05, 0.99).figures(X)
-        for field in ("R", "quantile_deg", "yield_", "margin_um"):
-            np.testing.assert_array_equal(getattr(far, field), getattr(near, field), err_msg=field)
+        far = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99, evaluator=evaluator).figures(Z)
+        near = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99).figures(Z)
+        for field in ("R", "quantile_deg", "yield_", "margin_um"):  # the same sums in another order: to rounding
+            np.testing.assert_allclose(getattr(far, field), getattr(near, field), rtol=1e-12, atol=1e-12, err_msg=field)
 
 
 def test_optimize_scheduler_needs_robust_and_a_reachable_cluster():

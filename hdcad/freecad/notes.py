@@ -18,11 +18,18 @@ NOTES = {
     "mesh.h2": "tooth height coefficient of the circular spline (modules)",
     "mesh.w": "radial deformation w0 = w m",
     "mesh.c": "bottom clearance c m at the major axis",
+    "mesh.taper": "FS profile shift added at the open end per face width (straight teeth: 0; MODEL.md 10)",
+    "mesh.crowning": "FS profile shift's quadratic variation along the face (< 0 thins both ends)",
     "criteria.J0_um": "smallest clearance allowed, um",
     "criteria.Jm_um": "backlash under which a tooth meshes, um",
     "criteria.Jc_um": "clearance at the exit point, um",
     "criteria.min_tip": "smallest tip thickness and root space, modules",
-    "criteria.root_constraints": "g6 and g7 (manufacturable roots); false: the seed's five constraints",
+    "criteria.root_constraints": "g6 to g8 (manufacturable roots, root clearance); false: the seed's five constraints",
+    "criteria.root_clearance": "g8: radial clearance of each tip at the other part's root circle, modules",
+    "criteria.objective": "maximise F over the whole face width; \"section\": the design section's F (the seed's)",
+    "coning.law": "w0 grows with the distance from the diaphragm; \"none\": the planar model; \"fe\": from the 3D cup",
+    "coning.design_section": "u_d, the section (fraction of the face from the open end) where the cam gives w0",
+    "coning.sections": "sections evenly spaced over the face, the open end (u = 0) to the inner end (u = 1)",
     "optimizer.algorithm": "the GA, then a local refinement of its best distinct designs; \"seed\": the GA alone",
     "optimizer.population": "GA population",
     "optimizer.crossover": "per mating",
@@ -36,7 +43,7 @@ NOTES = {
     "optimizer.robust_yield": "optimize --robust: the yield it keeps",
     "optimizer.robust_samples": "optimize --robust: the size of its common sample of deviations",
     **{f"optimizer.bounds.{key}": f"[low, high] of {key} in the optimization" for key in
-       ("x1", "x2", "h1", "h2", "w", "c")},  # fmt: skip
+       ("x1", "x2", "h1", "h2", "w", "c", "taper", "crowning")},  # fmt: skip
     "material.E_gpa": "GPa",
     "material.nu": "Poisson's ratio",
     "tolerances.fs_tooth_thickness_um": "FS tooth thickness on the reference circle; [lower, upper], um",

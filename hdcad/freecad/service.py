@@ -38,15 +38,16 @@ from dataclasses import asdict, fields
 from pathlib import Path
 
 from ..drive import Drive
-from ..model.design import (ALGORITHMS, DISTRIBUTIONS, DesignError, design_from_dict, design_to_dict, load_design,
-                            tolerances_to_dict)
+from ..model.design import (ALGORITHMS, CONING_LAWS, DISTRIBUTIONS, OBJECTIVES, DesignError,
+                            design_from_dict, design_to_dict, load_design, tolerances_to_dict)
 from ..model.sizes import CadSizes, cad_defaults
 from .notes import NOTES
 
 #: The solids of a drive, in the order the workbench shows them.
 PARTS = ("flexspline", "circular_spline", "wave_generator")
 #: The words some keys take, for the property panel's drop-down lists.
-CHOICES = {"optimizer.algorithm": list(ALGORITHMS), "tolerances.distribution": list(DISTRIBUTIONS)}
+CHOICES = {"optimizer.algorithm": list(ALGORITHMS), "tolerances.distribution": list(DISTRIBUTIONS),
+           "criteria.objective": list(OBJECTIVES), "coning.law": list(CONING_LAWS)}  # fmt: skip
 
 
 def _cad_typed(values: dict) -> dict:
@@ -60,6 +61,9 @@ def _tables(drive: Drive) -> dict:
     tables = design_to_dict(drive.design)
     tables["cad"] = _cad_typed(asdict(drive.sizes))
     tables.setdefault("tolerances", tolerances_to_dict(drive.design.tolerances))
+    coning = asdict(drive.design.coning)
+    coning.pop("fe_profile")
+    tables.setdefault("coning", coning)
     return tables
 
 
@@ -72,8 +76,15 @@ def _described(drive: Drive, tables: dict | None = None) -> dict:
             "notes": NOTES, "geometry": radii}  # fmt: skip
 
 
+def _design(request: dict):
+    """The request's design, validated as a file; with `[coning] law = "fe"` its cup's coning (cached or solved)."""
+    from ..fem.coning import with_fe_coning
+
+    return with_fe_coning(design_from_dict(request["tables"], name=request.get("name") or "drive"))
+
+
 def _drive(request: dict) -> Drive:
-    drive = Drive(design_from_dict(request["tables"], name=request.get("name") or "drive"))
+    drive = Drive(_design(request))
     drive.require_solids()  # also checks the [cad] sizes
     return drive
 
@@ -101,7 +112,9 @@ class Service:
             return {"ok": False, "kind": "failure", "error": f"{type(err).__name__}: {err}".splitlines()[0]}
 
     def op_load(self, request):
-        return _described(Drive(load_design(request["path"])))
+        from ..fem.coning import with_fe_coning
+
+        return _described(Drive(with_fe_coning(load_design(request["path"]))))
 
     def op_templates(self, request):
         """The folder of hdcad's templates (a checkout's templates/), else the working folder."""
@@ -146,7 +159,7 @@ class Service:
     def op_analyze(self, request):
         from ..model.analysis import analyze, summary_text
 
-        design = design_from_dict(request["tables"], name=request.get("name") or "drive")
+        design = _design(request)
         report = analyze(design)
         return {"text": summary_text(design, report), "report": report}
 
@@ -161,7 +174,7 @@ class Service:
     def op_optimize(self, request):
         from ..model.optimum import find_optimum
 
-        design = design_from_dict(request["tables"], name=request.get("name") or "drive")
+        design = _design(request)
         best = find_optimum(design, progress=lambda gen, total: self.send({"progress": [gen, total]}))
         starts = design.optimizer.local_starts
         optimum = Drive(best.design)

@@ -19,7 +19,7 @@ CHUNKS_PER_WORKER = 2
 
 
 class ClusterEvaluator:
-    """evaluate_samples(design, X, deviations, step) on the cluster of a Dask client."""
+    """evaluate_samples(design, X, deviations, step, sections) on the cluster of a Dask client."""
 
     def __init__(self, client):
         self.client = client
@@ -32,13 +32,13 @@ class ClusterEvaluator:
             self._sent[key] = (value, self.client.scatter(value, broadcast=True))
         return self._sent[key][1]
 
-    def __call__(self, design, X, deviations, theta_step_deg) -> SampleEvaluation:
+    def __call__(self, design, X, deviations, theta_step_deg, sections=None) -> SampleEvaluation:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         workers = max(1, len(self.client.scheduler_info()["workers"]))
         chunks = np.array_split(X, min(len(X), CHUNKS_PER_WORKER * workers))
         design_f, deviations_f = self._on_workers(design), self._on_workers(deviations)
-        futures = [self.client.submit(evaluate_samples, design_f, chunk, deviations_f, theta_step_deg, pure=False,
-                                      retries=RETRIES) for chunk in chunks]  # fmt: skip
+        futures = [self.client.submit(evaluate_samples, design_f, chunk, deviations_f, theta_step_deg, sections,
+                                      pure=False, retries=RETRIES) for chunk in chunks]  # fmt: skip
         self.tasks += len(futures)
         parts = self.client.gather(futures)
         return SampleEvaluation(*(np.concatenate([getattr(p, f) for p in parts]) for f in SampleEvaluation._fields))

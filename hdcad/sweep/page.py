@@ -22,11 +22,11 @@ def sweep_figures(rows: list) -> tuple:
         for feasible in (True, False):
             sel = [r for r in pts if bool(r["feasible"]) is feasible]
             if sel:
-                ax.plot([r["w0_mm"] for r in sel], [r["phi_a_deg"] for r in sel], "o", color=f"C{n % 10}",
+                ax.plot([r["w0_mm"] for r in sel], [_phi(r) for r in sel], "o", color=f"C{n % 10}",
                         mfc=None if feasible else "none", label=size if feasible else None)  # fmt: skip
     ax.set_xlabel("radial deformation w0 (mm)")
     ax.set_ylabel("meshing interval Phi_a (deg)")
-    ax.set_title("Phi_a against w0, per size (hollow: infeasible)")
+    ax.set_title("Phi_a (over the face where it has sections) against w0, per size (hollow: infeasible)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     fig1.tight_layout()
@@ -54,3 +54,9 @@ def write_page(folder: Path, sweep, rows: list) -> None:
     html = env.get_template(TEMPLATE).render(sweep=sweep, rows=rows, figures=figures,
                                              created=datetime.datetime.now().strftime("%Y-%m-%d %H:%M"))  # fmt: skip
     write_text_atomic(Path(folder) / "index.html", html)
+
+
+def _phi(row: dict) -> float:
+    """The Phi_a a point's objective counts: Phi_a,face over a face, else the design section's."""
+    face = row.get("phi_a_face_deg")
+    return row["phi_a_deg"] if face is None or face != face else face

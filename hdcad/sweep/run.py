@@ -50,18 +50,23 @@ def _match_numba_threads() -> None:
     numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
 
 
-def run_point(inputs: dict, design_data: dict, name: str) -> dict:
+def run_point(inputs: dict, design_data: dict, name: str, fe_profile=None) -> dict:
     """One point: its optimum (nominal or robust), the analysis of the optimum, and its tolerance analysis where
-    the point has tolerances. Returns {"row": ..., "design": the optimum's design file as TOML text}."""
+    the point has tolerances. fe_profile: the cup's coning for `[coning] law = "fe"` (hdcad.fem.coning, solved
+    by the sweep's client). Returns {"row": ..., "design": the optimum's design file as TOML text}."""
+    from dataclasses import replace
+
     import tomli_w
 
     from ..model.analysis import analyze
-    from ..model.design import design_from_dict, design_to_dict
+    from ..model.design import VARIABLES, design_from_dict, design_to_dict
     from ..model.optimum import find_optimum
 
     _match_numba_threads()
     start = time.perf_counter()
     design = design_from_dict(design_data, name=name)
+    if fe_profile is not None:
+        design = replace(design, coning=replace(design.coning, fe_profile=tuple(map(tuple, fe_profile))))
     row = dict(inputs)
     if inputs["mode"] == "robust":
         from ..model.robust import robust_optimum
@@ -75,11 +80,13 @@ def run_point(inputs: dict, design_data: dict, name: str) -> dict:
         best = optimum.design
         binding = optimum.binding
     report = analyze(best)
-    row.update({k: getattr(best.mesh, k) for k in ("x1", "x2", "h1", "h2", "w", "c")})
+    row.update({k: getattr(best.mesh, k) for k in VARIABLES})
     row.update(phi_a_deg=report["phi_a_deg"], w0_mm=report["w0_mm"], F=report["objective"]["F"],
                feasible=report["feasible"], stress_ring_mpa=report["stress_ring_mpa"],
-               angular_backlash_arcsec=report["angular_backlash"]["largest_arcsec"])  # fmt: skip
-    row.update(report["constraints"])  # g1..g7, each less its limit
+               angular_backlash_arcsec=report["angular_backlash"]["largest_arcsec"],
+               objective=report["objective"]["kind"], phi_a_face_deg=report.get("phi_a_face_deg"),
+               phi_a_min_deg=report.get("phi_a_min_deg"), F_face=report.get("F_face"))  # fmt: skip
+    row.update(report["constraints"])  # g1..g8, each less its limit
     if binding is not None:
         row.update(active_constraints=" ".join(binding.active),
                    at_bounds=" ".join(f"{k}:{v}" for k, v in binding.at_bounds.items()))  # fmt: skip
@@ -95,8 +102,9 @@ def run_point(inputs: dict, design_data: dict, name: str) -> dict:
 #: Columns of the table in this order (a point lacks those that do not apply to it: empty).
 COLUMNS = ("key", "name", "size", "z1", "z2", "module", "alpha_deg", "bore_diameter", "rim_thickness",
            "bearing_thickness", "ratio", "alpha", "beta", "seed", "mode", "tolerance_set", "population", "generations",
-           "local_starts", "algorithm", "x1", "x2", "h1", "h2", "w", "c", "phi_a_deg", "w0_mm", "F", "feasible",
-           "g1", "g2", "g3", "g4", "g5", "g6", "g7", "active_constraints", "at_bounds", "stress_ring_mpa",
+           "local_starts", "algorithm", "objective", "x1", "x2", "h1", "h2", "w", "c", "taper", "crowning", "phi_a_deg",
+           "phi_a_face_deg", "phi_a_min_deg", "w0_mm", "F", "F_face", "feasible",
+           "g1", "g2", "g3", "g4", "g5", "g6", "g7", "g8", "active_constraints", "at_bounds", "stress_ring_mpa",
            "angular_backlash_arcsec", "yield", "delivered_phi_a_p05_deg", "robust_yield", "robust_delivered_q_deg",
            "seconds", "design_file")  # fmt: skip
 
@@ -166,9 +174,10 @@ def run_sweep(sweep: Sweep, folder: str | Path, scheduler: str | None = None, wo
     folder = Path(folder)
     todo = [p for p in sweep.points if not _point_file(folder, p).exists()]
     if todo:
+        profiles = {p.key: _fe_profile(p) for p in todo}  # the FE coning is solved here, once per cup (cached)
         with client_for(scheduler, workers) as client:
-            futures = {client.submit(run_point, *p.task(), key=f"hdcad-point-{p.key}", retries=RETRIES, pure=False): p
-                       for p in todo}  # fmt: skip
+            futures = {client.submit(run_point, *p.task(), profiles[p.key], key=f"hdcad-point-{p.key}", retries=RETRIES,
+                                     pure=False): p for p in todo}  # fmt: skip
             bar = _progress(len(todo), progress)
             try:
                 for future in as_completed(futures):
@@ -187,6 +196,16 @@ def run_sweep(sweep: Sweep, folder: str | Path, scheduler: str | None = None, wo
 
     write_page(folder, sweep, rows)
     return SweepOutcome(sweep, folder, rows, len(todo), len(sweep.points) - len(todo), time.perf_counter() - start)
+
+
+def _fe_profile(point: Point):
+    """The coning profile of a point whose [coning] law is "fe" (hdcad.fem.coning), else None."""
+    if point.design.get("coning", {}).get("law") != "fe":
+        return None
+    from ..fem.coning import with_fe_coning
+    from ..model.design import design_from_dict
+
+    return with_fe_coning(design_from_dict(point.design, name=point.name)).coning.fe_profile
 
 
 def _progress(total: int, progress: bool | None):

@@ -47,7 +47,8 @@ def _status(text):
 
 
 def _report_view(text):
-    App.Console.PrintMessage(text.rstrip() + "\n")
+    for line in text.rstrip().splitlines():  # a line a message: the console cuts a long message short
+        App.Console.PrintMessage(line + "\n")
     view = Gui.getMainWindow().findChild(QtGui.QDockWidget, "Report view")
     if view is not None:
         view.show()
