@@ -33,7 +33,7 @@ install: $(STAMP)
 
 # The XB60 drive: the seed's designs analysed, the face optimum (and the design section's, judged over
 # the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
-# check, one solve of each FE model at its default mesh, the report and summary.md.
+# check, one solve of each FE model at its default mesh, a coarse wind-up curve, the report and summary.md.
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt
@@ -51,11 +51,14 @@ run: $(STAMP) system
 	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt
 	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt
 	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
+	$(HD) stiffness $(OUT)/optimum.toml --levels 2 --mesh-size 0.4 -o $(OUT)/stiffness --plot $(OUT)/stiffness.png \
+		> $(OUT)/stiffness.txt
 	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/tolerance.txt $(OUT)/robust.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
-		$(OUT)/fem-cup.txt
+		$(OUT)/fem-cup.txt $(OUT)/stiffness.txt
 	$(HD) report $(OUT)/optimum.toml --compare $(INITIAL) --optimization $(OUT)/cases.json \
 		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
-		--robust $(OUT)/robust.toml --planar $(OUT)/planar.toml -o $(OUT)/report.html --summary $(OUT)/summary.md
+		--robust $(OUT)/robust.toml --planar $(OUT)/planar.toml --stiffness $(OUT)/stiffness/summary.json \
+		-o $(OUT)/report.html --summary $(OUT)/summary.md
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
 test: $(STAMP) system
@@ -73,7 +76,12 @@ validate: $(STAMP) system
 		> $(VAL)/fem-torque.txt
 	$(HD) fem $(OUT)/optimum.toml --cup -o $(VAL)/fem-cup --convergence --compare $(INITIAL) > $(VAL)/fem-cup.txt
 	$(HD) fem $(OUT)/optimum.toml --cup --free-cylinder -o $(VAL)/fem-cylinder > $(VAL)/fem-cylinder.txt
-	cat $(VAL)/cases-seed-constraints.txt $(VAL)/fem.txt $(VAL)/fem-torque.txt $(VAL)/fem-cup.txt $(VAL)/fem-cylinder.txt
+	$(HD) stiffness $(OUT)/optimum.toml --compare $(OUT)/planar.toml -o $(VAL)/stiffness --plot $(VAL)/stiffness.png \
+		> $(VAL)/stiffness.txt
+	for h in 0.4 0.3 0.2; do $(HD) stiffness $(OUT)/optimum.toml --levels 2 --no-split --mesh-size $$h \
+		-o $(VAL)/stiffness-h$$h --json; done > $(VAL)/stiffness-convergence.jsonl
+	cat $(VAL)/cases-seed-constraints.txt $(VAL)/fem.txt $(VAL)/fem-torque.txt $(VAL)/fem-cup.txt $(VAL)/fem-cylinder.txt \
+		$(VAL)/stiffness.txt $(VAL)/stiffness-convergence.jsonl
 	@echo "validation results in $(VAL)/"
 
 clean:

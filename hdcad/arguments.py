@@ -76,6 +76,23 @@ def _angle_list(text):
     return values
 
 
+def _levels(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--levels = {text!r}: expected a whole number") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"--levels = {text}: expected at least 2")
+    return value
+
+
+def _friction(text):
+    value = _number("--friction")(text)
+    if not 0 <= value < 1:
+        raise argparse.ArgumentTypeError(f"--friction = {text}: expected 0 <= friction < 1")
+    return value
+
+
 def _command(sub, name: str, what: str, json_output: bool = True):
     """A subcommand that reads one design file (and prints JSON on request)."""
     p = sub.add_parser(name, help=what)
@@ -135,6 +152,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="a second design drawn against this one")
     p.add_argument("--optimization", type=Path, metavar="CASES.json", help="from hdcad optimize --cases --results")
     p.add_argument("--fem", type=Path, action="append", metavar="SUMMARY.json", help="hdcad fem's, once per model")
+    p.add_argument("--stiffness", type=Path, metavar="SUMMARY.json", help="hdcad stiffness's: the drive's wind-up")
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
@@ -150,6 +168,18 @@ def parser() -> argparse.ArgumentParser:
     p = sub.add_parser("freecad", help="install or remove the FreeCAD workbench")
     p.add_argument("action", choices=("install", "uninstall"))
     p.add_argument("--mod-dir", type=Path, metavar="DIR", help="a FreeCAD Mod folder (default: the user's)")
+
+    p = _command(sub, "stiffness", "the whole drive's wind-up as a catalogue measures it (gmsh and CalculiX)")
+    p.add_argument("--peak", type=_positive("--peak"), metavar="NM", help="peak output torque (default [load] peak_torque)")
+    p.add_argument("--levels", type=_levels, default=None, metavar="N",
+                   help="load levels from 0 to the peak, at least 2 (default 8)")
+    p.add_argument("--friction", type=_friction, metavar="MU", help="flank friction (default [material] friction)")
+    p.add_argument("--compare", type=Path, metavar="OTHER.toml", help="a second design, side by side")
+    p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=1.0), default=None, metavar="MM",
+                   help="element size at the teeth (default 0.2)")
+    p.add_argument("--no-split", action="store_true", help="skip the rigid-cam run that splits ring from bearing")
+    p.add_argument("-o", "--output", **out, help="folder of the decks and summary.json (default exports/<design name>/stiffness/)")
+    p.add_argument("--plot", type=Path, metavar="PNG", help="the wind-up, the teeth in contact, the loop and the split")
 
     p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",

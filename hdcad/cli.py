@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import sys
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .arguments import UsageError, parser
@@ -204,13 +204,14 @@ def cmd_report(args) -> int:
     compare = _drive(args.compare) if args.compare is not None else None
     robust = _drive(args.robust) if args.robust is not None else None
     planar = _drive(args.planar) if args.planar is not None else None
-    from .report import build_pages, load_fem, load_optimization
+    from .report import build_pages, load_fem, load_optimization, load_stiffness
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
     fem = [load_fem(path) for path in args.fem or []]
+    stiffness = load_stiffness(args.stiffness) if args.stiffness is not None else None
     out = args.output or Path("exports") / drive.name / "report.html"
     html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem, robust,
-                                 planar)  # fmt: skip
+                                 planar, stiffness)  # fmt: skip
     write_text_atomic(out, html)
     if args.summary is not None:
         write_text_atomic(args.summary, markdown)
@@ -236,6 +237,80 @@ def cmd_fem(args) -> int:
     return 0
 
 
+def cmd_stiffness(args) -> int:
+    _output(args.output, "-o", folder=True)
+    _output(args.plot, "--plot")
+    drive = _drive(args.file)
+    other = _drive(args.compare) if args.compare is not None else None
+    from .fem import ccx_command
+    from .fem.study import staged
+    from .fem.windup import LEVELS, lines, windup
+
+    levels = LEVELS if args.levels is None else args.levels
+    for d in (drive, other):
+        if d is not None:
+            d.flexspline_outline  # a design that cannot be meshed is said before any folder is made
+    ccx_command()
+    out = args.output or Path("exports") / drive.name / "stiffness"
+
+    def run(stage: Path):
+        from .model.design import write_text_atomic
+
+        mine = windup(drive, stage / "drive", args.peak, levels, args.friction, args.mesh_size or 0.2, not args.no_split)
+        theirs = None
+        if other is not None:
+            theirs = windup(other, stage / "compare", args.peak, levels, args.friction, args.mesh_size or 0.2,
+                            not args.no_split)  # fmt: skip
+        summary = {"stiffness": mine.to_json()}
+        if theirs is not None:
+            summary["compare"] = {"name": other.name, **theirs.to_json(), **_stiffness_ratios(mine, theirs)}
+        write_text_atomic(stage / "summary.json", json.dumps(summary, indent=1))
+        return replace(mine, directory=stage), theirs, summary
+
+    def staged_run(stage: Path):
+        result = run(stage)
+        return _Staged(result, stage)
+
+    done = staged(staged_run, out)
+    mine, theirs, summary = done.result
+    if args.plot is not None:
+        from .plots import save_atomic, windup_figure
+
+        curves = [(drive.name, summary["stiffness"])] + ([(other.name, summary["compare"])] if theirs else [])
+        save_atomic(windup_figure(curves), args.plot)
+    if args.json:
+        print(json.dumps(summary["stiffness"] if theirs is None else summary))
+        return 0
+    text = lines(mine, drive.name)
+    if theirs is not None:
+        text += [""] + lines(theirs, other.name) + [_ratio_line(drive.name, other.name, summary["compare"])]
+    print("\n".join(text + [f"results in {out}/"]))
+    return 0
+
+
+@dataclass(frozen=True)
+class _Staged:
+    result: tuple
+    directory: Path
+
+
+def _stiffness_ratios(mine, theirs) -> dict:
+    from .model import seed
+
+    return {"stiffness_ratio": mine.secant_stiffness_rated / theirs.secant_stiffness_rated,
+            "K3_ratio": mine.fit.K3 / theirs.fit.K3,
+            "contact_share_at_rated": [theirs.rated_point.contact_share, mine.rated_point.contact_share],
+            "seed_stiffness_ratio": seed.stiffness_ratio(), "seed_contact_share": list(seed.CONTACT_SHARE)}  # fmt: skip
+
+
+def _ratio_line(mine: str, theirs: str, c: dict) -> str:
+    a, b = c["contact_share_at_rated"]
+    s0, s1 = c["seed_contact_share"]
+    return (f"{mine} against {theirs}: secant stiffness at the rated torque x{c['stiffness_ratio']:.3f}, K3 x{c['K3_ratio']:.3f};"
+            f" teeth in contact at the rated torque {100 * a:.0f} % -> {100 * b:.0f} %. The seed's FEM: stiffness"
+            f" x{c['seed_stiffness_ratio']:.3f}, contact share {100 * s0:.0f} % -> {100 * s1:.0f} %")  # fmt: skip
+
+
 def cmd_freecad(args) -> int:
     from .freecad import InstallError, install, uninstall
 
@@ -252,7 +327,8 @@ def cmd_freecad(args) -> int:
 
 COMMANDS = {
     "analyze": cmd_analyze, "optimize": cmd_optimize, "tolerance": cmd_tolerance, "build": cmd_build,
-    "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem, "freecad": cmd_freecad,
+    "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem, "stiffness": cmd_stiffness,
+    "freecad": cmd_freecad,
 }  # fmt: skip
 
 

@@ -381,3 +381,45 @@ def tolerance_figure(analysis, nominal: dict, title: str = ""):
     fig.suptitle(title or f"{analysis.design.name}: manufacturing tolerances", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def windup_figure(curves, title: str = ""):
+    """The wind-up of each (name, summary) at the output, summary the JSON of hdcad stiffness: its loop with its
+    three-segment fit and the anchor catalogue's line, the teeth in contact against torque, and the compliance split."""
+    from .fem.windup import ThreeSegments, branches
+    from .model import catalogue
+
+    arcmin = 60 * 180 / np.pi
+    fig, (ax, teeth, split) = _figure(1, 3, figsize=(15, 4.8))
+    top = max(w["peak_torque_nm"] for _, w in curves)
+    grid = np.linspace(-top, top, 201)
+    for k, (name, w) in enumerate(curves):
+        points = w["curve"]
+        t = np.array([p["torque_nm"] for p in points])
+        r = np.array([p["rotation_rad"] for p in points]) * arcmin
+        line, = ax.plot(r, t, marker="o", ms=3, label=f"{name} (loop)")
+        fit = ThreeSegments(w["T1_nm"], w["T2_nm"], w["K1"], w["K2"], w["K3"])
+        ax.plot(fit.rotation(grid) * arcmin, grid, ls="--", color=line.get_color(), lw=1,
+                label=f"{name}: fit K1 {fit.K1:.3g}, K2 {fit.K2:.3g}, K3 {fit.K3:.3g} N m/rad")  # fmt: skip
+        up = branches(np.array([p["applied_nm"] for p in points]))["loading"]
+        teeth.plot(t[up], [points[i]["teeth_in_contact"] for i in up], marker="o", label=name)
+        shares = [(points[i]["torque_nm"], points[i]["compliance_share"]) for i in up if points[i]["compliance_share"]]
+        if shares:
+            x = np.array([s[0] for s in shares]) + 0.02 * top * k
+            bottom = np.zeros(len(x))
+            for part in ("ring", "bearing", "cup"):
+                values = np.array([s[1][part] for s in shares])
+                split.bar(x, values, width=0.02 * top, bottom=bottom, label=f"{name}: {part}")
+                bottom += values
+    ax.plot([catalogue.rotation(v) * arcmin for v in grid], grid, color="k", lw=1.2,
+            label=f"{catalogue.SOURCE}: K1 {catalogue.K1:.3g}, K2 {catalogue.K2:.3g}, K3 {catalogue.K3:.3g}")
+    ax.set(xlabel="output rotation, arcmin", ylabel="output torque, N m", title=title or "wind-up, wave generator locked")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    teeth.set(xlabel="output torque, N m", ylabel="flexspline teeth in contact", title="teeth in contact (loading)")
+    teeth.grid(alpha=0.3)
+    teeth.legend(fontsize=8)
+    split.set(xlabel="output torque, N m", ylabel="share of the wind-up", title="compliance split (loading)", ylim=(0, 1))
+    split.legend(fontsize=7)
+    fig.tight_layout()
+    return fig

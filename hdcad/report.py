@@ -117,12 +117,14 @@ def build_pages(
     fem: list[dict] | dict | None = None,
     robust: Drive | Design | None = None,
     planar: Drive | Design | None = None,
+    stiffness: dict | None = None,
 ) -> tuple[str, str]:
     """The HTML design review of one drive and the Markdown summary of the same numbers.
 
     With [tolerances] in the drive's design the page has a tolerance section, and with robust (a robust
     optimum's design) the two side by side. Where the drive's face has sections (MODEL.md 10) the page shows
-    them, and with planar (the design section's optimum) that design judged over the same face beside it.
+    them, and with planar (the design section's optimum) that design judged over the same face beside it. With
+    stiffness (the summary.json of hdcad stiffness) the drive's wind-up, its fit and the anchor catalogue's line.
     """
     import jinja2
 
@@ -191,6 +193,15 @@ def build_pages(
             result = analyze_tolerances(d.design, design.tolerances)
             tolerance.append({"label": label, "name": d.name, "figures": result.to_json(), "report": d.analysis,
                               "png": _png(tolerance_figure(result, d.analysis, f"{d.name}: manufacturing tolerances"))})  # fmt: skip
+    windup = None
+    if stiffness is not None:
+        from .model import catalogue
+        from .plots import windup_figure
+
+        curves = [(drive.name, stiffness["stiffness"])]
+        if stiffness.get("compare"):
+            curves.append((stiffness["compare"]["name"], stiffness["compare"]))
+        windup = {**stiffness, "png": _png(windup_figure(curves)), "anchor": catalogue}
     views = []
     if solids:
         views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
@@ -216,6 +227,7 @@ def build_pages(
         fems=[fem] if isinstance(fem, dict) else list(fem or []),
         tolerance=tolerance,
         face=face,
+        windup=windup,
         inspection=report["inspection"],
         seed=seed,
         notes=notes,
@@ -243,6 +255,18 @@ def _num(value, digits=3):
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
     return f"{value:.{digits}f}"
+
+
+def load_stiffness(path: Path) -> dict:
+    """The summary.json that `hdcad stiffness` writes into its folder."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise DesignError(f"--stiffness = {path}: cannot be read as JSON ({err})") from None
+    if not isinstance(data.get("stiffness"), dict) or "curve" not in data["stiffness"]:
+        raise DesignError(f"--stiffness = {path}: no 'stiffness' curve (write it with hdcad stiffness)")
+    data.setdefault("compare", None)
+    return data
 
 
 def load_fem(path: Path) -> dict:

@@ -9,6 +9,10 @@ Every study has the shape of hdcad.fem.study.Study (mesh, deck, solve, result):
   under load);
 - CupStudy: the 3D cup (smooth rim, wall, diaphragm) pressed onto the rigid bearing
   in contact (the cup's coning and the bearing's edges).
+
+The loaded drive (`hdcad stiffness`, hdcad/MODEL.md 11) is a load path rather than one
+study: hdcad.fem.windup runs the ring of TorqueStudy on the ball bearing of
+hdcad.fem.bearing through the loop, with the cup in torsion of hdcad.fem.twist in series.
 """
 
 from ..model.design import DesignError

@@ -216,49 +216,134 @@ def _touch_rotation(drive: Drive, g: np.ndarray) -> float:
     return TOUCH_FACTOR * float(g.min()) / (drive.geometry.r * math.cos(math.radians(drive.gear.alpha_deg)))
 
 
-def write_deck(path: Path, drive: Drive, model: _Model, torque_nm: float, touch: float) -> tuple[int, int]:
-    """The CalculiX deck of the loaded model; returns the rotation node and the node count."""
+#: Thickness (mm) of the layer of elements that carries the elastic bearing under the bore.
+LAYER_MM = 0.5
+#: Stick slope of the flanks' friction, in units of the normal penalty slope.
+STICK_SLOPE = 0.1
+#: Rotational spring (N mm/rad) on the output that holds the ring where the backlash leaves it free near zero
+#: torque (about 1 % of the ring's stiffness: stiff enough to carry the ring across its backlash in a few Newton
+#: iterations); the torque the teeth carry is the applied one less the spring's.
+HOLD_SPRING = 1e7
+#: Friction coefficient of the touch and the first load step (ccx changes a coefficient, not its presence).
+SLIPPERY = 1e-4
+
+
+def bearing_layer(drive: Drive, model: _Model, first_node: int):
+    """The layer of 8-node quadrilaterals under the bore's edges that carries the elastic bearing.
+
+    Returns its nodes (n, 2) numbered from first_node: first the inner surface's, then the midside nodes of
+    its radial edges (free); the bore point above each inner node (the cam moves the inner node as it would
+    move that bore point); and the elements' connectivity in deck numbers (m, 8, 1-based)."""
+    r_bore = drive.gear.bore_diameter / 2.0
+    tri, nodes = model.fs_tri, model.fs_nodes
+    edges = boundary_edges(tri)
+    a, b, m = tri[edges[:, 0], edges[:, 1]], tri[edges[:, 0], (edges[:, 1] + 1) % 3], tri[edges[:, 0], 3 + edges[:, 1]]
+    on_bore = (np.abs(np.hypot(*nodes[a].T) - r_bore) < 1e-7 * r_bore) & (np.abs(np.hypot(*nodes[b].T) - r_bore) < 1e-7 * r_bore)
+    a, b, m = a[on_bore], b[on_bore], m[on_bore]
+    bore = np.unique(np.concatenate([a, b, m]))
+    inner_of = {int(n): first_node + i for i, n in enumerate(bore)}  # each bore node's twin under it
+    inner_xy = nodes[bore] * (1.0 - LAYER_MM / r_bore)
+    # the radial edges' midside nodes, one per bore corner
+    corners = np.unique(np.concatenate([a, b]))
+    mid_of = {int(n): first_node + len(bore) + i for i, n in enumerate(corners)}
+    mid_xy = nodes[corners] * (1.0 - 0.5 * LAYER_MM / r_bore)
+    quads = []
+    for p, q, c in zip(a, b, m):
+        # the ring lies on the left of p -> q, so the layer, inside it, lies on the right: q, p, p', q' runs
+        # counter-clockwise around the layer's element
+        quads.append([q + 1, p + 1, inner_of[p], inner_of[q], c + 1, mid_of[p], inner_of[c], mid_of[q]])
+    return np.concatenate([inner_xy, mid_xy]), nodes[bore], np.array(quads)
+
+
+def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
+               foundation: float | None = None, final_outputs: bool = True, hold: bool = False) -> tuple[int, int]:
+    """The CalculiX deck of the loaded model; returns the rotation node and the node count.
+
+    levels: the output torques (N m) of the load steps after the touch, one step each; friction: the flanks'
+    Coulomb coefficient; foundation: the elastic bearing's stiffness (N/mm^3, pressure per radial approach)
+    under the bore, or None for the rigid cam's hold; hold: the output's spring HOLD_SPRING (for a load path
+    through zero torque)."""
     m = model
     n_fs, n_cs = len(m.fs_nodes), len(m.cs_nodes)
-    rot, one = n_fs + n_cs + 1, n_fs + n_cs + 2  # the output rotation, and a node held at 1 for U
     face_width = drive.sizes.face_width
     mat = drive.material
-    u = bore_displacement(drive, m.fs_nodes[m.bore])
-    v = bore_turn_rate(drive, m.fs_nodes[m.bore])
+    E = mat.E_gpa * 1e3
+    layer_xy, layer_at, quads = (None, None, None)
+    if foundation is not None:
+        layer_xy, layer_at, quads = bearing_layer(drive, m, n_fs + n_cs + 1)
+    extra = 0 if layer_xy is None else len(layer_xy)
+    rot, one = n_fs + n_cs + extra + 1, n_fs + n_cs + extra + 2  # the output rotation, and a node held at 1 for U
     lines = ["** hdcad: flexspline ring against the circular spline under an output torque, plane strain",
              "*NODE, NSET=NALL"]  # fmt: skip
-    lines += node_lines(m.fs_nodes) + node_lines(m.cs_nodes, n_fs + 1) + [f"{rot}, 0, 0", f"{one}, 0, 0"]
+    lines += node_lines(m.fs_nodes) + node_lines(m.cs_nodes, n_fs + 1)
+    if layer_xy is not None:
+        lines += node_lines(layer_xy, n_fs + n_cs + 1)
+    lines += [f"{rot}, 0, 0", f"{one}, 0, 0"]
     lines += ["*ELEMENT, TYPE=CPE6, ELSET=FS"] + element_lines(m.fs_tri)
     e_cs = len(m.fs_tri) + 1
     lines += ["*ELEMENT, TYPE=CPE6, ELSET=CS"] + element_lines(m.cs_tri, e_cs, n_fs + 1)
-    lines += set_lines("*NSET, NSET=BORE", m.bore + 1) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
+    e_next = e_cs + len(m.cs_tri)
+    if quads is not None:
+        lines += ["*ELEMENT, TYPE=CPE8, ELSET=BEARING"]
+        lines += [", ".join(str(v) for v in [e_next + i, *q]) for i, q in enumerate(quads)]
+        e_next += len(quads)
+        held_ids = np.arange(n_fs + n_cs + 1, n_fs + n_cs + len(layer_at) + 1)  # the inner surface's nodes
+        held_xy = layer_at
+    else:
+        held_ids, held_xy = m.bore + 1, m.fs_nodes[m.bore]
+    if hold:
+        lines += ["*ELEMENT, TYPE=SPRING1, ELSET=HOLD", f"{e_next}, {rot}"]
+    lines += set_lines("*NSET, NSET=BORE", held_ids) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
     lines += ["*NSET, NSET=ROT", f"{rot}"]
     # edge k of a CPE6 (corners k, k + 1) is face S{k + 1}
     lines += ["*SURFACE, NAME=FS_TEETH, TYPE=ELEMENT"] + [f"{e + 1}, S{k + 1}" for e, k in m.fs_faces]
     lines += ["*SURFACE, NAME=CS_TEETH, TYPE=ELEMENT"] + [f"{e + e_cs}, S{k + 1}" for e, k in m.cs_faces]
-    lines.append("*EQUATION")  # bore node = U * (node ONE, held at 1) + V * (rotation)
-    for n, (ux, uy), (vx, vy) in zip(m.bore, u, v):
-        lines += ["3", f"{n + 1}, 1, 1.0, {one}, 1, {-ux:.12g}, {rot}, 1, {-vx:.12g}"]
-        lines += ["3", f"{n + 1}, 2, 1.0, {one}, 1, {-uy:.12g}, {rot}, 1, {-vy:.12g}"]
+    u = bore_displacement(drive, held_xy)
+    v = bore_turn_rate(drive, held_xy)
+    lines.append("*EQUATION")  # held node = U * (node ONE, held at 1) + V * (rotation)
+    for n, (ux, uy), (vx, vy) in zip(held_ids, u, v):
+        lines += ["3", f"{n}, 1, 1.0, {one}, 1, {-ux:.12g}, {rot}, 1, {-vx:.12g}"]
+        lines += ["3", f"{n}, 2, 1.0, {one}, 1, {-uy:.12g}, {rot}, 1, {-vy:.12g}"]
     lines += [
-        "*MATERIAL, NAME=STEEL", "*ELASTIC", f"{mat.E_gpa * 1e3:.6g}, {mat.nu:.6g}",
+        "*MATERIAL, NAME=STEEL", "*ELASTIC", f"{E:.6g}, {mat.nu:.6g}",
         "*SOLID SECTION, ELSET=FS, MATERIAL=STEEL", f"{face_width:.6g}",
         "*SOLID SECTION, ELSET=CS, MATERIAL=STEEL", f"{face_width:.6g}",
-        "*SURFACE INTERACTION, NAME=FLANKS", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
-        f"{PENALTY_E_PER_MM * mat.E_gpa * 1e3:.6g}",
-        "*CONTACT PAIR, INTERACTION=FLANKS, TYPE=SURFACE TO SURFACE", "FS_TEETH, CS_TEETH",
     ]  # fmt: skip
-    held = ["OUTER, 1, 2, 0.0", f"{one}, 1, 1, 1.0", f"{one}, 2, 2, 0.0", f"{rot}, 2, 2, 0.0"]
-    torque = torque_nm * 1e3  # N mm over the face width
+    if hold:  # ccx reads a spring constant only with its decimal point
+        lines += ["*SPRING, ELSET=HOLD", "1", f"{HOLD_SPRING:.6e}"]
+    if foundation is not None:
+        # radial: the bearing's foundation over the layer's thickness; tangential: tied (the outer race is
+        # pressed into the bore); hoop and axial: nearly free, so the layer adds no ring stiffness
+        radial, soft = foundation * LAYER_MM, 1e-4 * E
+        lines += ["*ORIENTATION, NAME=RADIAL, SYSTEM=CYLINDRICAL", "0, 0, 0, 0, 0, 1",
+                  "*MATERIAL, NAME=BALLS", "*ELASTIC, TYPE=ORTHO",
+                  f"{radial:.6g}, 0, {soft:.6g}, 0, 0, {soft:.6g}, {E / 2.6:.6g}, {soft:.6g},", f"{soft:.6g}",
+                  "*SOLID SECTION, ELSET=BEARING, MATERIAL=BALLS, ORIENTATION=RADIAL", f"{face_width:.6g}"]  # fmt: skip
+    penalty = PENALTY_E_PER_MM * E
+    lines += ["*SURFACE INTERACTION, NAME=FLANKS", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR", f"{penalty:.6g}"]
+    slip = ["*CHANGE FRICTION, INTERACTION=FLANKS", "*FRICTION", f"{SLIPPERY:.6g}, {STICK_SLOPE * penalty:.6g}"]
+    grip = ["*CHANGE FRICTION, INTERACTION=FLANKS", "*FRICTION", f"{friction:.6g}, {STICK_SLOPE * penalty:.6g}"]
+    if friction > 0:
+        lines += grip[1:]
+    else:
+        slip = grip = []
+    lines += ["*CONTACT PAIR, INTERACTION=FLANKS, TYPE=SURFACE TO SURFACE", "FS_TEETH, CS_TEETH"]
+    # the rotation node's second dof is unused; its third exists because the spring element is 3D inside ccx
+    held = ["OUTER, 1, 2, 0.0", f"{one}, 1, 1, 1.0", f"{one}, 2, 2, 0.0", f"{rot}, 2, 3, 0.0"]
+    # the touch closes the backlash by turning the ring past the first contact; without friction, the first
+    # load step lets it settle back to its equilibrium under that load (the touch leaves no preload behind),
+    # and the friction grips from the second on
     steps = [
-        (["*MODEL CHANGE, TYPE=CONTACT PAIR, REMOVE", "FS_TEETH, CS_TEETH"], "0.5, 1.0, 1e-4, 1.0", ["*BOUNDARY"] + held + [f"{rot}, 1, 1, 0.0"], ["*NODE FILE", "U"]),
-        (["*MODEL CHANGE, TYPE=CONTACT PAIR, ADD", "FS_TEETH, CS_TEETH"], "1.0, 1.0, 1e-4, 1.0", ["*BOUNDARY"] + held + [f"{rot}, 1, 1, {touch:.9g}"], []),
-        ([], "1.0, 1.0, 1e-4, 1.0", ["*BOUNDARY, OP=NEW"] + held + ["*CLOAD", f"{rot}, 1, {torque / 2:.9g}"], ["*CONTACT FILE", "CSTR"]),
-        ([], "1.0, 1.0, 1e-4, 1.0", ["*BOUNDARY, OP=NEW"] + held + ["*CLOAD", f"{rot}, 1, {torque:.9g}"],
-         ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"]),
+        (["*MODEL CHANGE, TYPE=CONTACT PAIR, REMOVE", "FS_TEETH, CS_TEETH"], ["*BOUNDARY"] + held + [f"{rot}, 1, 1, 0.0"], ["*NODE FILE", "U"]),
+        (["*MODEL CHANGE, TYPE=CONTACT PAIR, ADD", "FS_TEETH, CS_TEETH"] + slip, ["*BOUNDARY"] + held + [f"{rot}, 1, 1, {touch:.9g}"], []),
     ]  # fmt: skip
-    for change, increments, loads, outputs in steps:
-        lines += ["*STEP, NLGEOM, INC=200"] + change + ["*STATIC", increments] + loads
+    for i, torque in enumerate(levels):
+        last = final_outputs and i == len(levels) - 1
+        loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
+        outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
+        steps.append((grip if i == 1 else [], loads, outputs))
+    for change, loads, outputs in steps:
+        lines += ["*STEP, NLGEOM, INC=200"] + change + ["*STATIC", "1.0, 1.0, 1e-4, 1.0"] + loads
         lines += ["*NODE PRINT, NSET=ROT", "U"] + outputs + ["*END STEP"]
     path.write_text("\n".join(lines + [""]))
     return rot, n_fs + n_cs
@@ -369,7 +454,7 @@ class TorqueStudy(Study):
             teeth, g_model, spaces = _window(drive, window)
             model = _build(drive, self.mesh_size, teeth, spaces)
             touch = _touch_rotation(drive, g_model)
-            rot, n_nodes = write_deck(folder / f"{self.job}.inp", drive, model, self.torque_nm, touch)
+            rot, n_nodes = write_deck(folder / f"{self.job}.inp", drive, model, [self.torque_nm / 2, self.torque_nm], touch)
             steps = read_frd_steps(run_ccx(folder, self.job), n_nodes)  # by time: step n ends at n
             rotations = read_dat_node_values(folder / f"{self.job}.dat", rot)
             if not ({1.0, 3.0, 4.0} <= set(steps) and {3.0, 4.0} <= set(rotations)

@@ -46,6 +46,10 @@ NOTES = {
        ("x1", "x2", "h1", "h2", "w", "c", "taper", "crowning")},  # fmt: skip
     "material.E_gpa": "GPa",
     "material.nu": "Poisson's ratio",
+    "material.friction": "Coulomb friction of the tooth flanks in the loaded models (lubricated steel)",
+    "load.rated_torque": "rated output torque, N m (the catalogue figures are read there)",
+    "load.peak_torque": "repeated peak output torque, N m (hdcad stiffness loads to it)",
+    "load.speed_rpm": "input speed of the wave generator, rpm",
     "tolerances.fs_tooth_thickness_um": "FS tooth thickness on the reference circle; [lower, upper], um",
     "tolerances.cs_space_width_um": "CS space width on the reference circle; [lower, upper], um",
     "tolerances.fs_root_diameter_um": "FS root diameter (the bore fixed: the rim thickness changes); [lower, upper], um",
@@ -77,4 +81,6 @@ NOTES = {
     "cad.root_fillet": "root fillet radius (modules)",
     "cad.bearing_edge_radius": "corner radius of the bearing's outer race (the 3D cup's FE model), mm",
     "cad.bearing": "true: add the flexible bearing's rings to the wave generator",
+    "cad.balls": "balls of the flexible bearing (its Hertz stiffness)",
+    "cad.ball_diameter": "ball diameter of the flexible bearing, mm",
 }

@@ -64,6 +64,7 @@ def _tables(drive: Drive) -> dict:
     coning = asdict(drive.design.coning)
     coning.pop("fe_profile")
     tables.setdefault("coning", coning)
+    tables.setdefault("load", asdict(drive.design.load))
     return tables
 
 

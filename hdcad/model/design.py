@@ -270,6 +270,20 @@ class Material:
 
     E_gpa: float = 206.0
     nu: float = 0.3
+    #: Coulomb friction of the tooth flanks (the loaded models): boundary-lubricated steel gear teeth, 0.05 to
+    #: 0.1 (ISO/TR 14179-2 and Niemann/Winter, "Maschinenelemente" II, the tooth friction of slow gears); the
+    #: upper end, for a drive's greased flanks at low sliding speed.
+    friction: float = 0.1
+
+
+@dataclass(frozen=True)
+class Load:
+    """The drive's duty: rated and peak output torques (N m) and the input speed (rpm). The loaded studies
+    (hdcad stiffness) load the drive to the peak; the rated torque sets where the catalogue figures are read."""
+
+    rated_torque: float = 80.0
+    peak_torque: float = 160.0
+    speed_rpm: float = 2000.0
 
 
 @dataclass(frozen=True)
@@ -285,6 +299,7 @@ class Design:
     extra: dict = field(default_factory=dict)  # sections owned by other parts (e.g. [cad])
     tolerances: Tolerances = Tolerances()
     coning: Coning = Coning()
+    load: Load = Load()
 
     def with_mesh(self, mesh: Mesh) -> "Design":
         return replace(self, mesh=mesh)
@@ -299,7 +314,7 @@ _GEAR_TYPES = {
     "rim_thickness": float,
     "bearing_thickness": float,
 }
-_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material", "tolerances", "coning"}
+_KNOWN_SECTIONS = {"gear", "mesh", "criteria", "optimizer", "material", "tolerances", "coning", "load"}
 #: Sections read by later stages (CAD, FEM, report); kept as they are.
 _PASSTHROUGH_SECTIONS = {"cad", "fem", "report"}
 
@@ -373,7 +388,8 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
          "objective": OBJECTIVES, "root_clearance": float},
     )  # fmt: skip
     coning = _section(data, "coning", Coning, {"law": CONING_LAWS, "design_section": float, "sections": int})
-    material = _section(data, "material", Material, {"E_gpa": float, "nu": float})
+    material = _section(data, "material", Material, {"E_gpa": float, "nu": float, "friction": float})
+    load = _section(data, "load", Load, {"rated_torque": float, "peak_torque": float, "speed_rpm": float})
 
     opt_table = dict(data.get("optimizer", {}))
     bounds_table = opt_table.pop("bounds", {})
@@ -404,7 +420,7 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
 
     extra = {k: v for k, v in data.items() if k in _PASSTHROUGH_SECTIONS}
     design = Design(name, gear, mesh, criteria, optimizer, material, extra, _tolerances(data.get("tolerances", {})),
-                    coning)  # fmt: skip
+                    coning, load)  # fmt: skip
     validate_design(design)
     return design
 
@@ -492,6 +508,14 @@ def validate_design(design: Design) -> None:
         raise DesignError(f"material.E_gpa = {design.material.E_gpa}: must be positive")
     if not 0 <= design.material.nu < 0.5:
         raise DesignError(f"material.nu = {design.material.nu}: expected 0 <= nu < 0.5")
+    if not 0 <= design.material.friction < 1:
+        raise DesignError(f"material.friction = {design.material.friction}: expected 0 <= friction < 1")
+    load = design.load
+    for key in ("rated_torque", "peak_torque", "speed_rpm"):
+        if not getattr(load, key) > 0:
+            raise DesignError(f"load.{key} = {getattr(load, key)}: must be positive")
+    if load.peak_torque < load.rated_torque:
+        raise DesignError(f"load.peak_torque = {load.peak_torque}: must be at least the rated torque {load.rated_torque}")
 
 
 def load_design(path: str | Path) -> Design:
@@ -521,6 +545,7 @@ def design_to_dict(design: Design) -> dict:
         "material": asdict(design.material),
     }
     data.update(design.extra)
+    data["load"] = asdict(design.load)
     if design.coning != Coning():
         coning = asdict(design.coning)
         coning.pop("fe_profile")  # cached, not a file key
@@ -578,6 +603,7 @@ __all__ = [
     "Criteria",
     "OptimizerSettings",
     "Material",
+    "Load",
     "Tolerances",
     "TOLERANCE_KEYS",
     "Design",

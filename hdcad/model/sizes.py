@@ -38,12 +38,15 @@ class CadSizes:
     root_fillet: float  # modules
     bearing_edge_radius: float  # corner radius of the bearing's outer race (the 3D cup's FE model)
     bearing: bool  # add the flexible bearing to the wave generator as a ring pair
+    balls: int  # the flexible bearing's ball count (its Hertz stiffness, hdcad/MODEL.md 11.2)
+    ball_diameter: float
 
     KEYS = (
         "face_width", "cup_length", "wall_thickness", "diaphragm_thickness", "hub_diameter",
         "hub_thickness", "hub_bore", "hub_bolt_circle", "hub_bolt_count", "hub_bolt_diameter",
         "cs_outer_diameter", "cs_bolt_circle", "cs_bolt_count", "cs_bolt_diameter", "cam_width",
         "cam_bore", "keyway_width", "keyway_depth", "root_fillet", "bearing_edge_radius", "bearing",
+        "balls", "ball_diameter",
     )  # fmt: skip
 
 
@@ -109,7 +112,23 @@ def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
         root_fillet=ROOT_FILLET,
         bearing_edge_radius=round(D / 120.0, 2),
         bearing=False,
+        **_ball_defaults(design, table),
     )
+
+
+#: Ball spacing on the pitch circle, in ball diameters (a caged thin-section bearing).
+BALL_PITCH = 1.3
+
+
+def _ball_defaults(design: Design, table: dict) -> dict:
+    """Balls of a thin-section flexible bearing under the bore Db: diameter Db/10, the outer race Sb thick,
+    spaced BALL_PITCH diameters on the pitch circle Db - 2 Sb - d."""
+    import math
+
+    gear = design.gear
+    d = table.get("ball_diameter", round(gear.bore_diameter / 10.0, 2))
+    pitch = gear.bore_diameter - 2 * gear.bearing_thickness - d
+    return dict(balls=max(3, int(math.pi * pitch / (BALL_PITCH * d))) if pitch > 0 else 3, ball_diameter=d)
 
 
 def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
@@ -126,9 +145,9 @@ def cad_sizes(design: Design, geometry: Geometry | None = None) -> CadSizes:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
             if not (key == "root_fillet" and value == 0):
                 raise DesignError(f"cad.{key} = {value!r}: expected a positive number")
-    for key in ("hub_bolt_count", "cs_bolt_count"):
-        if float(values[key]) != int(values[key]) or values[key] < 1:
-            raise DesignError(f"cad.{key} = {values[key]!r}: expected a whole number of at least 1")
+    for key, least in (("hub_bolt_count", 1), ("cs_bolt_count", 1), ("balls", 3)):
+        if float(values[key]) != int(values[key]) or values[key] < least:
+            raise DesignError(f"cad.{key} = {values[key]!r}: expected a whole number of at least {least}")
         values[key] = int(values[key])
     sizes = CadSizes(**values)
     _check_sizes(design, geo, sizes)
@@ -162,3 +181,11 @@ def _check_sizes(design, geo, s: CadSizes):
         raise DesignError(f"cad.bearing_edge_radius = {s.bearing_edge_radius}: must be under a quarter of the cam width")
     if not s.keyway_width < s.cam_bore:
         raise DesignError(f"cad.keyway_width = {s.keyway_width}: must be narrower than the bore {s.cam_bore}")
+    pitch = Db - 2 * design.gear.bearing_thickness - s.ball_diameter
+    if not pitch > s.ball_diameter:
+        raise DesignError(f"cad.ball_diameter = {s.ball_diameter}: leaves no pitch circle under the bore {Db} and the race"
+                          f" {design.gear.bearing_thickness}")  # fmt: skip
+    if s.balls * s.ball_diameter >= 3.14159 * pitch:
+        raise DesignError(f"cad.balls = {s.balls}: {s.ball_diameter} mm balls do not fit on the {pitch:.2f} mm pitch circle")
+
+

@@ -25,7 +25,7 @@ import Part
 from . import ICON, service
 
 #: The sections in the order of a design file (the [cad] sizes after the meshing parameters).
-SECTIONS = ("gear", "mesh", "cad", "criteria", "coning", "optimizer", "optimizer.bounds", "material", "tolerances")
+SECTIONS = ("gear", "mesh", "cad", "criteria", "coning", "optimizer", "optimizer.bounds", "material", "load", "tolerances")
 #: What the parts are called in the tree, by the service's part names.
 PART_LABELS = {"flexspline": "Flexspline", "circular_spline": "CircularSpline", "wave_generator": "WaveGenerator"}
 #: Radii and semi-axes of the built drive, mm (hdcad/MODEL.md 2 and 3): read-only results.

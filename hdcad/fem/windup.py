@@ -1,0 +1,329 @@
+"""The whole drive's wind-up, as a catalogue measures it (hdcad/MODEL.md 11): the wave generator
+locked, the circular spline fixed, the output loaded from 0 to the peak torque, down through 0
+to minus the peak, and back to 0.
+
+What twists, in series:
+
+- the toothed ring in contact (hdcad.fem.torque's 2D model: flexspline rim and teeth, circular
+  spline), with Coulomb friction on the flanks ([material] friction);
+- its bore on the wave generator's elastic ball bearing (hdcad.fem.bearing: a layer under the
+  bore that is as stiff radially as the balls' Hertz contacts, tied tangentially);
+- the cup's wall and diaphragm in torsion (hdcad.fem.twist), linear, in series at every torque.
+
+The ring and the bearing are one CalculiX run through every load level (friction makes the
+path matter); a second run with the rigid cam's hold, on the loading branch, splits the ring's
+share from the bearing's. The catalogue's figures are read from the curve (fit_three_segments,
+lost_motion, hysteresis).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..drive import Drive
+from ..model.design import DesignError
+from .bearing import drive_foundation
+from .calculix import read_dat_node_values, read_frd_steps, run_ccx
+from .torque import (
+    CONTACT_WINDOW_MM,
+    TORQUE_MESH_SIZE_MM,
+    _build,
+    _runs,
+    _teeth_in_contact,
+    _touch_rotation,
+    HOLD_SPRING,
+    _nearest,
+    _window,
+    write_deck,
+)
+from .twist import cup_twist
+
+#: Load levels from 0 to the peak (each branch), by default and at least.
+LEVELS, MIN_LEVELS = 8, 2
+#: Lost motion is read at plus and minus this share of the rated torque (the catalogues' 3 to 5 %).
+LOST_MOTION_SHARE = 0.04
+#: Radians to arcmin.
+ARCMIN = 180.0 * 60.0 / math.pi
+
+
+def load_path(peak: float, levels: int, rated: float) -> np.ndarray:
+    """The output torques (N m) of the load steps: 0, up to the peak in `levels` even steps (with the
+    lost motion's level and the rated torque among them), down through 0 to minus the peak, back to 0."""
+    up = np.unique(np.concatenate([peak * np.arange(1, levels + 1) / levels,
+                                   [LOST_MOTION_SHARE * rated, min(rated, peak)]]))  # fmt: skip
+    down = up[::-1][1:]
+    return np.concatenate([[0.0], up, down, [0.0], -up, -down, [0.0]])
+
+
+def branches(path: np.ndarray) -> dict:
+    """Indices into the path of each branch: loading (0 -> peak), unloading (peak -> -peak), reloading (-peak -> 0)."""
+    top, bottom = int(np.argmax(path)), int(np.argmin(path))
+    return {"loading": np.arange(0, top + 1), "unloading": np.arange(top, bottom + 1),
+            "reloading": np.arange(bottom, len(path))}  # fmt: skip
+
+
+def _at(torque, rotation, index, level) -> float:
+    """The rotation where a monotone branch (indices into the path) passes a torque level (linear between steps)."""
+    t, r = np.asarray(torque)[index], np.asarray(rotation)[index]
+    order = np.argsort(t)
+    return float(np.interp(level, t[order], r[order]))
+
+
+def lost_motion(path: np.ndarray, torque: np.ndarray, rotation: np.ndarray, level: float) -> float:
+    """The mid-curve's rotation at +level less that at -level (rad), each the mean of the loop's two branches
+    there. path: the applied torques (they name the branches); torque: what the teeth carry at each step."""
+    b = branches(path)
+    up, down, back = b["loading"], b["unloading"], b["reloading"]
+    plus = (_at(torque, rotation, up, level) + _at(torque, rotation, down[path[down] >= 0], level)) / 2
+    minus = (_at(torque, rotation, down[path[down] <= 0], -level) + _at(torque, rotation, back, -level)) / 2
+    return plus - minus
+
+
+def hysteresis(path: np.ndarray, torque: np.ndarray, rotation: np.ndarray) -> float:
+    """The loop's width at zero torque (rad): where the unloading from the positive peak crosses zero less
+    where the reloading from the negative one does."""
+    b = branches(path)
+    return _at(torque, rotation, b["unloading"], 0.0) - _at(torque, rotation, b["reloading"], 0.0)
+
+
+@dataclass(frozen=True)
+class ThreeSegments:
+    """A catalogue's wind-up: slopes K1 up to T1, K2 to T2, K3 beyond (N m/rad), through the origin."""
+
+    T1: float
+    T2: float
+    K1: float
+    K2: float
+    K3: float
+
+    def rotation(self, torque) -> np.ndarray:
+        t = np.abs(np.asarray(torque, float))
+        r = np.minimum(t, self.T1) / self.K1 + np.clip(t - self.T1, 0, self.T2 - self.T1) / self.K2
+        r = r + np.maximum(t - self.T2, 0) / self.K3
+        return np.sign(torque) * r
+
+
+def _compliances(t, r, T1, T2):
+    """The segments' compliances (rad per N m, none negative) nearest the curve, and the squared error."""
+    from scipy.optimize import nnls
+
+    basis = np.stack([np.minimum(t, T1), np.clip(t - T1, 0, T2 - T1), np.maximum(t - T2, 0)], axis=1)
+    c, _ = nnls(basis, r)
+    return c, float(np.sum((basis @ c - r) ** 2))
+
+
+def fit_three_segments(torque: np.ndarray, rotation: np.ndarray) -> ThreeSegments:
+    """The three-segment line through the origin nearest the loading curve (least squares in rotation), its
+    break torques searched over the torques' range; a curve too short for three segments gives T1 = T2."""
+    from scipy.optimize import minimize
+
+    t, r = np.asarray(torque, float), np.asarray(rotation, float)
+    top = float(t.max())
+    grid = np.linspace(0.02, 0.98, 25) * top
+    best = min(((a, b) for a in grid for b in grid if b > a), key=lambda p: _compliances(t, r, *p)[1])
+
+    def error(p):
+        a, b = sorted(np.clip(p, 1e-9 * top, top))
+        return _compliances(t, r, a, max(b, a * (1 + 1e-9)))[1]
+
+    found = minimize(error, best, method="Nelder-Mead", options={"xatol": 1e-6 * top, "fatol": 1e-30, "maxiter": 400})
+    T1, T2 = sorted(np.clip(found.x, 1e-9 * top, top))
+    c, _ = _compliances(t, r, T1, T2)
+    K = [1.0 / ci if ci > 0 else math.inf for ci in c]
+    return ThreeSegments(float(T1), float(T2), *K)
+
+
+@dataclass(frozen=True)
+class WindupPoint:
+    torque_nm: float
+    rotation_rad: float  # the whole drive at the output
+    ring_rad: float  # the ring and the bearing (the 2D run)
+    cup_rad: float
+    teeth_in_contact: int
+    contact_share: float
+    max_tooth_force_n: float
+    compliance_share: dict  # part -> share of the wind-up (loading branch), else None
+    applied_nm: float  # the step's applied torque: what the teeth carry and the hold spring's
+
+
+@dataclass(frozen=True)
+class Windup:
+    points: tuple
+    fit: ThreeSegments
+    secant_stiffness_rated: float
+    lost_motion_arcmin: float
+    hysteresis_arcmin: float
+    rated_torque_nm: float
+    peak_torque_nm: float
+    friction: float
+    foundation_n_per_mm3: float | None
+    ball_stiffness_n_per_mm: float | None
+    cup: object  # CupTwist
+    checks: dict
+    window_mm: float = CONTACT_WINDOW_MM
+    nodes: int = 0
+    mesh_size_mm: float = TORQUE_MESH_SIZE_MM
+    seconds: float = 0.0
+    directory: Path = field(default=Path("."), repr=False)
+
+    @property
+    def rated_point(self) -> WindupPoint:
+        """The loading branch's point at the rated torque (the load path holds it)."""
+        return next(p for p in self.points if p.applied_nm == self.rated_torque_nm)
+
+    def to_json(self) -> dict:
+        f = self.fit
+        return {
+            "curve": [{"torque_nm": p.torque_nm, "rotation_rad": p.rotation_rad, "ring_rad": p.ring_rad,
+                       "cup_rad": p.cup_rad, "teeth_in_contact": p.teeth_in_contact, "contact_share": p.contact_share,
+                       "max_tooth_force_n": p.max_tooth_force_n, "compliance_share": p.compliance_share,
+                       "applied_nm": p.applied_nm}
+                      for p in self.points],
+            "T1_nm": f.T1, "T2_nm": f.T2, "K1": f.K1, "K2": f.K2, "K3": f.K3,
+            "secant_stiffness_rated": self.secant_stiffness_rated,
+            "lost_motion_arcmin": self.lost_motion_arcmin, "hysteresis_arcmin": self.hysteresis_arcmin,
+            "rated_torque_nm": self.rated_torque_nm, "peak_torque_nm": self.peak_torque_nm,
+            "friction": self.friction, "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3,
+            "ball_stiffness_n_per_mm": self.ball_stiffness_n_per_mm, "cup": self.cup.to_json(),
+            "checks": self.checks, "contact_window_mm": self.window_mm, "nodes": self.nodes,
+            "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds,
+        }  # fmt: skip
+
+
+def _tooth_forces(model, steps_contact: np.ndarray, z1: int, face_width: float) -> np.ndarray:
+    """Normal contact force (N) on each flexspline tooth: the contact pressure over the contact surface's edges
+    (Simpson's weights on each quadratic edge), times the face width."""
+    tri, nodes = model.fs_tri, model.fs_nodes
+    e, k = model.fs_faces[:, 0], model.fs_faces[:, 1]
+    a, b, m = tri[e, k], tri[e, (k + 1) % 3], tri[e, 3 + k]
+    length = np.hypot(*(nodes[m] - nodes[a]).T) + np.hypot(*(nodes[b] - nodes[m]).T)
+    weight = np.zeros(len(nodes))
+    np.add.at(weight, a, length / 6)
+    np.add.at(weight, b, length / 6)
+    np.add.at(weight, m, 4 * length / 6)
+    pressure = np.nan_to_num(steps_contact[: len(nodes), 3])
+    force = np.zeros(z1)
+    touched = np.flatnonzero(weight > 0)
+    np.add.at(force, _nearest(nodes[touched], z1), pressure[touched] * weight[touched] * face_width)
+    return force
+
+
+def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: float, friction: float,
+              foundation: float | None) -> dict:  # fmt: skip
+    """One CalculiX run of the ring through the load path; the contact window doubles while contact reaches
+    its last pair at either peak."""
+    z1 = drive.gear.z1
+    window = CONTACT_WINDOW_MM
+    while True:
+        teeth, g_model, spaces = _window(drive, window)
+        model = _build(drive, size, teeth, spaces)
+        touch = _touch_rotation(drive, g_model)
+        rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, list(path), touch, friction, foundation,
+                                  final_outputs=False, hold=True)  # fmt: skip
+        steps = read_frd_steps(run_ccx(folder, job), n_nodes)
+        rotations = read_dat_node_values(folder / f"{job}.dat", rot)
+        times = [3.0 + i for i in range(len(path))]
+        missing = [t for t in times if t not in rotations or "CONTACT" not in steps.get(t, {})]
+        if missing:
+            raise RuntimeError(f"CalculiX left out the results of load step {int(missing[0]) - 2} in {folder / job}.frd")
+        contact = [steps[t]["CONTACT"] for t in times]
+        in_contact = [_teeth_in_contact(model, c[: len(model.fs_nodes), 3], z1) for c in contact]
+        runs = _runs(model.teeth, z1)
+        edge = {k for run in runs for k in (run[0], run[-1])}
+        at_peaks = [in_contact[int(np.argmax(path))], in_contact[int(np.argmin(path))]]
+        if not any(k in edge for teeth_now in at_peaks for k in teeth_now) or len(model.teeth) == z1:
+            rotation = np.array([rotations[t][0] for t in times])
+            carried = path - HOLD_SPRING * rotation / 1e3  # N m: the hold spring's share taken off
+            forces = [_tooth_forces(model, c, z1, drive.sizes.face_width) for c in contact]
+            return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "forces": forces, "window": window,
+                    "nodes": n_nodes, "model": model}  # fmt: skip
+        window *= 2
+
+
+def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = LEVELS, friction: float | None = None,
+           mesh_size: float = TORQUE_MESH_SIZE_MM, split: bool = True) -> Windup:  # fmt: skip
+    """The drive's wind-up through the load path in folder (CalculiX). peak and friction default to the design's
+    [load] peak_torque and [material] friction; split: also run the rigid cam on the loading branch, for the
+    compliance split."""
+    start = time.perf_counter()
+    design = drive.design
+    peak = design.load.peak_torque if peak is None else float(peak)
+    friction = design.material.friction if friction is None else float(friction)
+    rated = min(design.load.rated_torque, peak)
+    if not peak > 0:
+        raise DesignError(f"--peak = {peak:g}: expected a positive torque (N m)")
+    if levels < MIN_LEVELS:
+        raise DesignError(f"--levels = {levels}: expected at least {MIN_LEVELS}")
+    if not 0 <= friction < 1:
+        raise DesignError(f"--friction = {friction:g}: expected 0 <= friction < 1")
+    drive.flexspline_outline  # fused roots: no outline to mesh
+    folder = Path(folder)
+    path = load_path(peak, levels, rated)
+    foundation, ring_force, k_ball = drive_foundation(drive)
+    elastic = _ring_run(drive, folder, "windup", path, mesh_size, friction, foundation)
+    cup = cup_twist(drive, folder / "cup")
+    up = branches(path)["loading"]
+    rigid = None
+    if split:
+        rigid = _ring_run(drive, folder, "rigid", path[up], mesh_size, friction, None)
+    ring = elastic["rotation"]
+    carried = elastic["torque"]
+    cup_rad = carried / cup.fe_nm_per_rad
+    total = ring + cup_rad
+    z1 = drive.gear.z1
+    points = []
+    for i, t in enumerate(carried):
+        share = None
+        if rigid is not None and i in up and path[i] > 0:
+            r_rigid = rigid["rotation"][i]
+            share = {"ring": float(r_rigid / total[i]), "bearing": float((ring[i] - r_rigid) / total[i]),
+                     "cup": float(cup_rad[i] / total[i])}  # fmt: skip
+        n = len(elastic["in_contact"][i])
+        points.append(WindupPoint(float(t), float(total[i]), float(ring[i]), float(cup_rad[i]), n, n / z1,
+                                  float(elastic["forces"][i].max()), share, float(path[i])))  # fmt: skip
+    fit = fit_three_segments(carried[up], total[up])
+    at_rated = _at(carried, total, up, rated)
+    checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
+              "bearing_ring_force_n": ring_force}  # fmt: skip
+    return Windup(
+        points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
+        lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
+        hysteresis_arcmin=hysteresis(path, carried, total) * ARCMIN, rated_torque_nm=rated, peak_torque_nm=peak,
+        friction=friction, foundation_n_per_mm3=foundation, ball_stiffness_n_per_mm=k_ball, cup=cup, checks=checks,
+        window_mm=elastic["window"], nodes=elastic["nodes"], mesh_size_mm=mesh_size,
+        seconds=time.perf_counter() - start, directory=folder,
+    )  # fmt: skip
+
+
+def lines(w: Windup, name: str) -> list[str]:
+    """The wind-up for people, a line each: the catalogue's figures, the anchor beside them, the checks."""
+    from ..model import catalogue
+
+    f = w.fit
+    cup = w.cup
+    out = [
+        f"hdcad stiffness {name}: wave generator locked, circular spline fixed, 0 -> {w.peak_torque_nm:g} -> 0 ->"
+        f" -{w.peak_torque_nm:g} -> 0 N m, friction {w.friction:g}; {w.nodes} nodes, {w.seconds:.0f} s",
+        f"  catalogue fit: T1 {f.T1:.1f} N m, T2 {f.T2:.1f} N m, K1 {f.K1:.3g}, K2 {f.K2:.3g}, K3 {f.K3:.3g} N m/rad;"
+        f" secant at the rated {w.rated_torque_nm:g} N m: {w.secant_stiffness_rated:.3g} N m/rad",
+        f"  {catalogue.SOURCE}: T1 {catalogue.T1_NM:g}, T2 {catalogue.T2_NM:g} N m, K1 {catalogue.K1:.3g},"
+        f" K2 {catalogue.K2:.3g}, K3 {catalogue.K3:.3g} N m/rad: K3 here / there = {f.K3 / catalogue.K3:.2f}",
+        f"  lost motion at +-{100 * LOST_MOTION_SHARE:g} % of the rated torque: {w.lost_motion_arcmin:.3f} arcmin;"
+        f" hysteresis at zero torque after +-{w.peak_torque_nm:g} N m: {w.hysteresis_arcmin:.3f} arcmin",
+        f"  bearing: {w.foundation_n_per_mm3:.4g} N/mm^3 under the bore (balls {w.ball_stiffness_n_per_mm:.4g} N/mm each,"
+        f" linearized at {w.checks['bearing_ring_force_n']:.0f} N a lobe)",
+        f"  cup in torsion: FE {cup.fe_nm_per_rad:.4g} N m/rad, closed form {cup.closed_form_nm_per_rad:.4g} (wall"
+        f" {cup.wall_nm_per_rad:.4g}, diaphragm {cup.diaphragm_nm_per_rad:.4g}): {100 * cup.agreement:+.2f} %",
+        "  torque N m | rotation mrad | teeth in contact | largest tooth force N | share: ring, bearing, cup",
+    ]  # fmt: skip
+    for p in w.points:
+        share = p.compliance_share
+        split = "" if share is None else f"{share['ring']:.2f}, {share['bearing']:.2f}, {share['cup']:.2f}"
+        out.append(f"  {p.torque_nm:10.1f} | {p.rotation_rad * 1e3:13.4f} | {p.teeth_in_contact:4d} ({100 * p.contact_share:4.1f} %)"
+                   f"    | {p.max_tooth_force_n:21.0f} | {split}")  # fmt: skip
+    return out

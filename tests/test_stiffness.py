@@ -1,0 +1,233 @@
+"""The loaded drive's wind-up (hdcad/MODEL.md 11): each series part against its closed form, the curve's
+readings against known curves, the FE loop's physics, and the command's bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hdcad.fem.bearing import Bearing, hertz, hertz_exact, ring_force
+from hdcad.fem.windup import (
+    ARCMIN,
+    ThreeSegments,
+    branches,
+    fit_three_segments,
+    hysteresis,
+    load_path,
+    lost_motion,
+)
+from hdcad.model import catalogue
+
+# --------------------------------------------------------------------------- the bearing
+
+
+def test_hertz_of_a_ball_on_a_flat_is_the_classical_sphere():
+    """Rx = Ry: a circle, K = E = pi/2, and the approach of Johnson's "Contact Mechanics" eq. 4.23,
+    delta = (9 Q^2 / (16 R* E*^2))^(1/3), R* the ball's radius, 1/E* = 2 (1 - nu^2)/E."""
+    E, nu, r, Q = 206e3, 0.3, 3.0, 250.0
+    c = hertz_exact(r, r)
+    assert c.k == 1.0 and c.K == pytest.approx(math.pi / 2) and c.E == pytest.approx(math.pi / 2)
+    e_star = E / (2 * (1 - nu**2))
+    assert c.approach(Q, E / (1 - nu**2)) == pytest.approx((9 * Q**2 / (16 * r * e_star**2)) ** (1 / 3), rel=1e-12)
+
+
+@pytest.mark.parametrize("ratio", [1.5, 5.0, 20.0, 30.0])
+def test_the_closed_form_fits_stay_within_three_percent_of_the_exact_contact(ratio):
+    """Brewe and Hamrock's fits of k, K and E against Hertz's equation solved with the elliptic integrals, over a
+    ball bearing's range of Ry/Rx."""
+    exact, fit = hertz_exact(2.0, 2.0 * ratio), hertz(2.0, 2.0 * ratio)
+    assert fit.k == pytest.approx(exact.k, rel=0.03)
+    assert fit.approach(100.0, 2.26e5) == pytest.approx(exact.approach(100.0, 2.26e5), rel=0.03)
+    # the exact ellipticity satisfies Hertz's relation of the curvatures: Ry/Rx = (k^2 E - K) / (K - E)
+    assert (exact.k**2 * exact.E - exact.K) / (exact.K - exact.E) == pytest.approx(ratio, rel=1e-9)
+
+
+def test_a_balls_stiffness_is_the_slope_of_its_approach():
+    b = Bearing(60.0, 1.5, 20, 6.0, 206e3, 0.3)
+    Q, h = 120.0, 1e-3
+    slope = 2 * h * Q / (b.approach(Q * (1 + h)) - b.approach(Q * (1 - h)))
+    assert b.ball_stiffness(Q) == pytest.approx(slope, rel=1e-6)
+    assert b.approach(8 * Q) == pytest.approx(4 * b.approach(Q), rel=1e-12)  # delta ~ Q^(2/3)
+    assert b.pitch_diameter == pytest.approx(60 - 3 - 6)
+
+
+def test_the_ring_force_is_roarks_thin_ring_under_two_opposite_loads():
+    """Roark table 9.2 case 1: the diameter under the loads grows by (pi/4 - 2/pi) F R^3 / (E I)."""
+    E, width, t, R, w0 = 206e3, 10.0, 0.3, 30.15, 0.36
+    F = ring_force(E, width, t, R, w0)
+    assert 2 * w0 == pytest.approx((math.pi / 4 - 2 / math.pi) * F * R**3 / (E * width * t**3 / 12), rel=1e-12)
+
+
+# --------------------------------------------------------------------------- what is read from the curve
+
+
+def test_the_fit_reproduces_a_known_three_segment_curve():
+    known = ThreeSegments(14.0, 48.0, 3.1e4, 5.0e4, 5.7e4)
+    t = np.linspace(0, 178, 23)
+    found = fit_three_segments(t, known.rotation(t))
+    assert found.T1 == pytest.approx(14.0, rel=1e-3) and found.T2 == pytest.approx(48.0, rel=1e-3)
+    for a, b in ((found.K1, known.K1), (found.K2, known.K2), (found.K3, known.K3)):
+        assert a == pytest.approx(b, rel=1e-3)
+    assert catalogue.rotation(30.0) == pytest.approx(known.rotation(30.0), rel=1e-12)
+
+
+def test_the_load_path_runs_up_down_through_zero_and_back():
+    path = load_path(160.0, 8, 80.0)
+    assert path[0] == 0 and path[-1] == 0 and path.max() == 160 and path.min() == -160
+    b = branches(path)
+    assert np.all(np.diff(path[b["loading"]]) > 0) and np.all(np.diff(path[b["unloading"]]) < 0)
+    assert np.all(np.diff(path[b["reloading"]]) > 0)
+    up = path[b["loading"]]
+    assert {3.2, 80.0} <= set(np.round(up, 9)) and len(up) >= 9  # 8 levels, the lost motion's and the rated's
+
+
+def test_lost_motion_and_hysteresis_of_a_known_loop():
+    """A loop of stiffness K offset by +-h/2 on its two branches and a backlash b: the lost motion at any level
+    inside the linear part is b, the hysteresis h."""
+    K, b, h = 5e4, 2e-4, 3e-5
+    path = load_path(100.0, 8, 80.0)
+    br = branches(path)
+    rotation = path / K + np.sign(path) * b / 2
+    rotation[br["loading"]] -= h / 2
+    rotation[br["unloading"]] += h / 2  # the peaks, shared by two branches, end up on the mid-curve
+    rotation[br["reloading"]] -= h / 2
+    level = 0.04 * 80.0
+    assert lost_motion(path, path, rotation, level) == pytest.approx(2 * level / K + b, rel=1e-9)
+    assert hysteresis(path, path, rotation) == pytest.approx(h, rel=1e-9)
+    assert ARCMIN == pytest.approx(3437.7467707849396)
+
+
+# --------------------------------------------------------------------------- the cup in torsion
+
+
+def test_the_cup_in_torsion_agrees_with_the_tube_and_the_annular_plate(tmp_path, ccx):
+    from hdcad.drive import Drive
+    from hdcad.fem.twist import TWIST_AGREEMENT, closed_form, cup_twist
+    from hdcad.model.design import load_design
+
+    drive = Drive(load_design("templates/xb60-initial.toml"))
+    wall, diaphragm, cup = closed_form(drive)
+    assert 1.1e5 < wall < 1.5e5  # the XB60's wall: t 0.3 mm, about 31 mm free
+    result = cup_twist(drive, tmp_path)
+    assert abs(result.agreement) <= TWIST_AGREEMENT
+    assert result.fe_nm_per_rad < wall  # the diaphragm twists in series
+
+
+# --------------------------------------------------------------------------- the loop on the FE model
+
+OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
+
+
+def _optimum_drive():
+    from hdcad.drive import Drive
+    from hdcad.model.design import Mesh, load_design
+
+    return Drive(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)))
+
+
+def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(tmp_path, ccx):
+    """Without friction, on the rigid cam, the ring's rotation is a function of the torque: unloading meets
+    loading at every level and the loop closes (no hysteresis) to the solver's tolerance. (On the elastic
+    bearing it does not: hdcad/MODEL.md 11.4.)"""
+    from hdcad.fem.windup import _ring_run
+
+    path = np.array([0.0, 60.0, 120.0, 60.0, 0.0])
+    run = _ring_run(_optimum_drive(), tmp_path, "retrace", path, 0.4, 0.0, None)
+    rot = run["rotation"]
+    assert rot[2] > rot[1] > rot[0]
+    assert abs(rot[3] - rot[1]) < 1e-3 * rot[1]
+    assert abs(rot[4] - rot[0]) < 1e-3 * rot[1]
+    assert run["in_contact"][1] == run["in_contact"][3]  # the same teeth carry the same torque both ways
+
+
+def test_a_rigid_bearing_reproduces_the_rigid_cam_and_the_balls_give_way(tmp_path, ccx):
+    """The bearing layer with a foundation far stiffer than the balls turns the ring as the rigid cam's hold does;
+    the balls' own foundation lets it turn further under the same torque."""
+    from hdcad.fem.bearing import drive_foundation
+    from hdcad.fem.windup import _ring_run
+
+    drive = _optimum_drive()
+    path = np.array([0.0, 80.0])
+    held = _ring_run(drive, tmp_path, "held", path, 0.4, 0.0, None)
+    stiff = _ring_run(drive, tmp_path, "stiff", path, 0.4, 0.0, 1e3 * drive_foundation(drive)[0])
+    balls = _ring_run(drive, tmp_path, "balls", path, 0.4, 0.0, drive_foundation(drive)[0])
+    assert stiff["rotation"][1] == pytest.approx(held["rotation"][1], rel=0.01)
+    assert stiff["in_contact"][1] == held["in_contact"][1]
+    assert balls["rotation"][1] > 1.02 * held["rotation"][1]
+
+
+# --------------------------------------------------------------------------- the command
+
+
+@pytest.mark.parametrize("args, key", [
+    (["--peak", "0"], "--peak"), (["--peak", "-5"], "--peak"), (["--levels", "1"], "--levels"),
+    (["--friction", "-0.1"], "--friction"),
+])  # fmt: skip
+def test_bad_options_get_one_line_and_exit_2(tmp_path, args, key):
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "stiffness", "templates/xb60-initial.toml", "-o", str(out),
+                          *args], capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 2 and key in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_an_unknown_load_key_gets_one_line_and_exit_2(tmp_path):
+    text = open("templates/xb60-initial.toml").read().replace("[load]", "[load]\nrated = 80", 1)
+    (tmp_path / "bad.toml").write_text(text)
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "stiffness", str(tmp_path / "bad.toml"), "-o", str(out)],
+                         capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 2 and "load.rated" in run.stderr and len(run.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_the_load_section_reads_and_writes_back(tmp_path):
+    from hdcad.model.design import DesignError, Load, design_to_dict, load_design
+
+    design = load_design("templates/xb60-initial.toml")
+    assert design.load == Load(**design_to_dict(design)["load"])
+    with pytest.raises(DesignError, match="load.peak_torque"):
+        text = open("templates/xb60-initial.toml").read()
+        (tmp_path / "low.toml").write_text(text.replace("peak_torque = ", "peak_torque = 1 # "))
+        load_design(tmp_path / "low.toml")
+    assert json.loads(json.dumps(design_to_dict(design)["load"]))["rated_torque"] > 0
+
+
+def test_the_command_writes_the_curve_and_friction_opens_the_loop(tmp_path, ccx):
+    """hdcad stiffness end to end on a coarse curve with the default flank friction: the JSON keys of the
+    catalogue page, the summary and decks in the folder, the plot; friction leaves a loop (hysteresis at zero
+    torque); the teeth in contact never decrease with torque; the parts share the wind-up."""
+    from hdcad.model.design import Mesh, load_design, write_design
+
+    path = tmp_path / "optimum.toml"
+    write_design(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)), path)
+    out, plot = tmp_path / "stiffness", tmp_path / "windup.png"
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "stiffness", str(path), "--levels", "2", "--mesh-size", "0.4",
+                          "--peak", "120", "-o", str(out), "--plot", str(plot), "--json"],
+                         capture_output=True, text=True, timeout=1800)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    data = json.loads(run.stdout)
+    for key in ("curve", "T1_nm", "T2_nm", "K1", "K2", "K3", "secant_stiffness_rated", "lost_motion_arcmin",
+                "hysteresis_arcmin", "checks"):
+        assert key in data, key
+    for point in data["curve"]:
+        assert {"torque_nm", "rotation_rad", "teeth_in_contact", "contact_share", "max_tooth_force_n",
+                "compliance_share"} <= point.keys()
+    assert data["friction"] == 0.1 and data["hysteresis_arcmin"] > 0.01  # friction opens the loop
+    assert data["checks"]["cup_twist_passed"]
+    path = np.array([p["applied_nm"] for p in data["curve"]])
+    up = branches(path)["loading"]
+    counts = [data["curve"][i]["teeth_in_contact"] for i in up]
+    assert counts == sorted(counts) and counts[-1] > counts[1] > 0  # the teeth in contact never decrease
+    assert data["secant_stiffness_rated"] < data["cup"]["fe_nm_per_rad"]  # the cup twists in series
+    for i in up[1:]:
+        share = data["curve"][i]["compliance_share"]
+        assert sum(share.values()) == pytest.approx(1.0, abs=1e-9) and all(v > 0 for v in share.values())
+    assert json.loads((out / "summary.json").read_text())["stiffness"]["K3"] == data["K3"]
+    assert (out / "drive" / "windup.inp").exists() and plot.stat().st_size > 10_000
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # the staging folder is gone
