@@ -231,6 +231,22 @@ def test_a_sweep_without_axes_and_an_unreachable_scheduler(tmp_path):
     assert not (tmp_path / "out" / "points").exists()
 
 
+def test_a_huge_power_in_a_sweep_rule_is_refused_at_once(tmp_path):
+    """A rule that would take hours to compute gets one line naming the key, exit 2 and nothing written."""
+    import shutil
+
+    shutil.copy(ROOT / "templates" / "xb60-initial.toml", tmp_path / "xb60-initial.toml")
+    text = (ROOT / "templates" / "product-line.toml").read_text()
+    text = text.replace('module = "d / (2 * i)"', 'module = "(2 ** 10) ** (10 ** 8)"')
+    assert "(10 ** 8)" in text
+    (tmp_path / "sweep.toml").write_text(text)
+    start = time.perf_counter()
+    run = hdcad("sweep", tmp_path / "sweep.toml", "-o", tmp_path / "out")
+    assert time.perf_counter() - start < 60
+    assert run.returncode == 2 and len(run.stderr.strip().splitlines()) == 1 and "beyond 1e12" in run.stderr
+    assert run.stderr.count("module") == 1 and not (tmp_path / "out").exists()
+
+
 def test_rules_are_arithmetic_only():
     from hdcad.sweep.spec import SweepError, evaluate_rule
 
@@ -241,6 +257,10 @@ def test_rules_are_arithmetic_only():
         with pytest.raises(SweepError, match=r"r\.x = "):
             evaluate_rule("r.x", text, {"d": 1.0, "i": 1})
     assert math.isclose(evaluate_rule("r.x", 2.5, {}), 2.5)
+    for text in ("(2 ** 10) ** (10 ** 8)", "10 ** 13", "d * 1e12 * 10", "(-8) ** 0.5"):  # refused, not computed
+        with pytest.raises(SweepError) as err:
+            evaluate_rule("r.x", text, {"d": 1.0, "i": 1})
+        assert str(err.value).count("r.x") == 1 and "beyond 1e12" in str(err.value)
 
 
 def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):

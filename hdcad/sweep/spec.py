@@ -91,6 +91,9 @@ class Sweep:
 _OPS = {ast.Add: operator.add, ast.Sub: operator.sub, ast.Mult: operator.mul, ast.Div: operator.truediv,
         ast.Pow: operator.pow, ast.FloorDiv: operator.floordiv, ast.Mod: operator.mod}  # fmt: skip
 _FUNCTIONS = {"round": round, "min": min, "max": max, "sqrt": math.sqrt}
+#: Decimal digits a rule's every intermediate value may have: a drive's numbers are far below, and a power
+#: such as (2 ** 10) ** (10 ** 8) is refused before it is computed.
+_DIGITS = 12
 
 
 def evaluate_rule(where: str, text, names: dict):
@@ -99,6 +102,11 @@ def evaluate_rule(where: str, text, names: dict):
         return text
     if not isinstance(text, str):
         raise SweepError(f"{where} = {text!r}: expected a number or an expression in {', '.join(names)}")
+
+    def _bounded(result):
+        if isinstance(result, complex) or abs(result) > 10.0**_DIGITS:
+            raise SweepError(f"{where} = {text!r}: a value beyond 1e{_DIGITS} (or not a real number)")
+        return result
 
     def value(node):
         if isinstance(node, ast.Expression):
@@ -110,12 +118,15 @@ def evaluate_rule(where: str, text, names: dict):
                 raise SweepError(f"{where} = {text!r}: unknown name {node.id!r} (expected {', '.join(names)})")
             return names[node.id]
         if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-            return _OPS[type(node.op)](value(node.left), value(node.right))
+            left, right = value(node.left), value(node.right)
+            if isinstance(node.op, ast.Pow) and abs(left) > 1 and abs(right) * math.log10(abs(left)) > _DIGITS:
+                raise SweepError(f"{where} = {text!r}: a power beyond 1e{_DIGITS}")
+            return _bounded(_OPS[type(node.op)](left, right))
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
             v = value(node.operand)
             return -v if isinstance(node.op, ast.USub) else v
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCTIONS and not node.keywords:
-            return _FUNCTIONS[node.func.id](*(value(a) for a in node.args))
+            return _bounded(_FUNCTIONS[node.func.id](*(value(a) for a in node.args)))
         raise SweepError(f"{where} = {text!r}: not an arithmetic expression")
 
     try:
@@ -123,6 +134,8 @@ def evaluate_rule(where: str, text, names: dict):
         result = value(tree)
     except SyntaxError:
         raise SweepError(f"{where} = {text!r}: not an arithmetic expression") from None
+    except SweepError:
+        raise  # already one line naming the key (a SweepError is a ValueError: not wrapped twice)
     except (ZeroDivisionError, OverflowError, ValueError) as err:
         raise SweepError(f"{where} = {text!r}: {err}") from None
     if isinstance(result, float) and result.is_integer() and where.rsplit(".", 1)[-1] in ("z1", "z2"):
