@@ -52,6 +52,20 @@ def tool(name: str) -> str:
     return path
 
 
+def package(name: str):
+    """A Python package a test module needs, imported. Missing: a failure where CI is set (make test installs
+    every package; pytest.importorskip would skip silently), a skip elsewhere."""
+    import importlib
+
+    try:
+        return importlib.import_module(name)
+    except ImportError as err:
+        message = f"{name} cannot be imported ({err}; make test installs it)"
+        if os.environ.get("CI"):
+            pytest.fail(message, pytrace=False)
+        pytest.skip(message, allow_module_level=True)
+
+
 @pytest.fixture
 def ccx():
     return tool("ccx")

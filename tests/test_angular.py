@@ -10,7 +10,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from bruteforce import Reference
-from conftest import ROOT
+from conftest import ROOT, package
 
 from hdcad.model import Mesh, load_design
 from hdcad.model.angular import ARCSEC, angular_backlash, pattern_pitch_deg
@@ -98,7 +98,7 @@ def test_overlap_at_rest_has_no_backlash(optimum):
 
 @pytest.fixture(scope="module")
 def cad():
-    pytest.importorskip("build123d")
+    package("build123d")
     from hdcad.cad import check
 
     return check

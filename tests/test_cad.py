@@ -5,9 +5,9 @@ import subprocess
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, package
 
-pytest.importorskip("build123d")
+package("build123d")
 
 from build123d import GeomType, Plane, import_step  # noqa: E402
 

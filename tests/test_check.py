@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT, planar
+from conftest import ROOT, planar, package
 
-pytest.importorskip("build123d")
+package("build123d")
 
 from hdcad.cad.check import AGREEMENT_UM, ToothPair, check, ring_check  # noqa: E402
 from hdcad import Drive  # noqa: E402

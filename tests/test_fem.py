@@ -7,9 +7,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import OUTLINE_CASES, ROOT
+from conftest import OUTLINE_CASES, ROOT, package
 
-pytest.importorskip("gmsh")
+package("gmsh")
 needs_ccx = pytest.mark.usefixtures("ccx")
 
 from hdcad import Drive  # noqa: E402

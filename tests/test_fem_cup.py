@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 import pytest
-from conftest import ROOT, tool
+from conftest import ROOT, tool, package
 
-pytest.importorskip("gmsh")
+package("gmsh")
 
 from hdcad import Drive  # noqa: E402
 from hdcad.fem import cup  # noqa: E402

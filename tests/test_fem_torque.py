@@ -3,9 +3,9 @@
 
 import numpy as np
 import pytest
-from conftest import TORQUE_NM as TORQUE
+from conftest import TORQUE_NM as TORQUE, package
 
-pytest.importorskip("gmsh")
+package("gmsh")
 pytestmark = pytest.mark.usefixtures("ccx")
 
 from hdcad.fem.calculix import read_dat_node_values, run_ccx  # noqa: E402

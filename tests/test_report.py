@@ -10,9 +10,9 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, package
 
-pytest.importorskip("build123d")
+package("build123d")
 
 from hdcad.model import Mesh, load_design  # noqa: E402
 from hdcad.model.design import write_design  # noqa: E402
@@ -180,7 +180,7 @@ def test_report_bad_input_is_one_line_and_writes_nothing(args, key, tmp_path):
 
 @pytest.mark.parametrize("width", [1280, 820])
 def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, chromium):
-    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    sync_playwright = package("playwright.sync_api").sync_playwright
     import matplotlib.image
 
     flags = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",

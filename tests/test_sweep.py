@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import ROOT
+from conftest import ROOT, package
 
 from hdcad.model import load_design
 from hdcad.sweep import load_sweep
@@ -342,7 +342,7 @@ def test_a_robust_point_and_the_progress_bar(tmp_path, capsys):
 
 
 def test_the_page_loads_in_headless_chromium_and_its_links_resolve(embedded, chromium):
-    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    sync_playwright = package("playwright.sync_api").sync_playwright
     out, data = embedded
     flags = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--no-first-run"]
     with sync_playwright() as p:
