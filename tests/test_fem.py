@@ -123,7 +123,10 @@ def test_fem_command_json(design, tmp_path):
     assert set(data) == {"max_von_mises_mpa", "location", "ring_theory_mpa", "torsional_stiffness_nm_per_rad",
                          "teeth_in_contact", "elements", "seconds"}  # fmt: skip
     assert data["torsional_stiffness_nm_per_rad"] is None and data["teeth_in_contact"] is None
-    assert data["elements"] > 1000 and data["max_von_mises_mpa"] > 0
+    assert data["elements"] > 1000
+    # the smooth rim is ring theory's ring: its plane-strain von Mises is the hoop stress times
+    # sqrt(1 - nu + nu^2) = 0.889 (szz = nu sxx), within the coarse mesh's few per cent
+    assert data["max_von_mises_mpa"] == pytest.approx(0.889 * data["ring_theory_mpa"], rel=0.06)
     assert sorted(p.suffix for p in (tmp_path / "fem").iterdir() if p.suffix in (".inp", ".frd")) == [".frd", ".inp"]
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no staging left behind
 

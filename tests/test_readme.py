@@ -18,7 +18,10 @@ def test_readme_python_examples_run(capsys):
             exec(compile(block, "README.md", "exec"), namespace)
     finally:
         os.chdir(cwd)
-    printed = capsys.readouterr().out
-    assert "True" in printed  # the drive from keywords is feasible, the Workplane's solid valid
+    printed = capsys.readouterr().out.splitlines()
+    best = namespace["best"]
+    assert best.analysis["feasible"] is True and namespace["workplane"].val().isValid()
+    assert printed[0] == f"{namespace['drive'].geometry.ra1} {namespace['drive'].geometry.b}"  # what the user sees
+    assert printed[3] == f"{best.analysis['feasible']} {best.sizes.face_width}" == "True 12.0"
     assert namespace["best"].sizes.face_width == 12.0
     assert namespace["pair"].volume > 1.99 * namespace["cams"].part.volume
