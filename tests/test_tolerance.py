@@ -200,6 +200,13 @@ def test_tolerance_command_json_and_plot(design, tmp_path):
     assert angular["samples"] == 1000 and angular["wg_angles"] == 4
     assert 0 < angular["p05"] < angular["p50"] < angular["p95"] and 0 <= angular["overlapping"] < 0.05
     assert (tmp_path / "t.png").read_bytes()[:4] == b"\x89PNG"
+    # the command's figures are the library's on the same sample
+    from hdcad.model.tolerance import analyze_tolerances
+
+    same = analyze_tolerances(design, design.tolerances, samples=2000, seed=4, angular=False).to_json()
+    assert data["yield"] == same["yield"] and data["constraint_failure"] == same["constraint_failure"]
+    assert data["delivered_phi_a_deg"] == pytest.approx(same["delivered_phi_a_deg"], rel=1e-12)
+    assert data["worst"]["deviations_um"] == pytest.approx(same["worst"]["deviations_um"], rel=1e-12)
 
 
 def test_robust_optimum_meets_its_yield_on_an_independent_sample(design):
