@@ -333,6 +333,8 @@ def test_a_robust_point_and_the_progress_bar(tmp_path, capsys):
     # (a GA this short starts the robust search from a poor nominal optimum: the figures, not their quality)
     assert row["robust_yield"] >= 0.97 and 0 <= row["yield"] <= 1 and row["delivered_phi_a_p05_deg"] >= 0
     assert row["robust_delivered_q_deg"] >= 0 and row["phi_a_deg"] >= 0
+    # the point's tolerance analysis and the robust search's check are two independent samples of one design
+    assert abs(row["yield"] - row["robust_yield"]) < 0.01
     assert "[tolerances]" in result["design"]
     bar = _progress(3, True)
     for _ in range(3):
