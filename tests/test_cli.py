@@ -216,3 +216,28 @@ def test_build_rejects_unbuildable_designs_before_writing(tmp_path, args, patter
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and re.search(pattern, lines[0]), out.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_terminated_build_leaves_nothing_and_a_killed_ones_staging_is_cleared(tmp_path):
+    """SIGTERM mid-write: exit 143, the staging folder gone, no output folder. A staging folder left by a process
+    that no longer runs (a SIGKILL's) is removed by the next export into the same place."""
+    import os
+    import signal
+    import time
+
+    dead = next(pid for pid in range(999_999, 900_000, -1) if not os.path.exists(f"/proc/{pid}"))
+    stale = tmp_path / f".cad.{dead}.left"
+    stale.mkdir()
+    (stale / "flexspline.step").write_text("half a file")
+    out = tmp_path / "cad"
+    design = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+    proc = subprocess.Popen([sys.executable, "-m", "hdcad.cli", "build", str(design), "-o", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)  # fmt: skip
+    deadline = time.monotonic() + 300
+    while not list(tmp_path.glob(f".cad.{proc.pid}.*")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    assert list(tmp_path.glob(f".cad.{proc.pid}.*")), "the build never staged its files"
+    assert not stale.exists()  # the dead process's staging went first
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(timeout=120) == 143
+    assert not out.exists() and not list(tmp_path.glob(".cad.*"))

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,7 +10,7 @@ from pathlib import Path
 from build123d import Axis, Compound, Unit, export_step, export_stl
 
 from ..drive import Drive
-from ..model.design import Design, DesignError
+from ..model.design import Design, DesignError, staging_folder
 from ..model.face import evaluation_sections
 from .parts import CircularSpline, Flexspline, WaveGenerator, deformed_rim, ring_wire, section_deviation
 
@@ -165,14 +163,11 @@ def export_set(drive: DriveSet, out_dir: Path, formats=("step", "stl"), stl_tole
     if "dxf" in formats:
         for name in ("flexspline", "circular_spline"):
             jobs.append(("dxf", name, f"{name}_profile.dxf"))
-    staging = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
-    try:
+    with staging_folder(out_dir) as staging:
         _run_jobs(jobs, parts, staging, stl_tolerance)
         out_dir.mkdir(parents=True, exist_ok=True)
         for _, _, file_name in jobs:
             os.replace(staging / file_name, out_dir / file_name)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
     return [out_dir / file_name for _, _, file_name in jobs]
 
 

@@ -12,8 +12,6 @@ and the JSON line of `hdcad fem --json`.
 from __future__ import annotations
 
 import os
-import shutil
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -21,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..drive import Drive
-from ..model.design import Design, DesignError, write_text_atomic
+from ..model.design import Design, DesignError, staging_folder, write_text_atomic
 from ..model.stress import ring_bending_stress
 
 
@@ -60,15 +58,11 @@ def staged(run, out_dir: Path):
     """run(stage) in a temporary folder beside out_dir, whose files are moved in only when it succeeded;
     the result with its directory set to out_dir."""
     out_dir = Path(out_dir)
-    out_dir.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}."))
-    try:
+    with staging_folder(out_dir) as stage:
         result = run(stage)
         out_dir.mkdir(exist_ok=True)
         for item in stage.iterdir():
             os.replace(item, out_dir / item.name)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
     return replace(result, directory=out_dir)
 
 

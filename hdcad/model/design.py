@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import tomllib
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
@@ -586,6 +587,53 @@ def write_text_atomic(path: str | Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's live process
+        return True
+    return True
+
+
+@contextmanager
+def staging_folder(out_dir: str | Path):
+    """A hidden folder beside out_dir to write an export into before it is moved in whole.
+
+    It is named .<out_dir>.<pid>.<random>; on SIGTERM it is removed before the process ends (exit status
+    143), and a later call removes those of processes that no longer run (a SIGKILL leaves one behind)."""
+    import os
+    import shutil
+    import signal
+    import tempfile
+    import threading
+
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    for old in out_dir.parent.glob(f".{out_dir.name}.*"):
+        parts = old.name[len(out_dir.name) + 2:].split(".")
+        if old.is_dir() and parts[0].isdigit() and not _alive(int(parts[0])):
+            shutil.rmtree(old, ignore_errors=True)
+    stage = Path(tempfile.mkdtemp(dir=out_dir.parent, prefix=f".{out_dir.name}.{os.getpid()}."))
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGTERM) if main else None
+
+    def terminated(signum, frame):
+        raise SystemExit(128 + signum)  # unwinds through the finally below
+
+    if main:
+        signal.signal(signal.SIGTERM, terminated)
+    try:
+        yield stage
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+        if main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 __all__ = [
