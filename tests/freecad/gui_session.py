@@ -26,6 +26,8 @@ def wait_for_background(limit=600):
         if message and (not seen["status"] or seen["status"][-1] != message):
             seen["status"].append(message)
         time.sleep(0.05)
+    if gui._Background.running is not None:  # a slow machine fails the session, never passes it half-done
+        raise TimeoutError(f"the background job still ran after {limit} s")
     for _ in range(20):
         QtGui.QApplication.processEvents()
 
