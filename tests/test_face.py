@@ -247,9 +247,9 @@ def test_the_face_optimizer_is_deterministic_per_seed(design, face_run):
 
 
 def test_the_face_optimizer_reaches_the_long_search_from_any_seed(design, face_run):
-    """Seeds 3 and 6 within 0.01 of each other and of the long independent search's best on this model
-    (tests/benchmarks/bench_optimizer.py --objective face prints it: F_face 9.382 for case III), every
-    section meshing and feasible."""
+    """Seeds 3 and 6 within 0.01 of each other and at the best design any search has found on this model,
+    F_face 9.382 for case III (a differential evolution started near it; tests/benchmarks/bench_optimizer.py
+    --objective face runs one from random starts, which stalls lower), every section meshing and feasible."""
     from hdcad.model.optimize import optimize
 
     other = optimize(design, seed=6, progress=False)

@@ -153,10 +153,22 @@ def test_a_lost_worker_loses_no_point(cluster, tmp_path):
     while not (points.exists() and any(points.glob("*.json"))):
         assert time.time() < deadline and run.poll() is None, run.stderr.read() if run.poll() is not None else ""
         time.sleep(0.2)
+    from distributed import Client
+
     victim = cluster.workers[0]
-    os.killpg(victim.pid, signal.SIGKILL)  # the worker and its process, mid-sweep
+    with Client(cluster.address, timeout=30) as client:  # kill it while it holds a point, not between points
+        held = []
+        while not held:
+            assert time.time() < deadline and run.poll() is None, "the sweep ended before the victim held a point"
+            workers = client.scheduler_info()["workers"]
+            mine = [a for a, w in workers.items()
+                    if os.path.exists(f"/proc/{w['pid']}") and os.getpgid(w["pid"]) == victim.pid]
+            held = [k for a in mine for k in client.processing().get(a, ())]
+            time.sleep(0.05)
+    os.killpg(victim.pid, signal.SIGKILL)  # the worker and its process, mid-point
     out, err = run.communicate(timeout=600)
     assert run.returncode == 0, err
+    # the point it held was lost with it and computed again on the other worker: every point is there
     assert "4 points, 4 computed" in out and len(list(points.glob("*.json"))) == 4
     cluster.workers.remove(victim)
     cluster.add_worker()
