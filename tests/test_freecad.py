@@ -196,6 +196,14 @@ def test_a_cad_size_set_is_kept_and_the_sizes_that_follow_it_move(session):
         assert shape["volume"] == pytest.approx(after["parts"][part]["volume"], rel=1e-12), part
 
 
+def test_the_drive_shows_every_radius_and_semi_axis_of_the_model(session, optimum_file):
+    """The read-only results of the drive object are the model's (hdcad/MODEL.md 2 and 3), to the digit."""
+    made = session[0]["made"]["results"]
+    geometry = Drive(load_design(optimum_file)).geometry
+    for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0"):
+        assert made[key] == pytest.approx(float(getattr(geometry, key)), rel=1e-12, abs=1e-12), key
+
+
 def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
     seen, settings, scratch = session
     assert seen["reopened_group"] == ["Flexspline", "CircularSpline", "WaveGenerator"]

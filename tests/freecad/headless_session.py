@@ -38,6 +38,7 @@ def snapshot(drive):
     return {
         "state": plain(drive.State), "status": drive.getStatusString(), "build_seconds": drive.build_seconds,
         "ra1": drive.ra1, "ra2": drive.ra2, "parts": parts(drive),
+        "results": {key: getattr(drive, key) for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0")},
         "properties": {name: [drive.getGroupOfProperty(name), plain(getattr(drive, name))]
                        for name in drive.property_keys},
     }
