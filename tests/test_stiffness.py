@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from hdcad.fem.bearing import Bearing, hertz, hertz_exact, ring_force
+from hdcad.strength.hertz import Bearing, hertz, hertz_exact, ring_force
 from hdcad.fem.windup import (
     ARCMIN,
     ThreeSegments,
