@@ -33,7 +33,10 @@ install: $(STAMP)
 
 # The XB60 drive: the seed's designs analysed, the face optimum (and the design section's, judged over
 # the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
-# check, one solve of each FE model at its default mesh, a coarse wind-up curve, the report and summary.md.
+# check, one solve of each FE model at its default mesh, a coarse wind-up curve, the datasheets (the
+# optimum, the optimum that keeps a ratcheting torque and a fatigue safety, the seed's two designs), the
+# report and summary.md.
+STRENGTH := --min-ratcheting-torque 2600 --min-fatigue-safety 1.25
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt
@@ -53,11 +56,19 @@ run: $(STAMP) system
 	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
 	$(HD) stiffness $(OUT)/optimum.toml --levels 2 --mesh-size 0.4 -o $(OUT)/stiffness --plot $(OUT)/stiffness.png \
 		> $(OUT)/stiffness.txt
+	$(HD) datasheet $(OUT)/optimum.toml --stiffness $(OUT)/stiffness/summary.json -o $(OUT)/datasheet > $(OUT)/datasheet.txt
+	$(HD) optimize $(INITIAL) $(STRENGTH) -o $(OUT)/strength.toml > $(OUT)/strength.txt
+	$(HD) datasheet $(OUT)/strength.toml -o $(OUT)/datasheet-strength > $(OUT)/datasheet-strength.txt
+	$(HD) datasheet $(INITIAL) --no-fe -o $(OUT)/datasheet-initial > $(OUT)/datasheet-initial.txt
+	$(HD) datasheet templates/xb60-seed-optimum.toml --no-fe -o $(OUT)/datasheet-seed-optimum > $(OUT)/datasheet-seed-optimum.txt
 	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/tolerance.txt $(OUT)/robust.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
-		$(OUT)/fem-cup.txt $(OUT)/stiffness.txt
+		$(OUT)/fem-cup.txt $(OUT)/stiffness.txt $(OUT)/datasheet.txt $(OUT)/strength.txt $(OUT)/datasheet-strength.txt \
+		$(OUT)/datasheet-initial.txt $(OUT)/datasheet-seed-optimum.txt
 	$(HD) report $(OUT)/optimum.toml --compare $(INITIAL) --optimization $(OUT)/cases.json \
 		--fem $(OUT)/fem/summary.json --fem $(OUT)/fem-torque/summary.json --fem $(OUT)/fem-cup/summary.json \
 		--robust $(OUT)/robust.toml --planar $(OUT)/planar.toml --stiffness $(OUT)/stiffness/summary.json \
+		--datasheet $(OUT)/datasheet/datasheet.json --datasheet $(OUT)/datasheet-strength/datasheet.json \
+		--datasheet $(OUT)/datasheet-initial/datasheet.json --datasheet $(OUT)/datasheet-seed-optimum/datasheet.json \
 		-o $(OUT)/report.html --summary $(OUT)/summary.md
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 

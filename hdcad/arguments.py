@@ -116,6 +116,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--algorithm", type=_algorithm, metavar="NAME", help="default (GA, then refinement) or seed (GA)")
     p.add_argument("--objective", type=_objective, metavar="NAME",
                    help="face (F over the whole face width) or section (the design section's F); default: [criteria]")
+    p.add_argument("--min-ratcheting-torque", type=_positive("--min-ratcheting-torque"), metavar="NM",
+                   help="g9: the smallest ratcheting torque ([criteria] min_ratcheting_torque)")
+    p.add_argument("--min-fatigue-safety", type=_positive("--min-fatigue-safety"), metavar="N",
+                   help="g10: the smallest Goodman safety of the roots at the rated torque ([criteria] min_fatigue_safety)")
     p.add_argument("--alpha", type=_number("--alpha"))
     p.add_argument("--beta", type=_number("--beta"))
     p.add_argument("--seed", type=int)
@@ -153,6 +157,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--optimization", type=Path, metavar="CASES.json", help="from hdcad optimize --cases --results")
     p.add_argument("--fem", type=Path, action="append", metavar="SUMMARY.json", help="hdcad fem's, once per model")
     p.add_argument("--stiffness", type=Path, metavar="SUMMARY.json", help="hdcad stiffness's: the drive's wind-up")
+    p.add_argument("--datasheet", type=Path, action="append", metavar="DATASHEET.json",
+                   help="hdcad datasheet's, once per design: their catalogue pages side by side")
     p.add_argument("--no-check", action="store_true", help="leave out the mesh interference check")
     p.add_argument("--no-solids", action="store_true", help="leave out the views of the solids")
     p.add_argument("--summary", **out, help="also write the same numbers as a Markdown summary")
@@ -180,6 +186,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-split", action="store_true", help="skip the rigid-cam run that splits ring from bearing")
     p.add_argument("-o", "--output", **out, help="folder of the decks and summary.json (default exports/<design name>/stiffness/)")
     p.add_argument("--plot", type=Path, metavar="PNG", help="the wind-up, the teeth in contact, the loop and the split")
+
+    p = _command(sub, "datasheet", "a catalogue page: rated and peak torques, ratcheting, buckling, fatigue, bearing life")
+    p.add_argument("--no-fe", action="store_true", help="the closed forms alone (no rim model, no buckling FE)")
+    p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=1.0), default=None, metavar="MM",
+                   help="the rim model's element size at the tooth roots (default 0.025)")
+    p.add_argument("--stiffness", type=Path, metavar="SUMMARY.json", help="hdcad stiffness's: T1, T2, K1 to K3, lost motion")
+    p.add_argument("-o", "--output", **out, help="folder of datasheet.json, datasheet.md and the FE models"
+                                                 " (default exports/<design name>/datasheet/)")
 
     p = _command(sub, "fem", "finite-element stress of the flexspline (gmsh and CalculiX)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=4.0), default=None, metavar="MM",

@@ -20,16 +20,26 @@ EXIT_BAD_INPUT = 2
 EXIT_FAILURE = 1
 
 
-def _drive(path: Path):
-    """The drive of a design file; with `[coning] law = "fe"`, its coning from the 3D cup (cached, or solved now)."""
+def _drive(path: Path, **criteria):
+    """The drive of a design file (criteria: [criteria] keys set from the command line); with `[coning] law = "fe"`,
+    its coning from the 3D cup, and with a [criteria] min_fatigue_safety, its roots' concentration from the rim
+    model (each cached, or solved now)."""
     from .drive import Drive
-    from .model.design import load_design
+    from .model.design import load_design, validate_design
 
     design = load_design(path)
+    criteria = {k: v for k, v in criteria.items() if v is not None}
+    if criteria:
+        design = replace(design, criteria=replace(design.criteria, **criteria))
+        validate_design(design)
     if design.coning.law == "fe":
         from .fem.coning import with_fe_coning
 
         design = with_fe_coning(design)
+    if design.criteria.min_fatigue_safety > 0:
+        from .fem.roots import with_root_factor
+
+        design = with_root_factor(design)
     return Drive(design)
 
 
@@ -60,7 +70,8 @@ def cmd_optimize(args) -> int:
         _output(path, what)
     if args.results is not None and not args.cases:
         raise UsageError(f"--results = {args.results}: needs --cases")
-    design = _drive(args.file).design
+    design = _drive(args.file, min_ratcheting_torque=args.min_ratcheting_torque,
+                    min_fatigue_safety=args.min_fatigue_safety).design
     if args.no_root_constraints:
         design = replace(design, criteria=replace(design.criteria, root_constraints=False))
     run = dict(population=args.population, generations=args.generations, algorithm=args.algorithm,
@@ -204,14 +215,15 @@ def cmd_report(args) -> int:
     compare = _drive(args.compare) if args.compare is not None else None
     robust = _drive(args.robust) if args.robust is not None else None
     planar = _drive(args.planar) if args.planar is not None else None
-    from .report import build_pages, load_fem, load_optimization, load_stiffness
+    from .report import build_pages, load_datasheet, load_fem, load_optimization, load_stiffness
 
     optimization = load_optimization(args.optimization) if args.optimization is not None else None
     fem = [load_fem(path) for path in args.fem or []]
     stiffness = load_stiffness(args.stiffness) if args.stiffness is not None else None
+    sheets = [load_datasheet(path) for path in args.datasheet or []]
     out = args.output or Path("exports") / drive.name / "report.html"
     html, markdown = build_pages(drive, compare, optimization, not args.no_check, not args.no_solids, fem, robust,
-                                 planar, stiffness)  # fmt: skip
+                                 planar, stiffness, sheets)  # fmt: skip
     write_text_atomic(out, html)
     if args.summary is not None:
         write_text_atomic(args.summary, markdown)
@@ -288,6 +300,39 @@ def cmd_stiffness(args) -> int:
     return 0
 
 
+def cmd_datasheet(args) -> int:
+    _output(args.output, "-o", folder=True)
+    drive = _drive(args.file)
+    from . import datasheet
+    from .fem.study import staged
+    from .model.design import write_text_atomic
+
+    stiffness = None
+    if args.stiffness is not None:
+        from .report import load_stiffness
+
+        stiffness = load_stiffness(args.stiffness)
+    if not args.no_fe:
+        from .fem import ccx_command, RimStudy
+
+        RimStudy(drive, args.mesh_size).validate()  # the design can have the rim model: said before any folder
+        ccx_command()
+    out = args.output or Path("exports") / drive.name / "datasheet"
+
+    def run(stage: Path):
+        sheet = datasheet.build(drive, None if args.no_fe else stage, args.mesh_size, stiffness)
+        write_text_atomic(stage / "datasheet.json", json.dumps(sheet, indent=1))
+        write_text_atomic(stage / "datasheet.md", datasheet.markdown(sheet))
+        return _Staged(sheet, stage)
+
+    sheet = staged(run, out).result
+    if args.json:
+        print(json.dumps(sheet))
+        return 0
+    print("\n".join(datasheet.lines(sheet) + [f"results in {out}/"]))
+    return 0
+
+
 @dataclass(frozen=True)
 class _Staged:
     result: tuple
@@ -328,7 +373,7 @@ def cmd_freecad(args) -> int:
 COMMANDS = {
     "analyze": cmd_analyze, "optimize": cmd_optimize, "tolerance": cmd_tolerance, "build": cmd_build,
     "check": cmd_check, "report": cmd_report, "sweep": cmd_sweep, "fem": cmd_fem, "stiffness": cmd_stiffness,
-    "freecad": cmd_freecad,
+    "datasheet": cmd_datasheet, "freecad": cmd_freecad,
 }  # fmt: skip
 
 

@@ -118,6 +118,7 @@ def build_pages(
     robust: Drive | Design | None = None,
     planar: Drive | Design | None = None,
     stiffness: dict | None = None,
+    datasheets: list[dict] | None = None,
 ) -> tuple[str, str]:
     """The HTML design review of one drive and the Markdown summary of the same numbers.
 
@@ -125,6 +126,7 @@ def build_pages(
     optimum's design) the two side by side. Where the drive's face has sections (MODEL.md 10) the page shows
     them, and with planar (the design section's optimum) that design judged over the same face beside it. With
     stiffness (the summary.json of hdcad stiffness) the drive's wind-up, its fit and the anchor catalogue's line.
+    With datasheets (hdcad datasheet's JSON, one or more designs) their catalogue pages side by side.
     """
     import jinja2
 
@@ -202,6 +204,7 @@ def build_pages(
         if stiffness.get("compare"):
             curves.append((stiffness["compare"]["name"], stiffness["compare"]))
         windup = {**stiffness, "png": _png(windup_figure(curves)), "anchor": catalogue}
+    sheets = datasheet_rows(datasheets) if datasheets else None
     views = []
     if solids:
         views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
@@ -228,6 +231,7 @@ def build_pages(
         tolerance=tolerance,
         face=face,
         windup=windup,
+        sheets=sheets,
         inspection=report["inspection"],
         seed=seed,
         notes=notes,
@@ -255,6 +259,42 @@ def _num(value, digits=3):
     if value is None or (isinstance(value, float) and not math.isfinite(value)):
         return "–"
     return f"{value:.{digits}f}"
+
+
+def datasheet_rows(sheets: list[dict]) -> dict:
+    """The datasheets' lines side by side: per figure its value, limit and source in each, and the anchor's."""
+    from .datasheet import RATINGS, STIFFNESS_KEYS, _figure, anchor_text
+    from .model import catalogue
+
+    rows = []
+    for key, label, unit in RATINGS:
+        rows.append({"label": label, "unit": unit, "anchor": anchor_text(key, unit),
+                     "cells": [{"value": _figure(s[key], unit), "limit": s["limits"][key], "source": s["sources"][key]}
+                               for s in sheets]})  # fmt: skip
+    rows.append({"label": "fatigue safety at the [load] rated / peak torque", "unit": "", "anchor": "-",
+                 "cells": [{"value": f"{s['fatigue_safety']['rated']:.2f} / {s['fatigue_safety']['peak']:.2f}",
+                            "limit": "Goodman at the tooth roots", "source": s["sources"]["repeated_peak_nm"]}
+                           for s in sheets]})  # fmt: skip
+    for key, label, unit in STIFFNESS_KEYS:
+        if any(s["stiffness"] is not None for s in sheets):
+            rows.append({"label": label, "unit": unit, "anchor": anchor_text(key, unit),
+                         "cells": [{"value": _figure(s["stiffness"][key], unit) if s["stiffness"] else "-",
+                                    "limit": "the loaded drive's wind-up", "source": "FE" if s["stiffness"] else "-"}
+                                   for s in sheets]})  # fmt: skip
+    return {"names": [s["name"] for s in sheets], "rows": rows, "series": " / ".join(catalogue.SERIES),
+            "source": catalogue.SOURCE}
+
+
+def load_datasheet(path: Path) -> dict:
+    """The datasheet.json that `hdcad datasheet` writes."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise DesignError(f"--datasheet = {path}: cannot be read as JSON ({err})") from None
+    missing = [k for k in ("name", "rated_torque_nm", "limits", "sources", "fatigue_safety") if k not in data]
+    if missing:
+        raise DesignError(f"--datasheet = {path}: no {missing[0]!r} (write it with hdcad datasheet)")
+    return data
 
 
 def load_stiffness(path: Path) -> dict:

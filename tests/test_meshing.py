@@ -131,7 +131,8 @@ def test_constraints_follow_the_geometry():
     np.testing.assert_allclose(ev.constraints[:, 6], g.root_space_cs - 0.25 * m)
     # the seed's initial design has a fused FS root: g6 < 0 under this model
     assert ev.constraints[0, 5] < 0 and not ev.feasible[0]
-    assert ev.feasible[1] and np.all(ev.constraints[1] >= 0)
+    assert ev.feasible[1] and np.all(ev.constraints[1, :8] >= 0)
+    assert np.all(np.isnan(ev.constraints[:, 8:]))  # g9 and g10: not asked for, not computed
     seed_only = evaluate(XB60, SEED_INITIAL, Criteria(root_constraints=False))
     assert seed_only.constraints[0, 5] < 0  # still computed, but not active
     v_all = ev.violation(crit, m)

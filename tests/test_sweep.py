@@ -133,6 +133,16 @@ def test_embedded_default_writes_every_point_the_tables_and_the_page(embedded):
         assert table[rows.index(r)]["F"] == pytest.approx(r["F"])
         phi = r["phi_a_face_deg"] if r["objective"] == "face" else r["phi_a_deg"]  # the objective's Phi_a
         assert r["F"] == pytest.approx(r["alpha"] * phi - r["beta"] * r["w0_mm"])
+        if r["feasible"]:  # the datasheet's columns: the closed forms' page of the point's own design file
+            from hdcad import datasheet
+            from hdcad.drive import Drive
+
+            sheet = datasheet.build(Drive(design), None)
+            assert r["ratcheting_torque_nm"] == pytest.approx(sheet["ratcheting_torque_nm"], rel=1e-9)
+            assert r["rated_torque_nm"] == pytest.approx(sheet["rated_torque_nm"], rel=1e-9)
+            assert r["fatigue_safety"] == pytest.approx(sheet["fatigue_safety"]["rated"], rel=1e-9)
+            assert table[rows.index(r)]["bearing_l10_h"] == pytest.approx(sheet["bearing_l10_h"], rel=1e-9)
+    assert any(r["feasible"] for r in rows)
     assert page.count("data:image/png;base64,") == 2
 
 

@@ -48,12 +48,18 @@ class RimResult:
     teeth: bool
     seconds: float
     directory: Path
+    #: The signed hoop stress (MPa) of the outer surface at the FS roots (root circle and fillets, or the smooth
+    #: rim's outside), its largest tension and compression over the quarter: the stress range a root passes
+    #: through in a turn of the wave generator (hdcad/MODEL.md 12.2).
+    root_hoop_max_mpa: float = float("nan")
+    root_hoop_min_mpa: float = float("nan")
 
     def to_json(self) -> dict:
         return json_line(self)
 
     def summary(self) -> dict:
-        return {**self.to_json(), "teeth": self.teeth, "mesh_size_mm": self.mesh_size_mm, "max_hoop_mpa": self.max_hoop_mpa}
+        return {**self.to_json(), "teeth": self.teeth, "mesh_size_mm": self.mesh_size_mm, "max_hoop_mpa": self.max_hoop_mpa,
+                "root_hoop_max_mpa": self.root_hoop_max_mpa, "root_hoop_min_mpa": self.root_hoop_min_mpa}
 
 
 @dataclass(frozen=True)
@@ -170,6 +176,7 @@ class RimStudy(Study):
         tx, ty = np.cos(beta), -np.sin(beta)  # tangential direction in the beta convention
         hoop = stress[:, 0] * tx * tx + stress[:, 1] * ty * ty + 2 * stress[:, 3] * tx * ty
         worst = int(np.argmax(vm))
+        root = self._root_surface(mesh)
         return RimResult(
             max_von_mises_mpa=float(vm[worst]),
             max_hoop_mpa=float(np.abs(hoop).max()),
@@ -182,7 +189,21 @@ class RimStudy(Study):
             teeth=self.teeth,
             seconds=seconds,
             directory=folder,
+            root_hoop_max_mpa=float(hoop[root].max()),
+            root_hoop_min_mpa=float(hoop[root].min()),
         )
+
+    def _root_surface(self, mesh: _RimMesh) -> np.ndarray:
+        """Indices of the outline's nodes at the FS roots: on the boundary (an edge of one triangle), from the
+        root circle out to 1.5 root fillets above it (the smooth rim: its outside)."""
+        tri = mesh.tri[:, :3]
+        edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+        unique, count = np.unique(edges, axis=0, return_counts=True)
+        boundary = np.unique(unique[count == 1])
+        rf1 = self.drive.geometry.rf1
+        band = 1.5 * self.drive._fillet_modules * self.drive.gear.module if self.teeth else 0.0
+        radius = np.hypot(mesh.nodes[boundary, 0], mesh.nodes[boundary, 1])
+        return boundary[(radius >= rf1 - 1e-6) & (radius <= rf1 + band + 1e-6)]
 
     def lines(self, r: RimResult) -> list[str]:
         x, y = r.location_xy

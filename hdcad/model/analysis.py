@@ -14,6 +14,7 @@ from .angular import angular_backlash, angular_lines
 from .inspection import inspection, inspection_lines
 from .meshing import ANALYSIS_STEP_DEG, Evaluation, evaluate
 from .stress import ring_bending_stress, seed_stress
+from ..strength.constraints import strength_columns
 
 
 def _finite_or_none(value, scale=1.0):
@@ -30,7 +31,8 @@ def analyze(design: Design, theta_step_deg: float = ANALYSIS_STEP_DEG) -> dict:
     `feasible` is the verdict over the whole face: every section and the design section.
     """
     derive_one(design)  # raises DesignError if the outline cannot exist
-    ev = evaluate(design.gear, design.mesh.planar(), design.criteria, theta_step_deg)
+    ev = evaluate(design.gear, design.mesh.planar(), design.criteria, theta_step_deg,
+                  strength=strength_columns(design))
     report = _report(design, ev)
     sections = evaluation_sections(design, "face")
     if sections.count > 1:

@@ -15,6 +15,21 @@ T1_NM, T2_NM = 14.0, 48.0
 K1, K2, K3 = 3.1e4, 5.0e4, 5.7e4  # N m/rad
 RATED_TORQUE_NM = 82.0
 REPEATED_PEAK_NM = 178.0
+MOMENTARY_PEAK_NM = 332.0
+#: The datasheet's anchors: each figure of the two series of the size-25 ratio-80 drive, the cup-type CSG (the
+#: high-torque series) and CSF (the standard one); None where a series' table gives none.
+SERIES = ("CSG-25-80", "CSF-25-80")
+ANCHORS = {
+    "rated_torque_nm": (82.0, None),
+    "repeated_peak_nm": (178.0, None),
+    "momentary_peak_nm": (332.0, None),
+    "ratcheting_torque_nm": (880.0, 680.0),
+    "buckling_torque_nm": (1700.0, 1000.0),
+    "bearing_l10_h": (10000.0, 7000.0),
+    "T1_nm": (14.0, None), "T2_nm": (48.0, None),
+    "K1": (3.1e4, None), "K2": (5.0e4, None), "K3": (5.7e4, None),
+    "lost_motion_arcmin": (1.0, None),
+}  # fmt: skip
 #: Lost motion of precision drives: under this (arcmin).
 LOST_MOTION_ARCMIN = 1.0
 

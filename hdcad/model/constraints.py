@@ -17,7 +17,9 @@ import numpy as np
 from .design import Criteria
 
 #: Micrometres per unit of a constraint's value; "module" is scaled by the module (mm) itself.
-_UM_PER_UNIT = {"mm": 1e3, "um": 1.0}
+#: The strength constraints' units count in the total violation as: a newton metre of ratcheting torque as 1 um, a
+#: hundredth of Goodman's safety as 1 um.
+_UM_PER_UNIT = {"mm": 1e3, "um": 1.0, "N m": 1.0, "safety": 100.0}
 
 
 class Constraint(NamedTuple):
@@ -30,6 +32,7 @@ class Constraint(NamedTuple):
     meaning: str
     limit_key: str  # the criteria field (times the module for a thickness) or "one module"
     root: bool = False  # a manufacturing constraint that criteria.root_constraints switches off
+    optional: bool = False  # active only where its criteria limit is set (> 0)
 
     def to_um(self, module: float) -> float:
         """Micrometres per unit of this constraint's value."""
@@ -58,19 +61,31 @@ CONSTRAINTS = (
     Constraint("g8", "radial clearance at the roots - root clearance", "module",
                "smaller radial clearance of a tip at the other part's root circle on the major axis",
                "the tips clear the other part's root fillets", "root_clearance", root=True),
+    Constraint("g9", "ratcheting torque - min ratcheting torque", "N m", "ratcheting torque (MODEL.md 12.1)",
+               "the teeth do not ride over below the torque asked for", "min_ratcheting_torque", optional=True),
+    Constraint("g10", "fatigue safety at the rated torque - min fatigue safety", "safety",
+               "Goodman's safety of the tooth roots at the rated torque (MODEL.md 12.2)",
+               "the flexspline lasts at the rated torque", "min_fatigue_safety", optional=True),
 )  # fmt: skip
 NAMES = tuple(c.name for c in CONSTRAINTS)
 BY_NAME = {c.name: c for c in CONSTRAINTS}
 
 
+def _applies(c: Constraint, criteria: Criteria) -> bool:
+    if c.root and not criteria.root_constraints:
+        return False
+    return not c.optional or getattr(criteria, c.limit_key) > 0
+
+
 def active(criteria: Criteria) -> tuple[Constraint, ...]:
-    """The constraints a design must meet under these criteria (g6 to g8 can be switched off)."""
-    return tuple(c for c in CONSTRAINTS if criteria.root_constraints or not c.root)
+    """The constraints a design must meet under these criteria (g6 to g8 can be switched off; g9 and g10 are on
+    where their limits are set)."""
+    return tuple(c for c in CONSTRAINTS if _applies(c, criteria))
 
 
 def active_mask(criteria: Criteria) -> np.ndarray:
     """Boolean mask over the rows of CONSTRAINTS: the active ones."""
-    return np.array([criteria.root_constraints or not c.root for c in CONSTRAINTS])
+    return np.array([_applies(c, criteria) for c in CONSTRAINTS])
 
 
 def scale_um(module: float) -> np.ndarray:

@@ -129,6 +129,8 @@ class Criteria:
     root_constraints: bool = True
     objective: str = "face"  # "face": F over the whole face (MODEL.md 10); "section": the design section's F
     root_clearance: float = 0.25  # modules: g8's radial clearance of each tip at the other part's root (its fillet)
+    min_ratcheting_torque: float = 0.0  # N m; 0: off (g9, hdcad/MODEL.md 12.1)
+    min_fatigue_safety: float = 0.0  # Goodman's safety of the roots at the rated torque; 0: off (g10, MODEL.md 12.2)
 
 
 #: What the optimizers maximise: F_face over the sections of the face, or the design section's F (the seed's).
@@ -275,6 +277,16 @@ class Material:
     #: 0.1 (ISO/TR 14179-2 and Niemann/Winter, "Maschinenelemente" II, the tooth friction of slow gears); the
     #: upper end, for a drive's greased flanks at low sliding speed.
     friction: float = 0.1
+    #: Strengths (MPa) of the flexspline's steel, 40CrNiMoA (AISI 4340) quenched and tempered: the tensile and
+    #: yield strengths are GB/T 3077-2015's minimums (R_m 980, R_eL 835); the fatigue limit of a machined root
+    #: is Shigley's estimate ("Mechanical Engineering Design", 10th ed., eq. 6-8 and 6-19): 0.5 R_m times the
+    #: machined surface's factor 4.51 R_m^-0.265, 356 MPa (no peening, no size effect at a 0.3 mm rim).
+    tensile_strength: float = 980.0
+    yield_strength: float = 835.0
+    fatigue_strength: float = 356.0
+    #: The tooth roots' fatigue notch factor over ring theory (hdcad/MODEL.md 12.2), for g10 on populations:
+    #: filled in from the rim model of the design file (hdcad.fem.roots, cached), never read from a file.
+    root_fatigue_factor: float | None = None
 
 
 @dataclass(frozen=True)
@@ -285,6 +297,7 @@ class Load:
     rated_torque: float = 80.0
     peak_torque: float = 160.0
     speed_rpm: float = 2000.0
+    life_hours: float = 10000.0  # the wave-generator bearing's L10 the datasheet's rated torque allows (hdcad datasheet)
 
 
 @dataclass(frozen=True)
@@ -386,11 +399,14 @@ def design_from_dict(data: dict, name: str = "design") -> Design:
         "criteria",
         Criteria,
         {"J0_um": float, "Jm_um": float, "Jc_um": float, "min_tip": float, "root_constraints": bool,
-         "objective": OBJECTIVES, "root_clearance": float},
+         "objective": OBJECTIVES, "root_clearance": float, "min_ratcheting_torque": float,
+         "min_fatigue_safety": float},
     )  # fmt: skip
     coning = _section(data, "coning", Coning, {"law": CONING_LAWS, "design_section": float, "sections": int})
-    material = _section(data, "material", Material, {"E_gpa": float, "nu": float, "friction": float})
-    load = _section(data, "load", Load, {"rated_torque": float, "peak_torque": float, "speed_rpm": float})
+    material = _section(data, "material", Material, {"E_gpa": float, "nu": float, "friction": float,
+                        "tensile_strength": float, "yield_strength": float, "fatigue_strength": float})
+    load = _section(data, "load", Load, {"rated_torque": float, "peak_torque": float, "speed_rpm": float,
+                                                  "life_hours": float})
 
     opt_table = dict(data.get("optimizer", {}))
     bounds_table = opt_table.pop("bounds", {})
@@ -477,7 +493,7 @@ def validate_design(design: Design) -> None:
         if getattr(m, key) <= 0:
             raise DesignError(f"mesh.{key} = {getattr(m, key)}: must be positive")
     c = design.criteria
-    for key in ("J0_um", "Jm_um", "Jc_um", "min_tip", "root_clearance"):
+    for key in ("J0_um", "Jm_um", "Jc_um", "min_tip", "root_clearance", "min_ratcheting_torque", "min_fatigue_safety"):
         if getattr(c, key) < 0:
             raise DesignError(f"criteria.{key} = {getattr(c, key)}: must not be negative")
     o = design.optimizer
@@ -511,8 +527,17 @@ def validate_design(design: Design) -> None:
         raise DesignError(f"material.nu = {design.material.nu}: expected 0 <= nu < 0.5")
     if not 0 <= design.material.friction < 1:
         raise DesignError(f"material.friction = {design.material.friction}: expected 0 <= friction < 1")
+    for key in ("tensile_strength", "yield_strength", "fatigue_strength"):
+        if not getattr(design.material, key) > 0:
+            raise DesignError(f"material.{key} = {getattr(design.material, key)}: must be positive")
+    if design.material.yield_strength > design.material.tensile_strength:
+        raise DesignError(f"material.yield_strength = {design.material.yield_strength}: must not exceed the tensile"
+                          f" strength {design.material.tensile_strength}")
+    if design.material.fatigue_strength > design.material.tensile_strength:
+        raise DesignError(f"material.fatigue_strength = {design.material.fatigue_strength}: must not exceed the"
+                          f" tensile strength {design.material.tensile_strength}")
     load = design.load
-    for key in ("rated_torque", "peak_torque", "speed_rpm"):
+    for key in ("rated_torque", "peak_torque", "speed_rpm", "life_hours"):
         if not getattr(load, key) > 0:
             raise DesignError(f"load.{key} = {getattr(load, key)}: must be positive")
     if load.peak_torque < load.rated_torque:
@@ -543,7 +568,7 @@ def design_to_dict(design: Design) -> dict:
         "mesh": asdict(design.mesh),
         "criteria": asdict(design.criteria),
         "optimizer": optimizer,
-        "material": asdict(design.material),
+        "material": {k: v for k, v in asdict(design.material).items() if k != "root_fatigue_factor"},
     }
     data.update(design.extra)
     data["load"] = asdict(design.load)

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .design import PLANAR, VARIABLES, Criteria, Design, DesignError
+from ..strength.constraints import strength_columns
 from .meshing import ANALYSIS_STEP_DEG, Evaluation, evaluate
 from .sizes import axial_sizes
 
@@ -217,7 +218,8 @@ def evaluate_face(design: Design, X, sections: Sections | None = None, theta_ste
         windows = np.asarray(windows, dtype=float)
         windows = np.broadcast_to(windows, (n, N, *windows.shape[-2:])).reshape(n * N, *windows.shape[-2:])
     rim = None if rim_thickness is None else np.repeat(np.broadcast_to(rim_thickness, (n,)), N)
-    ev = evaluate(design.gear, planar, design.criteria, theta_step_deg, keep_curves, windows, rim)
+    ev = evaluate(design.gear, planar, design.criteria, theta_step_deg, keep_curves, windows, rim,
+                  strength_columns(design))
     phi = np.where(ev.valid, np.nan_to_num(ev.phi_a, nan=0.0), 0.0).reshape(n, N)
     return FaceEvaluation(
         sections=sections,

@@ -150,6 +150,7 @@ def evaluate(
     keep_curves: bool = True,
     windows: np.ndarray | None = None,
     rim_thickness: np.ndarray | None = None,
+    strength=None,
 ) -> Evaluation:
     """Evaluate the designs X (n, 6) on a cam-angle grid of the given step.
 
@@ -157,7 +158,9 @@ def evaluate(
     (n, k, 2) per design (lo > hi: no window), asks for the minimum of g over
     each of them (Evaluation.window_min): the separate local minima of g whose
     smallest one is g3, each a smooth function of the design. rim_thickness
-    (n,) gives each design its own rim (geometry.derive).
+    (n,) gives each design its own rim (geometry.derive). strength: the columns of g9 and g10 as a function of
+    (geometry, Phi_a in rad), hdcad.strength.constraints.strength_columns of the design; None leaves them NaN,
+    which only a design whose criteria set neither may do.
     """
     X = np.atleast_2d(np.asarray(X, dtype=float))
     geometry = derive(gear, X, rim_thickness)
@@ -201,9 +204,16 @@ def evaluate(
     # deepest: the root fillets of the solids lie there, which the outlines of MODEL.md 2 leave out
     root_clearance = np.minimum(geometry.rf2 - geometry.ra1_eff - geometry.w0,
                                 geometry.ra2_eff - geometry.rf1 - geometry.w0) / gear.module  # fmt: skip
+    if strength is None:
+        if criteria.min_ratcheting_torque > 0 or criteria.min_fatigue_safety > 0:
+            raise ValueError("criteria set g9 or g10: evaluate needs their strength columns")
+        ratchet = safety = np.full(n, np.nan)
+    else:
+        ratchet, safety = strength(geometry, np.nan_to_num(out[:, kern.OUT_PHI_A], nan=0.0))
     quantities = np.column_stack([
         geometry.tip_thickness_fs, geometry.tip_thickness_cs, out[:, kern.OUT_G_MIN] * 1e3, geometry.h0,
         out[:, kern.OUT_EXIT_G] * 1e3, geometry.root_space_fs, geometry.root_space_cs, root_clearance,
+        ratchet, safety,
     ])  # fmt: skip
     cons = quantities - limits(criteria, gear.module)
     cons[~valid] = np.nan

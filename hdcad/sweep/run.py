@@ -90,6 +90,13 @@ def run_point(inputs: dict, design_data: dict, name: str, fe_profile=None) -> di
     if binding is not None:
         row.update(active_constraints=" ".join(binding.active),
                    at_bounds=" ".join(f"{k}:{v}" for k, v in binding.at_bounds.items()))  # fmt: skip
+    if report["feasible"]:  # the datasheet's figures by the closed forms (no FE on the workers: MODEL.md 12)
+        from .. import datasheet
+        from ..drive import Drive
+
+        sheet = datasheet.build(Drive(best), None)
+        row.update({k: sheet[k] for k in DATASHEET_COLUMNS if k != "fatigue_safety"},
+                   fatigue_safety=sheet["fatigue_safety"]["rated"])  # fmt: skip
     if best.tolerances.varying:
         from ..model.tolerance import analyze_tolerances
 
@@ -99,14 +106,17 @@ def run_point(inputs: dict, design_data: dict, name: str, fe_profile=None) -> di
     return {"row": row, "design": tomli_w.dumps(design_to_dict(best))}
 
 
+#: The datasheet's columns (hdcad datasheet --no-fe: the roots without the rim model's concentration).
+DATASHEET_COLUMNS = ("rated_torque_nm", "repeated_peak_nm", "momentary_peak_nm", "ratcheting_torque_nm",
+                     "buckling_torque_nm", "fatigue_safety", "bearing_l10_h")
 #: Columns of the table in this order (a point lacks those that do not apply to it: empty).
 COLUMNS = ("key", "name", "size", "z1", "z2", "module", "alpha_deg", "bore_diameter", "rim_thickness",
            "bearing_thickness", "ratio", "alpha", "beta", "seed", "mode", "tolerance_set", "population", "generations",
            "local_starts", "algorithm", "objective", "x1", "x2", "h1", "h2", "w", "c", "taper", "crowning", "phi_a_deg",
            "phi_a_face_deg", "phi_a_min_deg", "w0_mm", "F", "F_face", "feasible",
-           "g1", "g2", "g3", "g4", "g5", "g6", "g7", "g8", "active_constraints", "at_bounds", "stress_ring_mpa",
-           "angular_backlash_arcsec", "yield", "delivered_phi_a_p05_deg", "robust_yield", "robust_delivered_q_deg",
-           "seconds", "design_file")  # fmt: skip
+           "g1", "g2", "g3", "g4", "g5", "g6", "g7", "g8", "g9", "g10", "active_constraints", "at_bounds", "stress_ring_mpa",
+           "angular_backlash_arcsec", *DATASHEET_COLUMNS, "yield", "delivered_phi_a_p05_deg", "robust_yield",
+           "robust_delivered_q_deg", "seconds", "design_file")  # fmt: skip
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,346 @@
+"""What the drive carries (hdcad/MODEL.md 12): each closed form against a hand-computed case or a published
+figure, the buckling FE against its closed form, the datasheet's command, and the optimizers' g9 and g10."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hdcad.drive import Drive
+from hdcad.model.design import design_from_dict, design_to_dict, load_design
+from hdcad.strength.buckling import buckling_stress, buckling_torque
+from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
+                                    notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
+from hdcad.strength.life import dynamic_rating, l10_hours, load_for_life
+from hdcad.strength.ratcheting import (ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
+                                       support_of)  # fmt: skip
+
+FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+
+
+def hdcad(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd or ROOT)  # fmt: skip
+
+
+# --------------------------------------------------------------------------- fatigue
+
+
+def test_goodman_on_a_hand_computed_case():
+    """sigma_a 150, sigma_m 200 MPa against S_e 356, S_u 980: 1/n = 0.421348 + 0.204082 = 0.625430, n = 1.59890."""
+    assert goodman_safety(150.0, 200.0, 356.0, 980.0) == pytest.approx(1.59890, abs=5e-5)
+    assert goodman_safety(150.0, -200.0, 356.0, 980.0) == pytest.approx(356.0 / 150.0)  # a compressive mean: none
+
+
+def test_the_root_load_of_a_hand_made_case_and_its_torques():
+    """Bending +60/-50 MPa, a tooth's 0.5 MPa and the rim's shear 0.2 MPa per N m. At 100 N m: max 110, min -50,
+    sigma_a 80, mean 30 with tau 20: sigma_m = sqrt(900 + 1200) = 45.826; 1/n = 0.224719 + 0.046761, n = 3.6835."""
+    load = RootLoad(np.float64(60.0), np.float64(-50.0), np.float64(0.5), 0.2, 1.0)
+    sa, sm = load.stresses(100.0)
+    assert (float(sa), float(sm)) == pytest.approx((80.0, math.sqrt(2100.0)), rel=1e-12)
+    material = load_design(FEASIBLE).material
+    assert float(fatigue_safety(load, 100.0, material)) == pytest.approx(3.6835, abs=5e-4)
+    T = float(infinite_life_torque(load, material, 1.5))
+    assert float(fatigue_safety(load, T, material)) == pytest.approx(1.5, rel=1e-6)
+    assert float(fatigue_safety(load, 1.01 * T, material)) < 1.5 < float(fatigue_safety(load, 0.99 * T, material))
+    Ty = float(yield_torque(load, material))  # sqrt((60 + 0.5 T)^2 + 3 (0.2 T)^2) = 835
+    assert math.hypot(60 + 0.5 * Ty, math.sqrt(3) * 0.2 * Ty) == pytest.approx(material.yield_strength, rel=1e-6)
+
+
+def test_ring_theorys_root_stresses_bend_out_at_the_major_axis_and_in_at_the_minor():
+    drive = Drive.from_file(FEASIBLE)
+    major, minor = ring_root_stresses(drive.geometry, drive.gear, drive.material)
+    assert major > 0 > minor
+    # MODEL.md 7's ring-theory stress is the larger of the two magnitudes
+    from hdcad.model.stress import ring_bending_stress
+
+    assert max(abs(major), abs(minor)) == pytest.approx(float(ring_bending_stress(drive.gear, drive._geometry,
+                                                                                  drive.material)[0]), rel=1e-12)  # fmt: skip
+
+
+def test_notch_sensitivity_is_shigleys_for_a_steel_of_980_mpa():
+    """S_ut 142.1 kpsi: sqrt(a) = 0.246 - 0.43776 + 0.30500 - 0.07666 = 0.03658 sqrt(in); r = 0.1 mm = 0.003937 in,
+    sqrt(r) = 0.062746: q = 1/(1 + 0.5830) = 0.6317."""
+    assert notch_sensitivity(980.0, 0.1) == pytest.approx(0.6317, abs=5e-4)
+    assert notch_sensitivity(980.0, 1.0) > notch_sensitivity(980.0, 0.1)  # a larger fillet feels more of K_t
+
+
+# --------------------------------------------------------------------------- the bearing's life
+
+
+def test_iso_281_rates_a_6205_as_its_makers_do():
+    """SKF 6205-2RS JEM: 9 balls of 0.3126 in on a pitch diameter of 1.537 in (the Case Western Reserve University
+    bearing data centre's drive-end bearing). NSK, NTN and Schaeffler list its C_r as 14.0 kN (ISO 281); SKF's own
+    14.8 kN uses its higher rating factor."""
+    C = dynamic_rating(9, 0.3126 * 25.4, 1.537 * 25.4)
+    assert C == pytest.approx(14000.0, rel=0.01)
+
+
+def test_l10_of_a_hand_computed_case_and_its_inverse():
+    """C/P = 10 is 1000 million revolutions a zone; two zones 1000 2^(-0.9) = 535.887; at 1000 rpm and z1 = 100 the
+    rings turn 1000 x 1.02 rpm against each other: 535.887e6 / (60 x 1020) = 8756.3 h."""
+    assert float(l10_hours(14000.0, 1400.0, 1000.0, 100)) == pytest.approx(8756.3, abs=0.5)
+    assert load_for_life(14000.0, 8756.3, 1000.0, 100) == pytest.approx(1400.0, rel=1e-4)
+
+
+# --------------------------------------------------------------------------- ratcheting
+
+
+def test_the_ride_over_load_separates_the_parts_by_the_working_depth():
+    drive = Drive.from_file(FEASIBLE)
+    support = support_of(drive.design, drive.sizes)
+    depth = drive.geometry.h0 * drive.gear.module
+    P = float(ride_over_load(support, depth, drive.geometry.rf2))
+    assert float(separation(support, P, drive.geometry.rf2)) == pytest.approx(depth, rel=1e-9)
+
+
+def test_a_stiffer_circular_spline_leaves_the_balls_hertz_law():
+    """As the CS ring grows stiff, with the load on one ball, delta -> c P^(2/3): P -> (depth / c)^(3/2) from below."""
+    drive = Drive.from_file(FEASIBLE)
+    base = support_of(drive.design, drive.sizes)
+    c = base.bearing.approach(1.0)
+    loads = []
+    for outer in (40.0, 100.0, 1000.0):
+        support = replace(base, cs_outer_radius=outer)
+        P = float(ride_over_load(support, 0.4, drive.geometry.rf2))
+        assert float(ball_load(support, P)) == P  # the load lands on one ball
+        loads.append(P)
+    assert loads[0] < loads[1] < loads[2] < (0.4 / c) ** 1.5
+    assert loads[2] == pytest.approx((0.4 / c) ** 1.5, rel=0.03)
+
+
+def test_a_load_spread_over_balls_solves_hetenyis_beam():
+    """Where a stiff race spreads the load, the ball under it takes P beta s / 2 with beta of the balls' secant
+    foundation at that very load."""
+    drive = Drive.from_file(FEASIBLE)
+    support = replace(support_of(drive.design, drive.sizes), rim_thickness=6.0)  # a thick ring: beta s / 2 < 1
+    c, s, EI = support.bearing.approach(1.0), support.ball_spacing, support.bending_stiffness
+    P = 2000.0
+    Q = float(ball_load(support, P))
+    beta = (Q ** (1 / 3) / (c * s) / (4 * EI)) ** 0.25
+    assert Q < P and Q == pytest.approx(P * beta * s / 2, rel=1e-9)
+
+
+def test_a_deeper_tooth_ratchets_later_and_friction_holds_the_teeth_in():
+    design = load_design(FEASIBLE)
+    drive = Drive(design)
+    support = support_of(design, drive.sizes)
+    m = design.gear.module
+    # deeper teeth: the same FS, the bottom clearance c smaller, so the working depth h0 = h1 - c larger
+    torques = []
+    for c in (0.8, 0.6, 0.4):
+        geo = Drive(design.with_mesh(replace(design.mesh, c=c))).geometry
+        torques.append(float(ratcheting_torque(support, geo, m)))
+    assert torques[0] < torques[1] < torques[2]
+    geo = drive.geometry
+    dry = float(ratcheting_torque(replace(support, friction=0.0), geo, m))
+    assert dry < float(ratcheting_torque(support, geo, m))
+    locked = replace(support, friction=math.tan(float(contact_angle(geo, m))) * 1.01)
+    assert math.isinf(float(ratcheting_torque(locked, geo, m)))
+
+
+# --------------------------------------------------------------------------- buckling
+
+
+def test_buckling_of_a_moderate_tube_follows_batdorfs_law_and_its_limits():
+    """Moderate length: the clamped k_s = 0.93 Z^(3/4) makes tau go as L^(-1/2); very long: Donnell's long tube;
+    very short: the flat plate's k_s = 8.98."""
+    E, nu, R, t = 206e3, 0.3, 30.0, 0.3
+    ratio = buckling_stress(R, t, 80.0, E, nu) / buckling_stress(R, t, 20.0, E, nu)
+    assert ratio == pytest.approx(0.5, rel=1e-9)  # sqrt(20 / 80)
+    long_tube = 0.272 * E * (t / R) ** 1.5 / (1 - nu**2) ** 0.75
+    assert buckling_stress(R, t, 1e6, E, nu) == pytest.approx(long_tube, rel=1e-12)
+    D = E * t**3 / (12 * (1 - nu**2))
+    assert buckling_stress(R, t, 0.5, E, nu) == pytest.approx(8.98 * math.pi**2 * D / (t * 0.25), rel=1e-12)
+
+
+def test_the_buckling_fe_of_the_cup_wall_meets_its_closed_form(tmp_path, ccx):
+    """CalculiX *BUCKLE on the XB60's wall (coarse: 2 mm elements, one through the wall) within 5 % (the issue asks
+    20 %); the factor on the reference torque is the lowest positive one."""
+    from hdcad.fem.buckling import buckling_fe, read_buckling_factors
+
+    R, t, L = 30.15, 0.3, 31.4
+    fe, factors, elements = buckling_fe(R, t, L, 206e3, 0.3, tmp_path, size=2.0)
+    closed = buckling_torque(R, t, L, 206e3, 0.3)
+    assert abs(fe / closed - 1) < 0.05
+    assert read_buckling_factors(tmp_path / "buckling.dat") == list(factors) and len(factors) == 4
+    assert fe == pytest.approx(100.0 * min(f for f in factors if f > 0))
+    # twice the wall, about 2^(5/4) = 2.38 times the stress and twice the area: 4.76 times the torque
+    fe2, _, _ = buckling_fe(R, 2 * t, L, 206e3, 0.3, tmp_path / "thick", size=2.0)
+    assert fe2 / fe == pytest.approx(2 ** 2.25, rel=0.1)
+
+
+# --------------------------------------------------------------------------- the datasheet
+
+
+KEYS = ("rated_torque_nm", "repeated_peak_nm", "momentary_peak_nm", "ratcheting_torque_nm", "buckling_torque_nm",
+        "fatigue_safety", "bearing_l10_h", "limits")  # fmt: skip
+
+
+def test_the_datasheet_of_the_closed_forms(tmp_path):
+    out = tmp_path / "sheet"
+    run = hdcad("datasheet", FEASIBLE, "--no-fe", "--json", "-o", out)
+    assert run.returncode == 0, run.stderr
+    sheet = json.loads(run.stdout)
+    assert set(KEYS) <= set(sheet) and set(sheet["limits"]) >= set(KEYS) - {"fatigue_safety", "limits"}
+    assert json.loads((out / "datasheet.json").read_text()) == sheet
+    assert "| rated torque |" in (out / "datasheet.md").read_text()
+    drive = Drive.from_file(FEASIBLE)
+    support = support_of(drive.design, drive.sizes)
+    assert sheet["ratcheting_torque_nm"] == pytest.approx(float(ratcheting_torque(support, drive.geometry, 0.4)))
+    assert sheet["sources"]["buckling_torque_nm"] == "analytic" and sheet["sources"]["ratcheting_torque_nm"] == "analytic"
+    # the ratings' order and their definitions
+    assert sheet["rated_torque_nm"] <= sheet["repeated_peak_nm"] <= sheet["momentary_peak_nm"]
+    assert sheet["momentary_peak_nm"] <= sheet["ratcheting_torque_nm"] / 2 + 1e-9
+    fatigue = sheet["details"]["fatigue_torque_nm"]
+    assert sheet["rated_torque_nm"] == pytest.approx(min(fatigue, sheet["details"]["bearing_torque_nm"]))
+    if sheet["rated_torque_nm"] == sheet["details"]["bearing_torque_nm"]:  # bearing-limited: L10 is the life asked
+        assert sheet["bearing_l10_h"] == pytest.approx(drive.design.load.life_hours, rel=1e-6)
+    curve = sheet["fatigue_safety"]["curve"]
+    assert all(a[1] > b[1] for a, b in zip(curve, curve[1:]))  # more torque, less safety
+    assert sheet["anchor"]["ratcheting_torque_nm"] == [880.0, 680.0]
+
+
+def test_the_datasheet_with_its_fe_models(tmp_path, ccx):
+    """The rim model's roots and the buckling FE feed the page; the FE sources are named."""
+    out = tmp_path / "sheet"
+    run = hdcad("datasheet", FEASIBLE, "--json", "--mesh-size", "0.06", "-o", out)
+    assert run.returncode == 0, run.stderr
+    sheet = json.loads(run.stdout)
+    d = sheet["details"]
+    assert d["root_stress_concentration"] > 1.5  # the teeth concentrate the rim's bending at their roots
+    assert 1.0 < d["fatigue_notch_factor"] < d["root_stress_concentration"]
+    assert sheet["sources"]["buckling_torque_nm"] == "FE" and abs(d["buckling_fe"]["agreement"]) < 0.2
+    assert sheet["sources"]["repeated_peak_nm"] == "FE + analytic"
+    closed = json.loads(hdcad("datasheet", FEASIBLE, "--no-fe", "--json", "-o", tmp_path / "closed").stdout)
+    assert sheet["fatigue_safety"]["rated"] < closed["fatigue_safety"]["rated"]  # the concentration costs safety
+    summary = json.loads((out / "rim" / "summary.json").read_text())["result"]
+    assert summary["root_hoop_max_mpa"] > 0 > summary["root_hoop_min_mpa"]
+
+
+@pytest.mark.parametrize("section, key, value", [
+    ("material", "fatigue_strength", -300.0),
+    ("material", "tensile_strength", 0.0),
+    ("material", "friction", -0.1),
+    ("load", "rated_torque", -5.0),
+    ("load", "life_hours", 0.0),
+    ("material", "fatigue_limit", 300.0),
+    ("criteria", "min_ratcheting_torque", -1.0),
+])  # fmt: skip
+def test_bad_strength_input_is_one_line_and_writes_nothing(tmp_path, section, key, value):
+    data = design_to_dict(load_design(FEASIBLE))
+    data.setdefault(section, {})[key] = value
+    import tomli_w
+
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(data))
+    out = tmp_path / "sheet"
+    run = hdcad("datasheet", path, "--no-fe", "-o", out)
+    assert run.returncode == 2, run.stdout + run.stderr
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"{section}.{key}" in lines[0] and str(value).rstrip("0").rstrip(".") in lines[0]
+    assert not out.exists() and list(tmp_path.iterdir()) == [path]
+
+
+# --------------------------------------------------------------------------- the optimizers keep them
+
+
+def test_g9_and_g10_sit_in_the_constraint_table_and_switch_on_with_their_limits():
+    from hdcad.model.constraints import BY_NAME, active
+
+    design = load_design(FEASIBLE)
+    names = [c.name for c in active(design.criteria)]
+    assert "g9" not in names and "g10" not in names
+    strict = replace(design.criteria, min_ratcheting_torque=100.0, min_fatigue_safety=1.2)
+    assert {"g9", "g10"} <= {c.name for c in active(strict)}
+    assert BY_NAME["g9"].to_um(0.4) == 1.0 and BY_NAME["g10"].to_um(0.4) == 100.0
+
+
+def test_g10_needs_the_roots_of_a_rim_model():
+    from hdcad.model.analysis import analyze
+    from hdcad.model.design import DesignError
+
+    design = load_design(FEASIBLE)
+    with pytest.raises(DesignError, match="criteria.min_fatigue_safety"):
+        analyze(replace(design, criteria=replace(design.criteria, min_fatigue_safety=1.2)))
+    given = replace(design, criteria=replace(design.criteria, min_fatigue_safety=1.2),
+                    material=replace(design.material, root_fatigue_factor=2.0))  # fmt: skip
+    report = analyze(given)
+    assert "g10" in report["constraints"]
+
+
+def test_a_population_carries_each_designs_own_ratcheting_torque():
+    """g9 in one population call is each design's ratcheting torque less the limit, section by section."""
+    from hdcad.model.face import evaluate_face
+
+    design = load_design(FEASIBLE)
+    design = replace(design, criteria=replace(design.criteria, min_ratcheting_torque=1000.0))
+    X = np.repeat(design.mesh.vector()[None, :], 3, axis=0)
+    X[:, 5] = (0.8, 0.6, 0.4)  # c: the working depth grows
+    fe = evaluate_face(design, X)
+    g9 = fe.constraints[:, :, 8]
+    drive = Drive(design)
+    support = support_of(design, drive.sizes)
+    for i, c in enumerate((0.8, 0.6, 0.4)):
+        one = Drive(design.with_mesh(replace(design.mesh, c=c)))
+        k = fe.sections.design_index
+        assert g9[i, k] == pytest.approx(float(ratcheting_torque(support, one.geometry, 0.4)) - 1000.0, rel=1e-9)
+    assert np.all(np.diff(g9[:, k]) > 0)
+
+
+def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
+    """Asked for more ratcheting torque than the unconstrained optimum has, the optimum keeps it: deeper teeth."""
+    import tomli_w
+
+    data = design_to_dict(load_design(ROOT / "templates" / "xb60-initial.toml"))
+    data["criteria"]["objective"] = "section"
+    data["coning"] = {"law": "none"}
+    data["optimizer"].update(population=40, generations=15, local_starts=2)
+    path = tmp_path / "d.toml"
+    path.write_text(tomli_w.dumps(data))
+    free = hdcad("optimize", path, "--json", "-o", tmp_path / "free.toml")
+    assert free.returncode == 0, free.stderr
+    drive = Drive.from_file(tmp_path / "free.toml")
+    support = support_of(drive.design, drive.sizes)
+    before = float(ratcheting_torque(support, drive.geometry, 0.4))
+    asked = 1.2 * before
+    kept = hdcad("optimize", path, "--json", "--min-ratcheting-torque", asked, "-o", tmp_path / "kept.toml")
+    assert kept.returncode == 0, kept.stderr
+    after_design = load_design(tmp_path / "kept.toml")
+    assert after_design.criteria.min_ratcheting_torque == pytest.approx(asked)
+    after = Drive(after_design)
+    assert float(ratcheting_torque(support, after.geometry, 0.4)) >= asked - 1e-6
+    assert json.loads(kept.stdout)["report"]["feasible"] if "report" in json.loads(kept.stdout) else True
+    assert after.geometry.h0 > drive.geometry.h0
+
+
+def test_the_report_and_summary_show_the_datasheets_side_by_side(tmp_path):
+    """Two pages from `hdcad datasheet` in the report and its summary: each design's figures, limits and sources
+    beside the anchor's line."""
+    pages = []
+    for path in (FEASIBLE, ROOT / "templates" / "xb60-seed-optimum.toml"):
+        out = tmp_path / path.stem
+        assert hdcad("datasheet", path, "--no-fe", "-o", out).returncode == 0
+        pages.append(json.loads((out / "datasheet.json").read_text()))
+    args = ["report", FEASIBLE, "--no-check", "--no-solids", "-o", tmp_path / "r.html", "--summary", tmp_path / "r.md"]
+    for page in pages:
+        args += ["--datasheet", tmp_path / page["name"] / "datasheet.json"]
+    run = hdcad(*args)
+    assert run.returncode == 0, run.stderr
+    summary = (tmp_path / "r.md").read_text()
+    html = (tmp_path / "r.html").read_text()
+    row = next(line for line in summary.splitlines() if line.startswith("| ratcheting torque"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[1] == f"{pages[0]['ratcheting_torque_nm']:,.0f}" and cells[3] == f"{pages[1]['ratcheting_torque_nm']:,.0f}"
+    assert cells[-1] == "880 / 680" and "(analytic)" in cells[2]
+    assert 'id="datasheet"' in html and "xb60-seed-optimum" in html
+    bad = hdcad("report", FEASIBLE, "--no-check", "--no-solids", "--datasheet", tmp_path / "missing.json",
+                "-o", tmp_path / "bad.html")  # fmt: skip
+    assert bad.returncode == 2 and "--datasheet" in bad.stderr and not (tmp_path / "bad.html").exists()
