@@ -344,3 +344,38 @@ def test_the_report_and_summary_show_the_datasheets_side_by_side(tmp_path):
     bad = hdcad("report", FEASIBLE, "--no-check", "--no-solids", "--datasheet", tmp_path / "missing.json",
                 "-o", tmp_path / "bad.html")  # fmt: skip
     assert bad.returncode == 2 and "--datasheet" in bad.stderr and not (tmp_path / "bad.html").exists()
+
+
+def test_the_root_factor_is_solved_once_and_then_read_from_the_cache(tmp_path, monkeypatch, ccx):
+    """g10's K_f: the design file's rim model (coarse here), cached by what it depends on; a design file whose rim
+    cannot be meshed takes its optimum's."""
+    from hdcad.fem.roots import root_concentration, with_root_factor
+
+    monkeypatch.setenv("HDCAD_CACHE", str(tmp_path / "cache"))
+    design = load_design(FEASIBLE)
+    design = replace(design, criteria=replace(design.criteria, min_fatigue_safety=1.1))
+    said = []
+    first = with_root_factor(design, mesh_size=0.08, log=said.append)
+    assert "solving the rim model" in said[0] and len(list((tmp_path / "cache" / "roots").iterdir())) == 1
+    again = with_root_factor(design, mesh_size=0.08, log=said.append)
+    assert "from the cache" in said[-1]
+    assert again.material.root_fatigue_factor == first.material.root_fatigue_factor
+    direct = root_concentration(Drive(design), tmp_path / "rim", 0.08)
+    assert first.material.root_fatigue_factor == pytest.approx(direct.fatigue_factor, rel=1e-9)
+    assert 1.0 < direct.fatigue_factor < direct.stress_concentration
+    # g10 of the design is its Goodman safety at the rated torque with that factor, less the limit
+    from hdcad.model.analysis import analyze
+
+    report = analyze(first)
+    drive = Drive(first)
+    from hdcad.model.face import evaluate_face
+
+    fe = evaluate_face(first, first.mesh.vector()[None, :])
+    k = fe.sections.design_index
+    roots_phi = float(np.degrees(fe.phi_a[0, k]))
+    from hdcad.strength.fatigue import root_load
+
+    roots = root_load(drive.geometry, drive.gear, drive.material, drive.sizes.face_width, roots_phi,
+                      first.material.root_fatigue_factor)  # fmt: skip
+    expected = float(fatigue_safety(roots, first.load.rated_torque, first.material)) - 1.1
+    assert report["constraints"]["g10"] == pytest.approx(expected, rel=1e-9)

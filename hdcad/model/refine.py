@@ -281,7 +281,10 @@ def binding(problem: SearchProblem, x, alpha: float, beta: float, theta_step_deg
     x = np.asarray(x, dtype=float)
     ref = Refiner(problem, alpha, beta, theta_step_deg)
     fe = problem.evaluate(x, theta_step_deg)
-    margins = np.nanmin(np.where(np.isneginf(fe.constraints[0]), -np.inf, fe.constraints[0]), axis=0)  # worst section
+    per_section = np.where(np.isneginf(fe.constraints[0]), -np.inf, fe.constraints[0])
+    computed = ~np.all(np.isnan(per_section), axis=0)  # g9 and g10 are NaN where not asked for
+    margins = np.full(per_section.shape[1], np.nan)
+    margins[computed] = np.nanmin(per_section[:, computed], axis=0)  # worst section
     limits = constraints.limits(design.criteria, design.gear.module)
     floor = 1.0 / constraints.scale_um(design.gear.module)  # 1 um in each constraint's unit, for a zero limit
     mask = constraints.active_mask(design.criteria)
