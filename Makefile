@@ -34,8 +34,8 @@ install: $(STAMP)
 # The XB60 drive: the seed's designs analysed, the face optimum (and the design section's, judged over
 # the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
 # check, one solve of each FE model at its default mesh, a coarse wind-up curve, the datasheets (the
-# optimum, the optimum that keeps the ratcheting torque of every section above the optimum's weakest
-# (1861 N m at its inner end), the seed's two designs), the report and summary.md.
+# optimum, the optimum that keeps every section's ratcheting torque above the one where the optimum
+# is weakest (its inner end), the seed's two designs), the report and summary.md.
 STRENGTH := --min-ratcheting-torque 1950
 run: $(STAMP) system
 	mkdir -p $(OUT)
