@@ -213,6 +213,9 @@ def lines(sheet: dict) -> list[str]:
                    f" | {series}: {anchor_text(key, unit)} {unit}{ratio}")  # fmt: skip
     f = sheet["fatigue_safety"]
     load = sheet["load"]
+    out.append(f"  torque of infinite flexspline life at Goodman's safety {RATED_SAFETY:g}:"
+               f" {_figure(sheet['details']['fatigue_torque_nm'], 'N m')} N m; the bearing's L10 of"
+               f" {load['life_hours']:g} h at {load['speed_rpm']:g} rpm: {_figure(sheet['details']['bearing_torque_nm'], 'N m')} N m")
     out.append(f"  fatigue safety (Goodman, tooth roots): {f['rated']:.2f} at {load['rated_torque_nm']:g} N m,"
                f" {f['peak']:.2f} at {load['peak_torque_nm']:g} N m ([load], input); against torque: "
                + ", ".join(f"{t:g} N m {n:.2f}" for t, n in f["curve"]))  # fmt: skip
@@ -244,6 +247,9 @@ def markdown(sheet: dict) -> str:
     for key, label, unit in RATINGS:
         rows.append(f"| {label} | {_figure(sheet[key], unit)} {unit} | {sheet['limits'][key]} | {sheet['sources'][key]}"
                     f" | {anchor_text(key, unit)} {unit} |")  # fmt: skip
+    d = sheet["details"]
+    rows.append(f"| torque of infinite life at Goodman's safety {RATED_SAFETY:g} | {_figure(d['fatigue_torque_nm'], 'N m')} N m |"
+                f" flexspline fatigue at the tooth roots | {sheet['sources']['repeated_peak_nm']} | - |")
     f = sheet["fatigue_safety"]
     rows.append(f"| fatigue safety at {sheet['load']['rated_torque_nm']:g} / {sheet['load']['peak_torque_nm']:g} N m |"
                 f" {f['rated']:.2f} / {f['peak']:.2f} | Goodman at the tooth roots | {sheet['sources']['repeated_peak_nm']} | - |")
