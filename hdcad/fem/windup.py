@@ -263,6 +263,7 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
         raise DesignError(f"--friction = {friction:g}: expected 0 <= friction < 1")
     drive.flexspline_outline  # fused roots: no outline to mesh
     folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
     path = load_path(peak, levels, rated)
     foundation, ring_force, k_ball = drive_foundation(drive)
     elastic = _ring_run(drive, folder, "windup", path, mesh_size, friction, foundation)
