@@ -285,12 +285,17 @@ def datasheet_rows(sheets: list[dict]) -> dict:
             "source": catalogue.SOURCE}
 
 
+def _read_json(path: Path, option: str) -> dict:
+    """A results file named by a report option; a one-line DesignError where it cannot be read."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise DesignError(f"{option} = {path}: cannot be read as JSON ({err})") from None
+
+
 def load_datasheet(path: Path) -> dict:
     """The datasheet.json that `hdcad datasheet` writes."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise DesignError(f"--datasheet = {path}: cannot be read as JSON ({err})") from None
+    data = _read_json(path, "--datasheet")
     missing = [k for k in ("name", "rated_torque_nm", "limits", "sources", "fatigue_safety") if k not in data]
     if missing:
         raise DesignError(f"--datasheet = {path}: no {missing[0]!r} (write it with hdcad datasheet)")
@@ -299,10 +304,7 @@ def load_datasheet(path: Path) -> dict:
 
 def load_stiffness(path: Path) -> dict:
     """The summary.json that `hdcad stiffness` writes into its folder."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise DesignError(f"--stiffness = {path}: cannot be read as JSON ({err})") from None
+    data = _read_json(path, "--stiffness")
     if not isinstance(data.get("stiffness"), dict) or "curve" not in data["stiffness"]:
         raise DesignError(f"--stiffness = {path}: no 'stiffness' curve (write it with hdcad stiffness)")
     data.setdefault("compare", None)
@@ -311,10 +313,7 @@ def load_stiffness(path: Path) -> dict:
 
 def load_fem(path: Path) -> dict:
     """The summary.json that `hdcad fem` writes into its folder."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise DesignError(f"--fem = {path}: cannot be read as JSON ({err})") from None
+    data = _read_json(path, "--fem")
     body = data.get("torque", data.get("cup", data.get("result")))
     if not isinstance(body, dict) or "max_von_mises_mpa" not in body:
         raise DesignError(f"--fem = {path}: no 'result', 'torque' or 'cup' (write it with hdcad fem)")
@@ -327,10 +326,7 @@ def load_fem(path: Path) -> dict:
 
 def load_optimization(path: Path) -> dict:
     """The JSON written by `hdcad optimize --cases --results`, checked for the keys the report uses."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as err:
-        raise DesignError(f"--optimization = {path}: cannot be read as JSON ({err})") from None
+    data = _read_json(path, "--optimization")
     for key in ("cases", "front", "constraints", "algorithm", "front_summary"):
         if key not in data:
             raise DesignError(f"--optimization = {path}: no {key!r} (write it with hdcad optimize --cases --results)")

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,6 +50,11 @@ class Support:
     cs_outer_radius: float
     E_mpa: float
     friction: float
+
+    @cached_property
+    def approach_constant(self) -> float:
+        """c of the ball's approach between its races, delta = c Q^(2/3) (solved once: the searches call it often)."""
+        return self.bearing.approach(1.0)
 
     @property
     def ball_spacing(self) -> float:
@@ -92,7 +98,7 @@ def cs_ring_stiffness(support: Support, rf2) -> np.ndarray:
 def ball_load(support: Support, P) -> np.ndarray:
     """Q (N): the most loaded ball under a lobe's radial load P (N) through the rim and race on the balls."""
     P = np.asarray(P, dtype=float)
-    c = support.bearing.approach(1.0)  # delta = c Q^(2/3)
+    c = support.approach_constant
     s = support.ball_spacing
     Q = (0.5 * P * s * (4.0 * c * s * support.bending_stiffness) ** -0.25) ** (12.0 / 11.0)
     return np.minimum(Q, P)
@@ -100,7 +106,7 @@ def ball_load(support: Support, P) -> np.ndarray:
 
 def separation(support: Support, P, rf2) -> np.ndarray:
     """delta (mm): how far a lobe's radial load P (N) pushes the two parts apart."""
-    c = support.bearing.approach(1.0)
+    c = support.approach_constant
     return c * ball_load(support, P) ** (2.0 / 3.0) + np.asarray(P, dtype=float) / cs_ring_stiffness(support, rf2)
 
 
