@@ -20,23 +20,30 @@ from ..model.design import Design
 TURN_STEP = 1e-5
 
 
-def bore_position(drive: Drive | Design, xy: np.ndarray, turn: float = 0.0) -> np.ndarray:
-    """Where the cam puts bore points xy (n, 2) with the flexspline turned by `turn` (rad, beta sense)."""
+def bore_position(drive: Drive | Design, xy: np.ndarray, turn: float = 0.0, depth: float = 0.0) -> np.ndarray:
+    """Where the cam puts bore points xy (n, 2) with the flexspline turned by `turn` (rad, beta sense); depth
+    (mm): the point that far inside the deformed bore along the cam's normal (a layer under the bore keeps its
+    thickness normal to the cam, not along the undeformed radius)."""
     drive = Drive.of(drive)
     kin = drive.kinematics
     phi = np.arctan2(xy[:, 0], xy[:, 1]) + turn
     phi = (phi + math.pi) % (2 * math.pi) - math.pi
     k = kin.at(kin.cam_angle_at_arc(phi * kin.r))
-    half = drive.gear.rim_thickness / 2.0
+    half = drive.gear.rim_thickness / 2.0 + depth
     theta_n = k.neutral_angle
     return np.column_stack([k.rho * np.sin(theta_n) - half * np.sin(k.mu), k.rho * np.cos(theta_n) - half * np.cos(k.mu)])
 
 
-def bore_displacement(drive: Drive | Design, xy: np.ndarray) -> np.ndarray:
-    """Displacement (n, 2) that the rigid cam imposes on bore points xy."""
-    return bore_position(drive, xy) - xy
+def bore_displacement(drive: Drive | Design, xy: np.ndarray, depth: float = 0.0) -> np.ndarray:
+    """Displacement (n, 2) that the rigid cam imposes on bore points xy, or (depth > 0) on the points depth
+    under them along the undeformed radius, which it carries depth under the deformed bore along its normal."""
+    xy = np.asarray(xy, dtype=float)
+    under = xy * (1.0 - depth / np.hypot(xy[:, 0], xy[:, 1]))[:, None]
+    return bore_position(drive, xy, depth=depth) - under
 
 
-def bore_turn_rate(drive: Drive | Design, xy: np.ndarray) -> np.ndarray:
-    """d(bore position)/d(output rotation) (n, 2), mm/rad: the bore's motion along the cam per radian."""
-    return (bore_position(drive, xy, TURN_STEP) - bore_position(drive, xy, -TURN_STEP)) / (2 * TURN_STEP)
+def bore_turn_rate(drive: Drive | Design, xy: np.ndarray, depth: float = 0.0) -> np.ndarray:
+    """d(bore position)/d(output rotation) (n, 2), mm/rad: the bore's motion along the cam per radian (of the
+    points depth under it, with depth > 0)."""
+    ahead, behind = bore_position(drive, xy, TURN_STEP, depth), bore_position(drive, xy, -TURN_STEP, depth)
+    return (ahead - behind) / (2 * TURN_STEP)

@@ -218,6 +218,10 @@ def _touch_rotation(drive: Drive, g: np.ndarray) -> float:
 
 #: Thickness (mm) of the layer of elements that carries the elastic bearing under the bore.
 LAYER_MM = 0.5
+#: Shear modulus of the bearing layer in the radial-tangential plane, in units of the steel's: the outer race
+#: pressed into the bore ties it tangentially, so the layer's shear must not add the compliance of a steel
+#: layer LAYER_MM thick (about 4 % of the ring's turn at the rated torque) to the path of the torque.
+TIE_SHEAR = 100.0
 #: Stick slope of the flanks' friction, in units of the normal penalty slope.
 STICK_SLOPE = 0.1
 #: Rotational spring (N mm/rad) on the output that holds the ring where the backlash leaves it free near zero
@@ -288,9 +292,9 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         lines += [", ".join(str(v) for v in [e_next + i, *q]) for i, q in enumerate(quads)]
         e_next += len(quads)
         held_ids = np.arange(n_fs + n_cs + 1, n_fs + n_cs + len(layer_at) + 1)  # the inner surface's nodes
-        held_xy = layer_at
+        held_xy, depth = layer_at, LAYER_MM
     else:
-        held_ids, held_xy = m.bore + 1, m.fs_nodes[m.bore]
+        held_ids, held_xy, depth = m.bore + 1, m.fs_nodes[m.bore], 0.0
     if hold:
         lines += ["*ELEMENT, TYPE=SPRING1, ELSET=HOLD", f"{e_next}, {rot}"]
     lines += set_lines("*NSET, NSET=BORE", held_ids) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
@@ -298,8 +302,10 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     # edge k of a CPE6 (corners k, k + 1) is face S{k + 1}
     lines += ["*SURFACE, NAME=FS_TEETH, TYPE=ELEMENT"] + [f"{e + 1}, S{k + 1}" for e, k in m.fs_faces]
     lines += ["*SURFACE, NAME=CS_TEETH, TYPE=ELEMENT"] + [f"{e + e_cs}, S{k + 1}" for e, k in m.cs_faces]
-    u = bore_displacement(drive, held_xy)
-    v = bore_turn_rate(drive, held_xy)
+    # the layer's inner surface keeps the layer's thickness along the cam's normal: placed along the
+    # undeformed radius instead, it would shear the layer by the normal's tilt before any torque
+    u = bore_displacement(drive, held_xy, depth)
+    v = bore_turn_rate(drive, held_xy, depth)
     lines.append("*EQUATION")  # held node = U * (node ONE, held at 1) + V * (rotation)
     for n, (ux, uy), (vx, vy) in zip(held_ids, u, v):
         lines += ["3", f"{n}, 1, 1.0, {one}, 1, {-ux:.12g}, {rot}, 1, {-vx:.12g}"]
@@ -312,12 +318,12 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     if hold:  # ccx reads a spring constant only with its decimal point
         lines += ["*SPRING, ELSET=HOLD", "1", f"{HOLD_SPRING:.6e}"]
     if foundation is not None:
-        # radial: the bearing's foundation over the layer's thickness; tangential: tied (the outer race is
-        # pressed into the bore); hoop and axial: nearly free, so the layer adds no ring stiffness
+        # radial: the bearing's foundation over the layer's thickness; tangential: tied (TIE_SHEAR); hoop
+        # and axial: nearly free, so the layer adds no ring stiffness
         radial, soft = foundation * LAYER_MM, 1e-4 * E
         lines += ["*ORIENTATION, NAME=RADIAL, SYSTEM=CYLINDRICAL", "0, 0, 0, 0, 0, 1",
                   "*MATERIAL, NAME=BALLS", "*ELASTIC, TYPE=ORTHO",
-                  f"{radial:.6g}, 0, {soft:.6g}, 0, 0, {soft:.6g}, {E / 2.6:.6g}, {soft:.6g},", f"{soft:.6g}",
+                  f"{radial:.6g}, 0, {soft:.6g}, 0, 0, {soft:.6g}, {TIE_SHEAR * E / (2 * (1 + mat.nu)):.6g}, {soft:.6g},", f"{soft:.6g}",
                   "*SOLID SECTION, ELSET=BEARING, MATERIAL=BALLS, ORIENTATION=RADIAL", f"{face_width:.6g}"]  # fmt: skip
     penalty = PENALTY_E_PER_MM * E
     lines += ["*SURFACE INTERACTION, NAME=FLANKS", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR", f"{penalty:.6g}"]
