@@ -72,10 +72,12 @@ run: $(STAMP) system
 		-o $(OUT)/report.html --summary $(OUT)/summary.md
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
+# The tests marked slow (long studies beside a faster test of the same feature) run in `make validate`.
 test: $(STAMP) system
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not slow"
 
-# Longer studies on the optimum of `make run` (made first if missing), into exports/xb60/validate/.
+# Longer studies on the optimum of `make run` (made first if missing), into exports/xb60/validate/, and the
+# tests marked slow.
 VAL := $(OUT)/validate
 validate: $(STAMP) system
 	test -f $(OUT)/optimum.toml || $(MAKE) run
@@ -93,6 +95,7 @@ validate: $(STAMP) system
 		-o $(VAL)/stiffness-h$$h --json; done > $(VAL)/stiffness-convergence.jsonl
 	cat $(VAL)/cases-seed-constraints.txt $(VAL)/fem.txt $(VAL)/fem-torque.txt $(VAL)/fem-cup.txt $(VAL)/fem-cylinder.txt \
 		$(VAL)/stiffness.txt $(VAL)/stiffness-convergence.jsonl
+	$(BIN)/python -m pytest -q -m slow
 	@echo "validation results in $(VAL)/"
 
 clean:

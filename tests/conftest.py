@@ -66,17 +66,17 @@ def package(name: str):
         pytest.skip(message, allow_module_level=True)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def ccx():
     return tool("ccx")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def freecadcmd():
     return tool("freecadcmd")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def chromium():
     return tool("chromium")
 

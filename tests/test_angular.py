@@ -136,6 +136,7 @@ def test_ray_cast_measures_a_known_gap(cad, optimum):
     assert math.isnan(pair.tip_backlash(pair.placement(math.radians(70.0))))
 
 
+@pytest.mark.slow
 def test_check_json_carries_both_backlashes(cad, optimum, tmp_path):
     from hdcad.model.design import write_design
 

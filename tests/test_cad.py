@@ -252,6 +252,7 @@ def test_freecad_opens_every_step_as_valid_solids(drive, exported, tmp_path, fre
     assert result[str(exported / "flexspline.step")]["solids"] == 1
 
 
+@pytest.mark.slow
 def test_random_designs_build_valid_solids_or_fail_clearly():
     """Eight drives drawn over z1 = 60..300 and m = 0.2..1, each with a feasible design: a valid solid or a
     one-line DesignError for every part."""

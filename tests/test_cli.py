@@ -85,6 +85,7 @@ def test_optimize_writes_a_design_that_analyze_accepts(tmp_path):
     assert again["w0_mm"] == pytest.approx(data["best"]["w"] * 0.4)
 
 
+@pytest.mark.slow
 def test_optimize_same_seed_same_output():
     runs = [hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "5", "--json") for _ in range(2)]
     assert all(r.returncode == 0 for r in runs), runs[0].stderr
@@ -95,6 +96,7 @@ def test_optimize_same_seed_same_output():
     assert first == second
 
 
+@pytest.mark.slow
 def test_optimize_says_what_holds_the_optimum():
     """The default run on XB60 case III: g3 and g4 active, c on its upper bound, and the advice to widen it."""
     out = hdcad("optimize", TEMPLATE)

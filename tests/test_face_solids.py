@@ -137,6 +137,7 @@ def test_the_mesh_check_agrees_with_every_sections_model(drive):
     assert not result.overlapping and result.passed
 
 
+@pytest.mark.slow
 def test_a_design_that_interferes_at_the_ends_is_rejected_there(tmp_path, capsys):
     """The section objective's optimum, straight and coned: `hdcad check` exits 1, the solids overlapping at both
     ends of the face and not at the design section, each where the model's g is negative."""

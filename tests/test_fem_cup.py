@@ -223,6 +223,7 @@ def fe_law(design, cup_run, tmp_path_factory):
     return path, tmp / "cache"
 
 
+@pytest.mark.slow
 @needs_ccx
 def test_law_fe_solves_the_cup_once_caches_it_and_says_so(fe_law, cup_run):
     import os

@@ -135,6 +135,7 @@ def test_deck_and_results_are_written(loaded):
     assert read_dat_node_values(folder / "torque.dat", rot)[4.0][0] == pytest.approx(summary["rotation_rad"], rel=1e-6)
 
 
+@pytest.mark.slow
 def test_compare_runs_the_same_model_on_the_other_design(loaded, tmp_path):
     """--compare under --torque: the other design (a larger w0) through the same loaded model, its stiffness
     that of its own run, and the ratio of the two next to the seed's."""

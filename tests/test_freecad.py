@@ -6,6 +6,7 @@ workbench is installed into that user's Mod folder, which FreeCAD itself names.
 
 import json
 import os
+import re
 import subprocess
 import sys
 import tomllib
@@ -311,7 +312,8 @@ def test_a_new_drive_that_cannot_be_built_is_in_error_and_analysed(gui, template
     with pytest.raises(DesignError) as hdcad_says:
         Drive(design).require_solids()
     assert "Invalid" in seen["new"]["state"] and seen["new"]["status"] == str(hdcad_says.value)
-    shown = seen["analyse"].splitlines()
+    # FreeCAD may stamp each message with the time (a report-view preference): the line is what follows it
+    shown = [re.sub(r"^\d{1,2}:\d{2}:\d{2}  ", "", line) for line in seen["analyse"].splitlines()]
     for line in summary_text(design, analyze(design)).splitlines()[1:]:
         assert line in shown, line
 

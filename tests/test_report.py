@@ -144,6 +144,7 @@ def test_infeasible_report_shows_failed_constraints_first(tmp_path):
 
 
 
+@pytest.mark.slow
 def test_tolerance_section_sets_the_robust_optimum_beside_the_design():
     from hdcad import Drive
     from hdcad.model.tolerance import analyze_tolerances

@@ -105,19 +105,6 @@ def test_lost_motion_and_hysteresis_of_a_known_loop():
 # --------------------------------------------------------------------------- the cup in torsion
 
 
-def test_the_cup_in_torsion_agrees_with_the_tube_and_the_annular_plate(tmp_path, ccx):
-    from hdcad.drive import Drive
-    from hdcad.fem.twist import TWIST_AGREEMENT, closed_form, cup_twist
-    from hdcad.model.design import load_design
-
-    drive = Drive(load_design("templates/xb60-initial.toml"))
-    wall, diaphragm, cup = closed_form(drive)
-    assert 1.1e5 < wall < 1.5e5  # the XB60's wall: t 0.3 mm, about 31 mm free
-    result = cup_twist(drive, tmp_path)
-    assert abs(result.agreement) <= TWIST_AGREEMENT
-    assert result.fe_nm_per_rad < wall  # the diaphragm twists in series
-
-
 # --------------------------------------------------------------------------- the loop on the FE model
 
 OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
@@ -130,14 +117,21 @@ def _optimum_drive():
     return Drive(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)))
 
 
-def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(tmp_path, ccx):
+@pytest.fixture(scope="module")
+def held(tmp_path_factory, ccx):
+    """The rigid cam's hold, frictionless, up to the peak and back: one CalculiX run the next two tests share."""
+    from hdcad.fem.windup import _ring_run
+
+    path = np.array([0.0, 80.0, 120.0, 80.0, 0.0])
+    return path, _ring_run(_optimum_drive(), tmp_path_factory.mktemp("held"), "held", path, 0.4, 0.0, None)
+
+
+@pytest.mark.slow
+def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(held):
     """Without friction, on the rigid cam, the ring's rotation is a function of the torque: unloading meets
     loading at every level and the loop closes (no hysteresis) to the solver's tolerance. (On the elastic
     bearing it does not: hdcad/MODEL.md 11.4.)"""
-    from hdcad.fem.windup import _ring_run
-
-    path = np.array([0.0, 60.0, 120.0, 60.0, 0.0])
-    run = _ring_run(_optimum_drive(), tmp_path, "retrace", path, 0.4, 0.0, None)
+    _, run = held
     rot = run["rotation"]
     assert rot[2] > rot[1] > rot[0]
     assert abs(rot[3] - rot[1]) < 1e-3 * rot[1]
@@ -145,23 +139,19 @@ def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(
     assert run["in_contact"][1] == run["in_contact"][3]  # the same teeth carry the same torque both ways
 
 
-@pytest.mark.xfail(strict=True, reason="known defect (hdcad/MODEL.md 11.4): the bearing layer made 1000 times stiffer"
-                   " than the balls turns the ring about 19 % less than the rigid cam's hold at 80 N m, where it"
-                   " should turn as far")  # fmt: skip
-def test_a_rigid_bearing_reproduces_the_rigid_cam_and_the_balls_give_way(tmp_path, ccx):
-    """The bearing layer with a foundation far stiffer than the balls turns the ring as the rigid cam's hold does;
-    the balls' own foundation lets it turn further under the same torque."""
+@pytest.mark.slow
+def test_a_rigid_bearing_reproduces_the_rigid_cam(held, tmp_path):
+    """The bearing layer with a foundation far stiffer than the balls turns the ring as the rigid cam's hold does,
+    through the same teeth. (That the balls' own foundation lets it turn further is the command's bearing share,
+    below.)"""
     from hdcad.fem.bearing import drive_foundation
     from hdcad.fem.windup import _ring_run
 
     drive = _optimum_drive()
-    path = np.array([0.0, 80.0])
-    held = _ring_run(drive, tmp_path, "held", path, 0.4, 0.0, None)
-    stiff = _ring_run(drive, tmp_path, "stiff", path, 0.4, 0.0, 1e3 * drive_foundation(drive)[0])
-    balls = _ring_run(drive, tmp_path, "balls", path, 0.4, 0.0, drive_foundation(drive)[0])
-    assert stiff["rotation"][1] == pytest.approx(held["rotation"][1], rel=0.01)
-    assert stiff["in_contact"][1] == held["in_contact"][1]
-    assert balls["rotation"][1] > 1.02 * held["rotation"][1]
+    path, rigid = held
+    stiff = _ring_run(drive, tmp_path, "stiff", path[:2], 0.4, 0.0, 1e3 * drive_foundation(drive)[0])
+    assert stiff["rotation"][1] == pytest.approx(rigid["rotation"][1], rel=0.01)
+    assert stiff["in_contact"][1] == rigid["in_contact"][1]
 
 
 # --------------------------------------------------------------------------- the command
@@ -201,20 +191,43 @@ def test_the_load_section_reads_and_writes_back(tmp_path):
     assert json.loads(json.dumps(design_to_dict(design)["load"]))["rated_torque"] > 0
 
 
-def test_the_command_writes_the_curve_and_friction_opens_the_loop(tmp_path, ccx):
-    """hdcad stiffness end to end on a coarse curve with the default flank friction: the JSON keys of the
-    catalogue page, the summary and decks in the folder, the plot; friction leaves a loop (hysteresis at zero
-    torque); the teeth in contact never decrease with torque; the parts share the wind-up."""
+@pytest.fixture(scope="module")
+def command(tmp_path_factory, ccx):
+    """hdcad stiffness end to end on a coarse curve with the default flank friction (one run the tests below
+    read): its folder, plot, stdout's JSON, and the staging folder's parent."""
     from hdcad.model.design import Mesh, load_design, write_design
 
-    path = tmp_path / "optimum.toml"
+    tmp = tmp_path_factory.mktemp("command")
+    path = tmp / "optimum.toml"
     write_design(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)), path)
-    out, plot = tmp_path / "stiffness", tmp_path / "windup.png"
+    out, plot = tmp / "stiffness", tmp / "windup.png"
     run = subprocess.run([sys.executable, "-m", "hdcad.cli", "stiffness", str(path), "--levels", "2", "--mesh-size", "0.4",
                           "--peak", "120", "-o", str(out), "--plot", str(plot), "--json"],
                          capture_output=True, text=True, timeout=1800)  # fmt: skip
     assert run.returncode == 0, run.stderr
-    data = json.loads(run.stdout)
+    return tmp, out, plot, json.loads(run.stdout)
+
+
+@pytest.mark.slow
+def test_the_cup_in_torsion_agrees_with_the_tube_and_the_annular_plate(command):
+    from hdcad.drive import Drive
+    from hdcad.fem.twist import TWIST_AGREEMENT, closed_form
+    from hdcad.model.design import load_design
+
+    cup = command[3]["cup"]
+    wall, diaphragm, both = closed_form(Drive(load_design(command[0] / "optimum.toml")))
+    assert 1.1e5 < wall < 1.5e5  # the XB60's wall: t 0.3 mm, about 31 mm free
+    assert cup["wall_nm_per_rad"] == pytest.approx(wall) and cup["closed_form_nm_per_rad"] == pytest.approx(both)
+    assert abs(cup["agreement"]) <= TWIST_AGREEMENT and cup["passed"]
+    assert cup["fe_nm_per_rad"] < wall  # the diaphragm twists in series
+
+
+@pytest.mark.slow
+def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
+    """The JSON keys of the catalogue page, the summary and decks in the folder, the plot; friction leaves a loop
+    (hysteresis at zero torque); the teeth in contact never decrease with torque; the parts share the wind-up,
+    and the balls' give takes a share of it beside the rigid cam's."""
+    tmp, out, plot, data = command
     for key in ("curve", "T1_nm", "T2_nm", "K1", "K2", "K3", "secant_stiffness_rated", "lost_motion_arcmin",
                 "hysteresis_arcmin", "checks"):
         assert key in data, key
@@ -231,6 +244,7 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(tmp_path, ccx)
     for i in up[1:]:
         share = data["curve"][i]["compliance_share"]
         assert sum(share.values()) == pytest.approx(1.0, abs=1e-9) and all(v > 0 for v in share.values())
+        assert share["bearing"] > 0.02  # the balls give way: the ring turns further than on the rigid cam
     assert json.loads((out / "summary.json").read_text())["stiffness"]["K3"] == data["K3"]
     assert (out / "drive" / "windup.inp").exists() and plot.stat().st_size > 10_000
-    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # the staging folder is gone
+    assert not [p for p in tmp.iterdir() if p.name.startswith(".")]  # the staging folder is gone

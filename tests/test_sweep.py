@@ -168,11 +168,11 @@ def test_a_lost_worker_loses_no_point(cluster, tmp_path):
     victim = cluster.workers[0]
     with Client(cluster.address, timeout=30) as client:  # kill it while it holds a point, not between points
         held = []
+        # the workers' own pids (the scheduler's table does not carry them): the victim's are in its group
+        mine = [a for a, pid in client.run(os.getpid).items() if os.getpgid(pid) == victim.pid]
+        assert mine, "no worker of the victim's process group is in the cluster"
         while not held:
             assert time.time() < deadline and run.poll() is None, "the sweep ended before the victim held a point"
-            workers = client.scheduler_info()["workers"]
-            mine = [a for a, w in workers.items()
-                    if os.path.exists(f"/proc/{w['pid']}") and os.getpgid(w["pid"]) == victim.pid]
             held = [k for a in mine for k in client.processing().get(a, ())]
             time.sleep(0.05)
     os.killpg(victim.pid, signal.SIGKILL)  # the worker and its process, mid-point

@@ -209,6 +209,7 @@ def test_tolerance_command_json_and_plot(design, tmp_path):
     assert data["worst"]["deviations_um"] == pytest.approx(same["worst"]["deviations_um"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_robust_optimum_meets_its_yield_on_an_independent_sample(design):
     """A short robust search from this design: the check's yield reaches the target within its error,
     far above the nominal design's, and the delivered Phi_a at 5 % is no longer 0."""
