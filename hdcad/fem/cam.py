@@ -34,12 +34,9 @@ def bore_position(drive: Drive | Design, xy: np.ndarray, turn: float = 0.0, dept
     return np.column_stack([k.rho * np.sin(theta_n) - half * np.sin(k.mu), k.rho * np.cos(theta_n) - half * np.cos(k.mu)])
 
 
-def bore_displacement(drive: Drive | Design, xy: np.ndarray, depth: float = 0.0) -> np.ndarray:
-    """Displacement (n, 2) that the rigid cam imposes on bore points xy, or (depth > 0) on the points depth
-    under them along the undeformed radius, which it carries depth under the deformed bore along its normal."""
-    xy = np.asarray(xy, dtype=float)
-    under = xy * (1.0 - depth / np.hypot(xy[:, 0], xy[:, 1]))[:, None]
-    return bore_position(drive, xy, depth=depth) - under
+def bore_displacement(drive: Drive | Design, xy: np.ndarray) -> np.ndarray:
+    """Displacement (n, 2) that the rigid cam imposes on bore points xy."""
+    return bore_position(drive, xy) - xy
 
 
 def bore_turn_rate(drive: Drive | Design, xy: np.ndarray, depth: float = 0.0) -> np.ndarray:

@@ -49,7 +49,7 @@ from .calculix import (
     set_lines,
     von_mises,
 )
-from .cam import bore_displacement, bore_turn_rate
+from .cam import bore_position, bore_turn_rate
 from .mesh import boundary_edges, mesh_surface, toothed_loop
 from .study import Study, json_line, ring_theory_mpa, stress_location
 
@@ -220,7 +220,7 @@ def _touch_rotation(drive: Drive, g: np.ndarray) -> float:
 LAYER_MM = 0.5
 #: Shear modulus of the bearing layer in the radial-tangential plane, in units of the steel's: the outer race
 #: pressed into the bore ties it tangentially, so the layer's shear must not add the compliance of a steel
-#: layer LAYER_MM thick (about 4 % of the ring's turn at the rated torque) to the path of the torque.
+#: layer LAYER_MM thick to the path of the torque.
 TIE_SHEAR = 100.0
 #: Stick slope of the flanks' friction, in units of the normal penalty slope.
 STICK_SLOPE = 0.1
@@ -292,9 +292,10 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         lines += [", ".join(str(v) for v in [e_next + i, *q]) for i, q in enumerate(quads)]
         e_next += len(quads)
         held_ids = np.arange(n_fs + n_cs + 1, n_fs + n_cs + len(layer_at) + 1)  # the inner surface's nodes
-        held_xy, depth = layer_at, LAYER_MM
+        held_xy, held_at, depth = layer_at, layer_xy[: len(layer_at)], LAYER_MM
     else:
         held_ids, held_xy, depth = m.bore + 1, m.fs_nodes[m.bore], 0.0
+        held_at = held_xy
     if hold:
         lines += ["*ELEMENT, TYPE=SPRING1, ELSET=HOLD", f"{e_next}, {rot}"]
     lines += set_lines("*NSET, NSET=BORE", held_ids) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
@@ -304,7 +305,7 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     lines += ["*SURFACE, NAME=CS_TEETH, TYPE=ELEMENT"] + [f"{e + e_cs}, S{k + 1}" for e, k in m.cs_faces]
     # the layer's inner surface keeps the layer's thickness along the cam's normal: placed along the
     # undeformed radius instead, it would shear the layer by the normal's tilt before any torque
-    u = bore_displacement(drive, held_xy, depth)
+    u = bore_position(drive, held_xy, depth=depth) - held_at
     v = bore_turn_rate(drive, held_xy, depth)
     lines.append("*EQUATION")  # held node = U * (node ONE, held at 1) + V * (rotation)
     for n, (ux, uy), (vx, vy) in zip(held_ids, u, v):
