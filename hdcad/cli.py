@@ -389,6 +389,10 @@ def main(argv=None) -> int:
     except RuntimeError as err:  # a missing solver, or a CAD kernel, mesher or solver failure on valid input
         print(f"hdcad: error: {err}", file=sys.stderr)
         return EXIT_FAILURE
+    except OSError as err:  # a full disk, an output folder that cannot be written
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"hdcad: error: {where}{err.strerror or err}", file=sys.stderr)
+        return EXIT_FAILURE
 
 
 if __name__ == "__main__":

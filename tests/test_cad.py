@@ -170,7 +170,8 @@ def _flank_deviation(edges, outline, rb, K, r_lo, r_hi):
     return worst
 
 
-def test_flank_deviation_on_the_exported_step_is_below_0_1_um(design, exported):
+def test_flank_deviation_on_the_exported_step_is_below_0_05_um(design, exported):
+    """The README's promise: every flank of the exported STEP within 0.05 um of its involute."""
     geo = derive(design.gear, [design.mesh.planar()])
     s = cad_sizes(design)
     fs = import_step(exported / "flexspline.step")
@@ -183,7 +184,7 @@ def test_flank_deviation_on_the_exported_step_is_below_0_1_um(design, exported):
     flank = next(seg for seg in cs_outline.segments if isinstance(seg, Involute))
     dev_cs = _flank_deviation(_section_edges(cs, s.face_width / 2), cs_outline, geo.rb2, geo.K2[0],
                               min(flank.r0, flank.r1), max(flank.r0, flank.r1))  # fmt: skip
-    assert 0.0 < dev_fs <= 1e-4 and 0.0 < dev_cs <= 1e-4
+    assert 0.0 < dev_fs <= 0.5e-4 and 0.0 < dev_cs <= 0.5e-4
 
 
 def test_step_and_stl_round_trip(drive, exported):

@@ -200,7 +200,7 @@ def test_build_writes_every_file(tmp_path):
         + ["flexspline_profile.dxf", "circular_spline_profile.dxf"]
     )
     assert all(p["valid"] for p in info["parts"].values())
-    assert info["flank_deviation_um"] <= 0.1
+    assert 0.0 < info["flank_deviation_um"] <= 0.05
     assert [p.name for p in tmp_path.iterdir()] == ["cad"]  # no staging folder left behind
 
 

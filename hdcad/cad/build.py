@@ -57,13 +57,17 @@ def build_set(drive: Drive | Design, wg_angle: float = 0.0) -> DriveSet:
 
 
 def _write_step(shape, path):
-    if not export_step(shape, str(path), unit=Unit.MM):
-        raise DesignError(f"{path.name}: the STEP writer failed")
+    try:
+        written = export_step(shape, str(path), unit=Unit.MM)
+    except RuntimeError as err:  # build123d raises where OCCT's writer reports a failure
+        raise RuntimeError(f"{path.name}: the STEP writer failed ({err})") from err
+    if not written:
+        raise RuntimeError(f"{path.name}: the STEP writer failed")
 
 
 def _write_stl(shape, path, tolerance):
     if not export_stl(shape, str(path), tolerance=tolerance, angular_tolerance=0.1):
-        raise DesignError(f"{path.name}: the STL writer failed")
+        raise RuntimeError(f"{path.name}: the STL writer failed")
 
 
 def dxf_profiles(part) -> list[tuple[str, object]]:
@@ -227,7 +231,10 @@ def _run_jobs(jobs, parts, staging, stl_tolerance):
 def _write_group(group, parts, staging, stl_tolerance):
     for job in group:
         tmp = staging / f".{job[2]}.part"
-        _write((job[0], job[1], tmp.name), parts, staging, stl_tolerance)
+        try:
+            _write((job[0], job[1], tmp.name), parts, staging, stl_tolerance)
+        except Exception:  # the parent writes what is missing, and says in one line why it cannot
+            return
         os.replace(tmp, staging / job[2])  # a file appears only when complete
 
 

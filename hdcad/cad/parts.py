@@ -41,8 +41,8 @@ from ..model.design import Design, DesignError
 from ..model.outline import Arc, Involute, RingOutline
 from ..model.sizes import CadSizes
 
-#: Largest allowed deviation of a flank edge from the analytic involute, mm (0.1 um,
-#: with a margin for the kernel's own tolerances).
+#: Largest allowed deviation of a flank edge from the analytic involute, mm (0.05 um: half the flanks'
+#: 0.1 um accuracy, a margin for the kernel's own tolerances in the STEP files).
 FLANK_TOLERANCE = 0.5e-4
 
 
@@ -154,13 +154,14 @@ def _extrude(face: Face, height: float, z0: float = 0.0) -> Solid:
 
 @contextmanager
 def _kernel_errors(what: str):
-    """OCCT failures (StdFail_NotDone and the like) as a one-line DesignError naming the part."""
+    """OCCT failures (StdFail_NotDone and the like) as a one-line RuntimeError naming the part: the design was
+    valid (its outlines are checked before any CAD call), so the kernel failed, not the input."""
     try:
         yield
     except DesignError:
         raise
     except Exception as err:
-        raise DesignError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
+        raise RuntimeError(f"{what}: the CAD kernel could not build it ({type(err).__name__}: {err})") from err
 
 
 def _loft(wires: list) -> Solid:

@@ -190,47 +190,50 @@ def _mesh(p: _Profile, size: float, layers: int):
     """Nodes (n, 3), C3D20 connectivity (CalculiX order) and, per element, whether it is sleeve."""
     import gmsh
 
+    from .mesh import gmsh_errors
+
     gmsh.initialize(interruptible=False)
     try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)
-        gmsh.model.add("cup")
-        occ = gmsh.model.occ
-        groups = {"cup": [], "sleeve": []}
-        for i in range(len(p.rs) - 1):
-            for j in range(len(p.zs) - 1):
-                rc, zc = (p.rs[i] + p.rs[i + 1]) / 2, (p.zs[j] + p.zs[j + 1]) / 2
-                for name, inside in (("cup", p.cup), ("sleeve", p.sleeve)):
-                    if inside(rc, zc):
-                        groups[name].append(occ.addRectangle(p.rs[i], p.zs[j], 0, p.rs[i + 1] - p.rs[i],
-                                                             p.zs[j + 1] - p.zs[j]))  # fmt: skip
-        # each body conforming within itself; the two share no nodes (they meet only in contact)
-        for name in groups:
-            occ.fragment([(2, c) for c in groups[name]], [])
-        occ.rotate(occ.getEntities(2), 0, 0, 0, 1, 0, 0, math.pi / 2)  # profile (r, z) into the x-z plane
-        occ.synchronize()
-        for _, tag in gmsh.model.getEntities(1):
-            x0, _, z0, x1, _, z1 = gmsh.model.getBoundingBox(1, tag)
-            along_z = (z1 - z0) > (x1 - x0)
-            lo, hi = (z0, z1) if along_z else (x0, x1)
-            tol = 1e-5  # gmsh bounding boxes carry a tolerance
-            gmsh.model.mesh.setTransfiniteCurve(tag, _divisions(p, size, along_z, lo + tol, hi - tol) + 1)
-        for _, tag in gmsh.model.getEntities(2):
-            gmsh.model.mesh.setTransfiniteSurface(tag)
-            gmsh.model.mesh.setRecombine(2, tag)
-        # the x-z plane (beta = 90 deg) swept by +90 deg about z to the y-z plane (beta = 0): the quarter x, y >= 0
-        occ.revolve(gmsh.model.getEntities(2), 0, 0, 0, 0, 0, 1, math.pi / 2, numElements=[layers], recombine=True)
-        occ.synchronize()
-        gmsh.option.setNumber("Mesh.ElementOrder", 2)
-        gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 1)  # 20-node hexahedra
-        gmsh.model.mesh.generate(3)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        conns = []
-        for _, vol in gmsh.model.getEntities(3):
-            types, _, elem_nodes = gmsh.model.mesh.getElements(3, vol)
-            if list(types) != [17]:
-                raise RuntimeError(f"gmsh: unexpected cup element types {list(types)}")
-            conns.append(elem_nodes[0].reshape(-1, 20))
+        with gmsh_errors("the cup"):
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.option.setNumber("General.NumThreads", 1)
+            gmsh.model.add("cup")
+            occ = gmsh.model.occ
+            groups = {"cup": [], "sleeve": []}
+            for i in range(len(p.rs) - 1):
+                for j in range(len(p.zs) - 1):
+                    rc, zc = (p.rs[i] + p.rs[i + 1]) / 2, (p.zs[j] + p.zs[j + 1]) / 2
+                    for name, inside in (("cup", p.cup), ("sleeve", p.sleeve)):
+                        if inside(rc, zc):
+                            groups[name].append(occ.addRectangle(p.rs[i], p.zs[j], 0, p.rs[i + 1] - p.rs[i],
+                                                                 p.zs[j + 1] - p.zs[j]))  # fmt: skip
+            # each body conforming within itself; the two share no nodes (they meet only in contact)
+            for name in groups:
+                occ.fragment([(2, c) for c in groups[name]], [])
+            occ.rotate(occ.getEntities(2), 0, 0, 0, 1, 0, 0, math.pi / 2)  # profile (r, z) into the x-z plane
+            occ.synchronize()
+            for _, tag in gmsh.model.getEntities(1):
+                x0, _, z0, x1, _, z1 = gmsh.model.getBoundingBox(1, tag)
+                along_z = (z1 - z0) > (x1 - x0)
+                lo, hi = (z0, z1) if along_z else (x0, x1)
+                tol = 1e-5  # gmsh bounding boxes carry a tolerance
+                gmsh.model.mesh.setTransfiniteCurve(tag, _divisions(p, size, along_z, lo + tol, hi - tol) + 1)
+            for _, tag in gmsh.model.getEntities(2):
+                gmsh.model.mesh.setTransfiniteSurface(tag)
+                gmsh.model.mesh.setRecombine(2, tag)
+            # the x-z plane (beta = 90 deg) swept by +90 deg about z to the y-z plane (beta = 0): the quarter x, y >= 0
+            occ.revolve(gmsh.model.getEntities(2), 0, 0, 0, 0, 0, 1, math.pi / 2, numElements=[layers], recombine=True)
+            occ.synchronize()
+            gmsh.option.setNumber("Mesh.ElementOrder", 2)
+            gmsh.option.setNumber("Mesh.SecondOrderIncomplete", 1)  # 20-node hexahedra
+            gmsh.model.mesh.generate(3)
+            tags, coords, _ = gmsh.model.mesh.getNodes()
+            conns = []
+            for _, vol in gmsh.model.getEntities(3):
+                types, _, elem_nodes = gmsh.model.mesh.getElements(3, vol)
+                if list(types) != [17]:
+                    raise RuntimeError(f"gmsh: unexpected cup element types {list(types)}")
+                conns.append(elem_nodes[0].reshape(-1, 20))
     finally:
         gmsh.finalize()
     nodes, hexes = element_nodes(tags, coords, np.concatenate(conns))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -47,6 +48,17 @@ def toothed_loop(occ, outline: RingOutline):
     return occ.addCurveLoop(curves)
 
 
+@contextmanager
+def gmsh_errors(what: str):
+    """gmsh's failures (its API raises plain Exceptions) as one-line RuntimeErrors naming what was meshed."""
+    try:
+        yield
+    except RuntimeError:
+        raise
+    except Exception as err:
+        raise RuntimeError(f"gmsh could not mesh {what}: {err}") from err
+
+
 def mesh_surface(build, size_field: str, size_max: float, size_min: float) -> tuple[np.ndarray, np.ndarray]:
     """Mesh the one surface that build(occ) returns (a gmsh surface tag, after its booleans).
 
@@ -58,27 +70,28 @@ def mesh_surface(build, size_field: str, size_max: float, size_min: float) -> tu
 
     gmsh.initialize(interruptible=False)
     try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)  # one thread: the same mesh on every run
-        gmsh.model.add("hdcad")
-        surface = build(gmsh.model.occ)
-        gmsh.model.occ.synchronize()
-        field = gmsh.model.mesh.field.add("MathEval")
-        gmsh.model.mesh.field.setString(field, "F", size_field)
-        gmsh.model.mesh.field.setAsBackgroundMesh(field)
-        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-        gmsh.option.setNumber("Mesh.MeshSizeMax", size_max)
-        gmsh.option.setNumber("Mesh.MeshSizeMin", size_min)
-        gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
-        gmsh.option.setNumber("Mesh.ElementOrder", 2)
-        gmsh.option.setNumber("Mesh.HighOrderOptimize", 2)  # curved edges on the outline, none inverted
-        gmsh.option.setNumber("Mesh.Algorithm", 6)
-        gmsh.model.mesh.generate(2)
-        tags, coords, _ = gmsh.model.mesh.getNodes()
-        types, _, elem_nodes = gmsh.model.mesh.getElements(2, surface)
-        if list(types) != [9]:  # 6-node triangles only
-            raise RuntimeError(f"gmsh: unexpected element types {list(types)}")
+        with gmsh_errors("the outline"):
+            gmsh.option.setNumber("General.Terminal", 0)
+            gmsh.option.setNumber("General.NumThreads", 1)  # one thread: the same mesh on every run
+            gmsh.model.add("hdcad")
+            surface = build(gmsh.model.occ)
+            gmsh.model.occ.synchronize()
+            field = gmsh.model.mesh.field.add("MathEval")
+            gmsh.model.mesh.field.setString(field, "F", size_field)
+            gmsh.model.mesh.field.setAsBackgroundMesh(field)
+            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+            gmsh.option.setNumber("Mesh.MeshSizeMax", size_max)
+            gmsh.option.setNumber("Mesh.MeshSizeMin", size_min)
+            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+            gmsh.option.setNumber("Mesh.ElementOrder", 2)
+            gmsh.option.setNumber("Mesh.HighOrderOptimize", 2)  # curved edges on the outline, none inverted
+            gmsh.option.setNumber("Mesh.Algorithm", 6)
+            gmsh.model.mesh.generate(2)
+            tags, coords, _ = gmsh.model.mesh.getNodes()
+            types, _, elem_nodes = gmsh.model.mesh.getElements(2, surface)
+            if list(types) != [9]:  # 6-node triangles only
+                raise RuntimeError(f"gmsh: unexpected element types {list(types)}")
     finally:
         gmsh.finalize()
     # keep the nodes of the surface's elements (the splines' through-points are mesh nodes too)
