@@ -93,8 +93,9 @@ validate: $(STAMP) system
 		> $(VAL)/stiffness.txt
 	for h in 0.4 0.3 0.2; do $(HD) stiffness $(OUT)/optimum.toml --levels 2 --no-split --mesh-size $$h \
 		-o $(VAL)/stiffness-h$$h --json; done > $(VAL)/stiffness-convergence.jsonl
+	$(HD) datasheet $(OUT)/optimum.toml --fe-ratcheting -o $(VAL)/datasheet-fe-ratcheting > $(VAL)/datasheet-fe-ratcheting.txt
 	cat $(VAL)/cases-seed-constraints.txt $(VAL)/fem.txt $(VAL)/fem-torque.txt $(VAL)/fem-cup.txt $(VAL)/fem-cylinder.txt \
-		$(VAL)/stiffness.txt $(VAL)/stiffness-convergence.jsonl
+		$(VAL)/stiffness.txt $(VAL)/stiffness-convergence.jsonl $(VAL)/datasheet-fe-ratcheting.txt
 	$(BIN)/python -m pytest -q -m slow
 	@echo "validation results in $(VAL)/"
 

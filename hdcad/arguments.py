@@ -189,6 +189,8 @@ def parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "datasheet", "a catalogue page: rated and peak torques, ratcheting, buckling, fatigue, bearing life")
     p.add_argument("--no-fe", action="store_true", help="the closed forms alone (no rim model, no buckling FE)")
+    p.add_argument("--fe-ratcheting", action="store_true",
+                   help="the ratcheting torque by FE: the loaded ring turned until its teeth ride over (minutes)")
     p.add_argument("--mesh-size", type=_positive("--mesh-size", upper=1.0), default=None, metavar="MM",
                    help="the rim model's element size at the tooth roots (default 0.025)")
     p.add_argument("--stiffness", type=Path, metavar="SUMMARY.json", help="hdcad stiffness's: T1, T2, K1 to K3, lost motion")

@@ -312,6 +312,8 @@ def cmd_datasheet(args) -> int:
         from .report import load_stiffness
 
         stiffness = load_stiffness(args.stiffness)
+    if args.no_fe and args.fe_ratcheting:
+        raise UsageError("--fe-ratcheting with --no-fe: the FE ratcheting run is an FE model, which --no-fe turns off")
     if not args.no_fe:
         from .fem import ccx_command, RimStudy
 
@@ -320,7 +322,8 @@ def cmd_datasheet(args) -> int:
     out = args.output or Path("exports") / drive.name / "datasheet"
 
     def run(stage: Path):
-        sheet = datasheet.build(drive, None if args.no_fe else stage, args.mesh_size, stiffness)
+        sheet = datasheet.build(drive, None if args.no_fe else stage, args.mesh_size, stiffness,
+                                ratcheting_fe=args.fe_ratcheting)  # fmt: skip
         write_text_atomic(stage / "datasheet.json", json.dumps(sheet, indent=1))
         write_text_atomic(stage / "datasheet.md", datasheet.markdown(sheet))
         return _Staged(sheet, stage)

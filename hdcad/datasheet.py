@@ -63,8 +63,10 @@ def cam_force(drive: Drive) -> float:
 
 
 def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = None, stiffness: dict | None = None,
-          buckling_fe: bool = True) -> dict:  # fmt: skip
-    """The datasheet of a drive (its JSON). folder: where the FE models run (None: the closed forms alone)."""
+          buckling_fe: bool = True, ratcheting_fe: bool = False) -> dict:  # fmt: skip
+    """The datasheet of a drive (its JSON). folder: where the FE models run (None: the closed forms alone);
+    ratcheting_fe: the ratcheting torque from the loaded ring raised until its teeth ride over (hdcad.fem.ratchet)
+    instead of the closed form."""
     design, gear, mat, load, s = drive.design, drive.gear, drive.material, drive.design.load, drive.sizes
     geo = drive.geometry
     m = gear.module
@@ -83,7 +85,13 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     fatigue_source = "FE + analytic" if concentration is not None else "analytic"
 
     support = support_of(design, s)
-    ratchet = float(ratcheting_torque(support, geo, m))
+    ratchet_closed = float(ratcheting_torque(support, geo, m))
+    ratchet_run = None
+    if folder is not None and ratcheting_fe:
+        from .fem.ratchet import fe_ratcheting
+
+        ratchet_run = fe_ratcheting(drive, Path(folder) / "ratchet")
+    ratchet = ratchet_run.torque_nm if ratchet_run is not None else ratchet_closed
     buckling_closed = cup_buckling_torque(design, s)
     buckling = None
     if folder is not None and buckling_fe:
@@ -147,8 +155,9 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "rated_torque_nm": fatigue_source if fatigue_torque <= bearing_torque else "analytic",
             "repeated_peak_nm": fatigue_source,
             "momentary_peak_nm": fatigue_source if momentary == yielding else (
-                "FE" if momentary_limit.startswith("buckling") and buckling is not None else "analytic"),
-            "ratcheting_torque_nm": "analytic",
+                "FE" if (momentary_limit.startswith("buckling") and buckling is not None)
+                or (momentary_limit.startswith("ratcheting") and ratchet_run is not None) else "analytic"),
+            "ratcheting_torque_nm": "FE" if ratchet_run is not None else "analytic",
             "buckling_torque_nm": "FE" if buckling is not None else "analytic",
             "bearing_l10_h": "analytic",
         },
@@ -168,6 +177,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "ride_over_lobe_load_n": float(ride_over_load(support, float(geo.h0) * m, geo.rf2)),
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
             "buckling_closed_form_nm": buckling_closed,
+            "ratcheting_closed_form_nm": ratchet_closed,
+            "ratcheting_fe": ratchet_run.to_json() if ratchet_run is not None else None,
             "buckling_fe": buckling.to_json() if buckling is not None else None,
             "material": {"tensile_strength": mat.tensile_strength, "yield_strength": mat.yield_strength,
                          "fatigue_strength": mat.fatigue_strength},
@@ -237,6 +248,12 @@ def lines(sheet: dict) -> list[str]:
                f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque; buckling closed form"
                f" {d['buckling_closed_form_nm']:,.0f} N m" + (f", FE {b['fe_nm']:,.0f} N m ({100 * b['agreement']:+.1f} %)"
                                                               if b else ""))  # fmt: skip
+    r = d.get("ratcheting_fe")
+    if r is not None:
+        how = "its peak" if r["passed_peak"] else "the last converged increment: equilibrium lost"
+        out.append(f"  ratcheting by FE: {r['torque_nm']:,.0f} N m at {r['rotation_rad'] * 1e3:.2f} mrad ({how},"
+                   f" {r['teeth_in_contact']} teeth in contact); closed form {d['ratcheting_closed_form_nm']:,.0f} N m"
+                   f" ({100 * r['agreement']:+.1f} %)")  # fmt: skip
     return out
 
 

@@ -157,7 +157,13 @@ def test_convergence_and_comparison_of_two_designs(design, tmp_path):
     rows = summary["convergence"]
     assert [r["mesh_size_mm"] for r in rows] == [0.4, 0.2, 0.1]
     errors = [abs(r["max_hoop_mpa"] / r["ring_theory_mpa"] - 1) for r in rows]
-    assert errors[-1] < 0.03 and errors[-1] <= errors[0] + 1e-3
+    stress = [r["max_hoop_mpa"] for r in rows]
+    elements = [r["elements"] for r in rows]
+    # converged: each halving of the size quadruples the elements (about) and moves the stress by under 0.1 %,
+    # and what is left from ring theory (the thin ring's approximations, not the mesh) is under 1 %
+    assert all(fine > 3 * coarse for coarse, fine in zip(elements, elements[1:])), elements
+    assert all(abs(fine / coarse - 1) < 1e-3 for coarse, fine in zip(stress, stress[1:])), stress
+    assert max(errors) < 0.01, errors
     compare = summary["compare"]
     assert compare["design"] == "other" and compare["ratio"] < 1.0
     assert compare["ratio"] == pytest.approx(compare["ring_theory_ratio"], rel=0.03)

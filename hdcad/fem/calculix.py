@@ -10,6 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+#: Seconds between the checks of a run that may be ended early (run_ccx's stop).
+STOP_POLL_S = 3.0
+
+
 class SolverMissing(RuntimeError):
     """CalculiX is not installed: an environment failure, not bad input."""
 
@@ -41,14 +45,36 @@ def set_lines(keyword: str, ids) -> list[str]:
     return [keyword] + [", ".join(ids[i : i + 12]) for i in range(0, len(ids), 12)]
 
 
-def run_ccx(out_dir: Path, job: str) -> Path:
-    """Run CalculiX on out_dir/job.inp; the .frd path, or a RuntimeError naming the deck."""
+def run_ccx(out_dir: Path, job: str, stop=None) -> Path:
+    """Run CalculiX on out_dir/job.inp; the .frd path, or a RuntimeError naming the deck. stop: a function
+    called every few seconds while the run goes on; when it returns True the run is ended there, and what it
+    wrote so far is the result."""
     env = dict(os.environ, OMP_NUM_THREADS="2", CCX_NPROC_EQUATION_SOLVER="2")
-    run = subprocess.run([ccx_command(), "-i", job], cwd=out_dir, capture_output=True, text=True, env=env)
-    (out_dir / f"{job}.log").write_text(run.stdout + run.stderr)
+    with open(out_dir / f"{job}.log", "w") as log:
+        run = subprocess.Popen([ccx_command(), "-i", job], cwd=out_dir, stdout=log, stderr=subprocess.STDOUT, text=True,
+                               env=env)  # fmt: skip
+        stopped = False
+        try:
+            while True:
+                try:
+                    run.wait(timeout=STOP_POLL_S if stop is not None else None)
+                    break
+                except subprocess.TimeoutExpired:
+                    if stop():
+                        run.terminate()
+                        run.wait()
+                        stopped = True
+                        break
+        except BaseException:  # interrupted: the solver goes with the command
+            run.kill()
+            run.wait()
+            raise
+    output = (out_dir / f"{job}.log").read_text()
     frd = out_dir / f"{job}.frd"
-    if run.returncode != 0 or not frd.exists() or "*ERROR" in run.stdout:
-        lines = [line.strip() for line in (run.stdout + run.stderr).splitlines() if line.strip()]
+    if stopped and frd.exists():
+        return frd
+    if run.returncode != 0 or not frd.exists() or "*ERROR" in output:
+        lines = [line.strip() for line in output.splitlines() if line.strip()]
         errors = [line for line in lines if "ERROR" in line] or lines[-3:]
         raise RuntimeError(f"CalculiX failed on {out_dir / job}.inp: {' | '.join(errors[:3])}")
     return frd
@@ -94,8 +120,9 @@ def read_frd(path: Path, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return last["DISP"], last["STRESS"]
 
 
-def read_dat_node_values(path: Path, node: int) -> dict[float, np.ndarray]:
-    """Values a *NODE PRINT wrote for one node in a .dat file, by output time (last write per time)."""
+def read_dat_node_values(path: Path, node: int, kind: str = "") -> dict[float, np.ndarray]:
+    """Values a *NODE PRINT wrote for one node in a .dat file, by output time (last write per time); kind: only
+    the blocks whose header names it ("displacements", "forces")."""
     out: dict[float, np.ndarray] = {}
     time = None
     header = re.compile(r"and time\s+(\S+)")
@@ -103,7 +130,7 @@ def read_dat_node_values(path: Path, node: int) -> dict[float, np.ndarray]:
         for line in f:
             match = header.search(line)
             if match:
-                time = float(match.group(1))
+                time = float(match.group(1)) if kind in line else None
                 continue
             parts = line.split()
             if time is not None and len(parts) == 4 and parts[0] == str(node):

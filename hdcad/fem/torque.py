@@ -228,16 +228,27 @@ STICK_SLOPE = 0.1
 #: torque (about 1 % of the ring's stiffness: stiff enough to carry the ring across its backlash in a few Newton
 #: iterations); the torque the teeth carry is the applied one less the spring's.
 HOLD_SPRING = 1e7
+#: Rotational spring (N mm/rad) through which a turn-controlled run turns the output: about five times the ring's
+#: stiffness, so that the run passes the torque's peak at ride-over without a jump; the torque is its stretch
+#: times its stiffness.
+DRIVE_SPRING = 1e9
 #: Friction coefficient of the touch and the first load step (ccx changes a coefficient, not its presence).
 SLIPPERY = 1e-4
 
 
-def bearing_layer(drive: Drive, model: _Model, first_node: int):
-    """The layer of 8-node quadrilaterals under the bore's edges that carries the elastic bearing.
+#: Elements through the outer race's thickness where it is a body (quadratic, reduced integration: they bend).
+RACE_ELEMENTS = 2
 
-    Returns its nodes (n, 2) numbered from first_node: first the inner surface's, then the midside nodes of
-    its radial edges (free); the bore point above each inner node (the cam moves the inner node as it would
-    move that bore point); and the elements' connectivity in deck numbers (m, 8, 1-based)."""
+
+def bearing_layer(drive: Drive, model: _Model, first_node: int, race: bool = False):
+    """The rings of 8-node quadrilaterals under the bore's edges that carry the elastic bearing: with race, first
+    the bearing's outer race (Sb thick, steel, its outside the bore's own nodes: pressed in), then the layer
+    of the balls' foundation (LAYER_MM) under it.
+
+    Returns their nodes (n, 2) numbered from first_node, first the foundation's inner surface's (the nodes the
+    cam moves), then the others (free); the bore point above each inner node (the cam moves the inner node as
+    it would move that bore point); each ring's elements in deck numbers (m, 8, 1-based), the race's first;
+    and the inner surface's depth under the bore (mm)."""
     r_bore = drive.gear.bore_diameter / 2.0
     tri, nodes = model.fs_tri, model.fs_nodes
     edges = boundary_edges(tri)
@@ -245,36 +256,78 @@ def bearing_layer(drive: Drive, model: _Model, first_node: int):
     on_bore = (np.abs(np.hypot(*nodes[a].T) - r_bore) < 1e-7 * r_bore) & (np.abs(np.hypot(*nodes[b].T) - r_bore) < 1e-7 * r_bore)
     a, b, m = a[on_bore], b[on_bore], m[on_bore]
     bore = np.unique(np.concatenate([a, b, m]))
-    inner_of = {int(n): first_node + i for i, n in enumerate(bore)}  # each bore node's twin under it
-    inner_xy = nodes[bore] * (1.0 - LAYER_MM / r_bore)
-    # the radial edges' midside nodes, one per bore corner
     corners = np.unique(np.concatenate([a, b]))
-    mid_of = {int(n): first_node + len(bore) + i for i, n in enumerate(corners)}
-    mid_xy = nodes[corners] * (1.0 - 0.5 * LAYER_MM / r_bore)
-    quads = []
-    for p, q, c in zip(a, b, m):
-        # the ring lies on the left of p -> q, so the layer, inside it, lies on the right: q, p, p', q' runs
-        # counter-clockwise around the layer's element
-        quads.append([q + 1, p + 1, inner_of[p], inner_of[q], c + 1, mid_of[p], inner_of[c], mid_of[q]])
-    return np.concatenate([inner_xy, mid_xy]), nodes[bore], np.array(quads)
+    sb = drive.gear.bearing_thickness
+    depths = ([sb * k / RACE_ELEMENTS for k in range(RACE_ELEMENTS + 1)] if race else [0.0]) + [(sb if race else 0.0) + LAYER_MM]
+    # numbering: the innermost surface first (the held nodes), then the race's surfaces, then the rows' midside nodes
+    levels = [len(depths) - 1] + list(range(1, len(depths) - 1))
+    xy, number = [], {}
+    for k in levels:
+        for n in bore:
+            number[(k, int(n))] = first_node + len(xy)
+            xy.append(nodes[n] * (1.0 - depths[k] / r_bore))
+    for row in range(1, len(depths)):
+        middle = 0.5 * (depths[row - 1] + depths[row])
+        for n in corners:
+            number[(row - 0.5, int(n))] = first_node + len(xy)
+            xy.append(nodes[n] * (1.0 - middle / r_bore))
+
+    def at(k, n):
+        return int(n) + 1 if k == 0 else number[(k, int(n))]
+
+    rings = []
+    for row in range(1, len(depths)):
+        # the ring lies on the left of p -> q, so the rows, inside it, lie on the right: q, p, p', q' runs
+        # counter-clockwise around each element
+        out, inn, mid = row - 1, row, row - 0.5
+        rings.append(np.array([[at(out, q), at(out, p), at(inn, p), at(inn, q), at(out, c), number[(mid, int(p))],
+                                at(inn, c), number[(mid, int(q))]] for p, q, c in zip(a, b, m)]))  # fmt: skip
+    return np.array(xy), nodes[bore], rings, depths[-1]
+
+
+def mean_hold_lines(xy: np.ndarray, ids: np.ndarray) -> list[str]:
+    """*EQUATION lines that hold a ring's outer nodes (deck ids, coordinates xy) in the mean only: no mean x or y
+    displacement and no mean turn about the axis, so that the ring ovalizes freely and its torque's reaction
+    spreads evenly around it. Each equation's dependent term is a degree of freedom no other one uses."""
+    ids = np.asarray(ids)
+    a, b, c = int(np.argmin(xy[:, 1])), int(np.argmax(xy[:, 0])), int(np.argmax(xy[:, 1]))
+
+    def equation(terms):
+        entries = [f"{n}, {dof}, {coefficient:.12g}" for n, dof, coefficient in terms]
+        return [str(len(terms))] + [", ".join(entries[i : i + 4]) for i in range(0, len(entries), 4)]
+
+    everyone = range(len(ids))
+    ux = [(ids[a], 1, 1.0)] + [(ids[i], 1, 1.0) for i in everyone if i not in (a, c)]
+    uy = [(ids[b], 2, 1.0)] + [(ids[i], 2, 1.0) for i in everyone if i != b]
+    turn = [(ids[c], 1, -xy[c, 1])]
+    turn += [t for i in everyone if i not in (a, b, c) for t in ((ids[i], 1, -xy[i, 1]), (ids[i], 2, xy[i, 0]))]
+    turn.append((ids[c], 2, xy[c, 0]))
+    return ["*EQUATION"] + equation(ux) + equation(uy) + equation(turn)
 
 
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
-               foundation: float | None = None, final_outputs: bool = True, hold: bool = False) -> tuple[int, int]:
+               foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
+               free_ring: bool = False, turn_to: float | None = None, race: bool = False,
+               turn_increment: float = 0.05) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
     levels: the output torques (N m) of the load steps after the touch, one step each; friction: the flanks'
     Coulomb coefficient; foundation: the elastic bearing's stiffness (N/mm^3, pressure per radial approach)
     under the bore, or None for the rigid cam's hold; hold: the output's spring HOLD_SPRING (for a load path
-    through zero torque)."""
+    through zero torque); free_ring: the circular spline's ring free to ovalize, its outer circle held only
+    in the mean (no mean displacement, no mean turn) instead of clamped; turn_to: instead of the torque
+    levels, one step that turns the output from the touch to this rotation (rad) in automatic increments,
+    printing the rotation node's and the turned node's (rotation + 2) rotations at each, no increment larger
+    than turn_increment of the turn (so that the torque's peak is found to about that share); race: the bearing's
+    outer race a steel ring in the bore, on the foundation (else its bending is left out)."""
     m = model
     n_fs, n_cs = len(m.fs_nodes), len(m.cs_nodes)
     face_width = drive.sizes.face_width
     mat = drive.material
     E = mat.E_gpa * 1e3
-    layer_xy, layer_at, quads = (None, None, None)
+    layer_xy, layer_at, rings, depth = None, None, None, 0.0
     if foundation is not None:
-        layer_xy, layer_at, quads = bearing_layer(drive, m, n_fs + n_cs + 1)
+        layer_xy, layer_at, rings, depth = bearing_layer(drive, m, n_fs + n_cs + 1, race)
     extra = 0 if layer_xy is None else len(layer_xy)
     rot, one = n_fs + n_cs + extra + 1, n_fs + n_cs + extra + 2  # the output rotation, and a node held at 1 for U
     lines = ["** hdcad: flexspline ring against the circular spline under an output torque, plane strain",
@@ -283,21 +336,28 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     if layer_xy is not None:
         lines += node_lines(layer_xy, n_fs + n_cs + 1)
     lines += [f"{rot}, 0, 0", f"{one}, 0, 0"]
+    drive_node = one + 1  # turn_to: the node turned; a stiff spring turns the output with it
+    if turn_to is not None:
+        lines += [f"{drive_node}, 0, 0"]
     lines += ["*ELEMENT, TYPE=CPE6, ELSET=FS"] + element_lines(m.fs_tri)
     e_cs = len(m.fs_tri) + 1
     lines += ["*ELEMENT, TYPE=CPE6, ELSET=CS"] + element_lines(m.cs_tri, e_cs, n_fs + 1)
     e_next = e_cs + len(m.cs_tri)
-    if quads is not None:
-        lines += ["*ELEMENT, TYPE=CPE8, ELSET=BEARING"]
-        lines += [", ".join(str(v) for v in [e_next + i, *q]) for i, q in enumerate(quads)]
-        e_next += len(quads)
+    if rings is not None:
+        for quads, (kind, name) in zip(rings, [("CPE8R", "RACE")] * (len(rings) - 1) + [("CPE8", "BEARING")]):
+            lines += [f"*ELEMENT, TYPE={kind}, ELSET={name}"]
+            lines += [", ".join(str(v) for v in [e_next + i, *q]) for i, q in enumerate(quads)]
+            e_next += len(quads)
         held_ids = np.arange(n_fs + n_cs + 1, n_fs + n_cs + len(layer_at) + 1)  # the inner surface's nodes
-        held_xy, held_at, depth = layer_at, layer_xy[: len(layer_at)], LAYER_MM
+        held_xy, held_at = layer_at, layer_xy[: len(layer_at)]
     else:
         held_ids, held_xy, depth = m.bore + 1, m.fs_nodes[m.bore], 0.0
         held_at = held_xy
     if hold:
         lines += ["*ELEMENT, TYPE=SPRING1, ELSET=HOLD", f"{e_next}, {rot}"]
+    if turn_to is not None:
+        lines += ["*ELEMENT, TYPE=SPRING2, ELSET=DRIVE", f"{e_next + 1}, {drive_node}, {rot}"]
+        lines += ["*NSET, NSET=DRIVE", f"{drive_node}"]
     lines += set_lines("*NSET, NSET=BORE", held_ids) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
     lines += ["*NSET, NSET=ROT", f"{rot}"]
     # edge k of a CPE6 (corners k, k + 1) is face S{k + 1}
@@ -316,8 +376,12 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         "*SOLID SECTION, ELSET=FS, MATERIAL=STEEL", f"{face_width:.6g}",
         "*SOLID SECTION, ELSET=CS, MATERIAL=STEEL", f"{face_width:.6g}",
     ]  # fmt: skip
+    if race:
+        lines += ["*SOLID SECTION, ELSET=RACE, MATERIAL=STEEL", f"{face_width:.6g}"]
     if hold:  # ccx reads a spring constant only with its decimal point
         lines += ["*SPRING, ELSET=HOLD", "1", f"{HOLD_SPRING:.6e}"]
+    if turn_to is not None:
+        lines += ["*SPRING, ELSET=DRIVE", "1, 1", f"{DRIVE_SPRING:.6e}"]
     if foundation is not None:
         # radial: the bearing's foundation over the layer's thickness; tangential: tied (TIE_SHEAR); hoop
         # and axial: nearly free, so the layer adds no ring stiffness
@@ -336,22 +400,36 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         slip = grip = []
     lines += ["*CONTACT PAIR, INTERACTION=FLANKS, TYPE=SURFACE TO SURFACE", "FS_TEETH, CS_TEETH"]
     # the rotation node's second dof is unused; its third exists because the spring element is 3D inside ccx
-    held = ["OUTER, 1, 2, 0.0", f"{one}, 1, 1, 1.0", f"{one}, 2, 2, 0.0", f"{rot}, 2, 3, 0.0"]
+    held = [f"{one}, 1, 1, 1.0", f"{one}, 2, 2, 0.0", f"{rot}, 2, 3, 0.0"]
+    if free_ring:
+        lines += mean_hold_lines(m.cs_nodes[m.outer], m.outer + n_fs + 1)
+    else:
+        held = ["OUTER, 1, 2, 0.0"] + held
     # the touch closes the backlash by turning the ring past the first contact; without friction, the first
     # load step lets it settle back to its equilibrium under that load (the touch leaves no preload behind),
     # and the friction grips from the second on
+    if turn_to is not None:
+        held = held + [f"{drive_node}, 2, 3, 0.0"]
+    follow = (lambda value: [f"{drive_node}, 1, 1, {value:.9g}"]) if turn_to is not None else (lambda value: [])
     steps = [
-        (["*MODEL CHANGE, TYPE=CONTACT PAIR, REMOVE", "FS_TEETH, CS_TEETH"], ["*BOUNDARY"] + held + [f"{rot}, 1, 1, 0.0"], ["*NODE FILE", "U"]),
-        (["*MODEL CHANGE, TYPE=CONTACT PAIR, ADD", "FS_TEETH, CS_TEETH"] + slip, ["*BOUNDARY"] + held + [f"{rot}, 1, 1, {touch:.9g}"], []),
+        (["*MODEL CHANGE, TYPE=CONTACT PAIR, REMOVE", "FS_TEETH, CS_TEETH"], ["*BOUNDARY"] + held + [f"{rot}, 1, 1, 0.0"] + follow(0.0), ["*NODE FILE", "U"]),
+        (["*MODEL CHANGE, TYPE=CONTACT PAIR, ADD", "FS_TEETH, CS_TEETH"] + slip, ["*BOUNDARY"] + held + [f"{rot}, 1, 1, {touch:.9g}"] + follow(touch), []),
     ]  # fmt: skip
-    for i, torque in enumerate(levels):
+    steady = ("*STEP, NLGEOM, INC=200", "1.0, 1.0, 1e-4, 1.0")
+    for i, torque in enumerate([] if turn_to is not None else levels):
         last = final_outputs and i == len(levels) - 1
         loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
         outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
         steps.append((grip if i == 1 else [], loads, outputs))
-    for change, loads, outputs in steps:
-        lines += ["*STEP, NLGEOM, INC=200"] + change + ["*STATIC", "1.0, 1.0, 1e-4, 1.0"] + loads
-        lines += ["*NODE PRINT, NSET=ROT", "U"] + outputs + ["*END STEP"]
+    lines_of = [(change, loads, ["*NODE PRINT, NSET=ROT", "U"] + outputs, *steady) for change, loads, outputs in steps]
+    if turn_to is not None:
+        # small increments: the turn passes the torque's peak, where the teeth start to ride over
+        turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {turn_to:.9g}"]
+        outputs = ["*NODE PRINT, NSET=ROT", "U", "*NODE PRINT, NSET=DRIVE", "U", "*CONTACT FILE", "CSTR"]
+        lines_of.append((grip, turn, outputs, "*STEP, NLGEOM, INC=5000",
+                         f"{turn_increment / 2.5:g}, 1.0, 1e-7, {turn_increment:g}"))
+    for change, loads, outputs, step, static in lines_of:
+        lines += [step] + change + ["*STATIC", static] + loads + outputs + ["*END STEP"]
     path.write_text("\n".join(lines + [""]))
     return rot, n_fs + n_cs
 

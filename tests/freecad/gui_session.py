@@ -16,16 +16,22 @@ settings = json.loads(os.environ["HDCAD_FREECAD_TEST"])
 seen = {"messages": [], "status": [], "browser": []}
 
 
+def record_status(message):
+    """Every message the status bar shows, as it shows it (its signal, not a poll that could miss one)."""
+    if message and (not seen["status"] or seen["status"][-1] != message):
+        seen["status"].append(message)
+
+
+Gui.getMainWindow().statusBar().messageChanged.connect(record_status)
+
+
 def wait_for_background(limit=600):
     import hdcad_freecad.gui as gui
 
     start = time.perf_counter()
     while gui._Background.running is not None and time.perf_counter() - start < limit:
         QtGui.QApplication.processEvents()
-        message = Gui.getMainWindow().statusBar().currentMessage()
-        if message and (not seen["status"] or seen["status"][-1] != message):
-            seen["status"].append(message)
-        time.sleep(0.05)
+        time.sleep(0.2)
     if gui._Background.running is not None:  # a slow machine fails the session, never passes it half-done
         raise TimeoutError(f"the background job still ran after {limit} s")
     for _ in range(20):

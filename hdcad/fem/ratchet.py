@@ -1,0 +1,137 @@
+"""The ratcheting torque by finite elements (hdcad/MODEL.md 12.1): the loaded ring of hdcad.fem.torque on the
+wave generator's elastic bearing (hdcad.fem.bearing), the circular spline's ring free to ovalize, turned at the
+output until the flexspline's teeth ride over the circular spline's.
+
+The output is turned, not loaded: a stiff spring (DRIVE_SPRING) between a turned node and the output carries the
+torque, so the run follows the torque the teeth carry up to its peak and past it, where the teeth start to
+ride over and the torque falls. The ratcheting torque is that peak. Where the solver stops converging before
+the torque falls (equilibrium lost), it is the last converged torque, and the result says so.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..drive import Drive
+from ..model.design import DesignError
+from ..model.sizes import cad_sizes
+from ..strength.ratcheting import ratcheting_torque, support_of
+from .bearing import drive_foundation
+from .calculix import read_dat_node_values, read_frd_steps, run_ccx
+from .torque import DRIVE_SPRING, _build, _teeth_in_contact, _touch_rotation, _window, write_deck
+
+#: Element size at the teeth (mm) of the ratcheting run: its torque is set by the rim, the bearing and the
+#: circular spline's ring bending, not by the contact's detail.
+RATCHET_MESH_SIZE_MM = 0.6
+#: How far the output is turned, in tooth pitches of the flexspline: past the peak of any design whose teeth
+#: ride over before they have turned by a pitch.
+TURN_PITCHES = 0.75
+#: The torque has passed its peak when it falls this share below it.
+PEAK_DROP = 0.02
+
+
+@dataclass(frozen=True)
+class FeRatchet:
+    torque_nm: float  # the ratcheting torque: the peak (or, equilibrium lost, the last converged torque)
+    rotation_rad: float  # the output's rotation there
+    passed_peak: bool  # the torque fell past its peak; False: the run stopped converging first
+    analytic_nm: float  # the closed form of hdcad.strength.ratcheting on the same design section
+    curve: tuple  # (rotation rad, torque N m) of every converged increment of the turn
+    teeth_in_contact: int  # flexspline teeth in contact at the peak
+    friction: float
+    foundation_n_per_mm3: float
+    nodes: int
+    mesh_size_mm: float
+    seconds: float
+    directory: Path = field(default=Path("."), repr=False)
+
+    @property
+    def agreement(self) -> float:
+        """The closed form over the FE's figure, less 1."""
+        return self.analytic_nm / self.torque_nm - 1.0
+
+    def to_json(self) -> dict:
+        return {"torque_nm": self.torque_nm, "rotation_rad": self.rotation_rad, "passed_peak": self.passed_peak,
+                "analytic_nm": self.analytic_nm, "agreement": self.agreement,
+                "curve": [{"rotation_rad": r, "torque_nm": t} for r, t in self.curve],
+                "teeth_in_contact": self.teeth_in_contact, "friction": self.friction,
+                "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3, "nodes": self.nodes,
+                "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds}  # fmt: skip
+
+
+def ride_over_foundation(drive: Drive) -> tuple[float, float]:
+    """The balls' foundation (N/mm^3) of the ratcheting run and the lobe load (N) it is taken at: the secant
+    stiffness of the most loaded ball where the closed form finds the ride-over (its Q under the lobe's load P),
+    spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
+    from ..strength.ratcheting import ball_load, ride_over_load
+
+    design = drive.design
+    support = support_of(design, cad_sizes(design))
+    g = drive.geometry
+    P = float(ride_over_load(support, float(g.h0) * design.gear.module, g.rf2))
+    Q = float(ball_load(support, P))
+    bearing = support.bearing
+    secant = Q / bearing.approach(Q)
+    return secant * bearing.balls / (math.pi * bearing.pitch_diameter * drive.sizes.face_width), P
+
+
+def _torque_curve(folder: Path, job: str, rot: int):
+    """The converged increments of the turn: their output times, rotations (rad) and torques (N m)."""
+    dat = folder / f"{job}.dat"
+    if not dat.exists():
+        return [], np.zeros(0), np.zeros(0)
+    output = read_dat_node_values(dat, rot, "displacements")
+    turned = read_dat_node_values(dat, rot + 2, "displacements")
+    times = sorted(t for t in turned if t > 2.0 and t in output)
+    rotation = np.array([output[t][0] for t in times])
+    torque = DRIVE_SPRING * np.array([turned[t][0] - output[t][0] for t in times]) / 1e3
+    return times, rotation, torque
+
+
+def _past_peak(torque: np.ndarray) -> bool:
+    return bool(len(torque) > 1 and torque[int(np.argmax(torque)):].min() < (1.0 - PEAK_DROP) * torque.max())
+
+
+def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
+                  friction: float | None = None) -> FeRatchet:  # fmt: skip
+    """The FE ratcheting torque of a drive's design section, run in folder (CalculiX)."""
+    start = time.perf_counter()
+    design = drive.design
+    friction = design.material.friction if friction is None else float(friction)
+    if not 0 <= friction < 1:
+        raise DesignError(f"--friction = {friction:g}: expected 0 <= friction < 1")
+    drive.flexspline_outline  # fused roots: no outline to mesh
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    depth = float(drive.geometry.h0) * design.gear.module
+    teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
+    model = _build(drive, mesh_size, teeth, spaces)
+    touch = _touch_rotation(drive, g_model)
+    foundation, _ = ride_over_foundation(drive)
+    turn = touch + TURN_PITCHES * 2.0 * math.pi / drive.gear.z1
+    job = "ratchet"
+    rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, [], touch, friction, foundation,
+                              final_outputs=False, free_ring=True, turn_to=turn, race=True)  # fmt: skip
+    try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
+        run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2]))
+        stopped = False
+    except RuntimeError:
+        stopped = True  # the increments fell below the smallest: what converged before is the result
+    times, rotation, torque = _torque_curve(folder, job, rot)
+    if not times:
+        raise RuntimeError(f"CalculiX did not converge on the first increment of the turn in {folder / job}.inp")
+    peak = int(np.argmax(torque))
+    passed = _past_peak(torque)
+    if not passed and not stopped:
+        raise RuntimeError(f"the turn to {turn:.4g} rad did not reach the ratcheting torque in {folder / job}.inp")
+    contact = read_frd_steps(folder / f"{job}.frd", n_nodes).get(times[peak], {}).get("CONTACT")
+    in_contact = 0 if contact is None else len(_teeth_in_contact(model, contact[: len(model.fs_nodes), 3], drive.gear.z1))
+    analytic = float(ratcheting_torque(support_of(design, cad_sizes(design)), drive.geometry, design.gear.module))
+    return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
+                     tuple(zip(rotation.tolist(), torque.tolist())), in_contact, friction, foundation, n_nodes,
+                     mesh_size, time.perf_counter() - start, folder)  # fmt: skip

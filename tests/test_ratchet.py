@@ -1,0 +1,177 @@
+"""The ratcheting torque by finite elements (hdcad/MODEL.md 12.1): the circular spline held in the mean only,
+the bearing's outer race as a body, the balls' foundation at the ride-over load, the torque read from a turned
+spring; and the FE route against the closed form on three designs of different working depth."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import ROOT
+from hdcad.drive import Drive
+from hdcad.model.design import Mesh, load_design
+
+FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+#: The face optimum of the XB60 (tests/benchmarks/bench_stiffness.py's), and its teeth 0.2 module shallower
+#: and deeper at both tips: three working depths.
+OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
+DEPTHS = {"shallow": -0.2, "optimum": 0.0, "deep": 0.2}
+
+
+def _design(change: float):
+    mesh = dict(OPTIMUM, h1=OPTIMUM["h1"] + change, h2=OPTIMUM["h2"] + change)
+    return load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(Mesh(**mesh))
+
+
+def _equations(lines: list[str]) -> list[list[tuple[int, int, float]]]:
+    """The terms of each *EQUATION in deck lines."""
+    out, i = [], lines.index("*EQUATION") + 1
+    while i < len(lines) and not lines[i].startswith("*"):
+        count, terms = int(lines[i]), []
+        i += 1
+        while len(terms) < count:
+            values = [v.strip() for v in lines[i].split(",") if v.strip()]
+            terms += [(int(values[k]), int(values[k + 1]), float(values[k + 2])) for k in range(0, len(values), 3)]
+            i += 1
+        out.append(terms)
+    return out
+
+
+def test_the_mean_hold_stops_rigid_motion_and_leaves_the_ring_free_to_ovalize():
+    from hdcad.fem.torque import mean_hold_lines
+
+    n = 240
+    theta = 2 * math.pi * np.arange(n) / n + 0.01
+    R = 40.0
+    xy = R * np.column_stack([np.sin(theta), np.cos(theta)])
+    ids = np.arange(n) + 1001
+    equations = _equations(mean_hold_lines(xy, ids))
+    assert len(equations) == 3
+    dependents = [eq[0][:2] for eq in equations]
+    for k, eq in enumerate(equations):  # each dependent degree of freedom appears in its own equation only
+        others = {t[:2] for j, other in enumerate(equations) if j != k for t in other}
+        assert dependents[k] not in others
+        assert len({t[:2] for t in eq}) == len(eq)
+
+    def residuals(u):  # u: (n, 2) displacements; each equation's sum over its terms
+        return np.array([sum(c * u[node - 1001, dof - 1] for node, dof, c in eq) for eq in equations])
+
+    # polar angle from y towards x: radial (sin, cos), tangential (cos, -sin)
+    radial = np.column_stack([np.sin(theta), np.cos(theta)])
+    tangential = np.column_stack([np.cos(theta), -np.sin(theta)])
+    shift_x, shift_y = np.tile([1.0, 0.0], (n, 1)), np.tile([0.0, 1.0], (n, 1))
+    turn = R * tangential  # a turn of 1 rad, small
+    oval = np.cos(2 * theta)[:, None] * radial - 0.5 * np.sin(2 * theta)[:, None] * tangential
+    scale = [n, n, n * R * R]
+    blocked = [abs(residuals(u)) / scale for u in (shift_x, shift_y, turn)]
+    assert blocked[0][0] > 0.99 and blocked[1][1] > 0.99 and blocked[2][2] > 0.99
+    # ovalization leaves the means at rest (to the one or two nodes each equation leaves out)
+    assert np.all(np.abs(residuals(oval)) / scale < 3.0 / n)
+
+
+@pytest.fixture(scope="module")
+def ring():
+    from hdcad.fem.torque import _build, _window
+
+    drive = Drive(_design(0.0))
+    teeth, g, spaces = _window(drive, 0.03)
+    return drive, _build(drive, 0.6, teeth, spaces), g
+
+
+def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
+    from hdcad.fem.torque import LAYER_MM, RACE_ELEMENTS, bearing_layer
+
+    drive, model, _ = ring
+    r_bore = drive.gear.bore_diameter / 2
+    sb = drive.gear.bearing_thickness
+    first = len(model.fs_nodes) + len(model.cs_nodes) + 1
+    xy, above, rings, depth = bearing_layer(drive, model, first, race=True)
+    assert depth == pytest.approx(sb + LAYER_MM) and len(rings) == RACE_ELEMENTS + 1
+    held = xy[: len(above)]  # the foundation's inner surface, the nodes the cam moves
+    assert np.hypot(*held.T) == pytest.approx(np.full(len(held), r_bore - depth), abs=1e-9)
+    everything = np.vstack([model.fs_nodes, model.cs_nodes, xy])  # deck numbers are 1-based
+    for quads in rings:
+        assert len(quads) == len(rings[0])
+        c = everything[quads[:, :4] - 1]
+        area = 0.5 * np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1) - np.roll(c[:, :, 0], -1, axis=1) * c[:, :, 1], axis=1)
+        assert np.all(area > 0)  # counter-clockwise, none inverted
+    race = np.concatenate(rings[:-1])
+    c = everything[race[:, :4] - 1]
+    area = 0.5 * np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1) - np.roll(c[:, :, 0], -1, axis=1) * c[:, :, 1], axis=1)
+    assert area.sum() == pytest.approx(math.pi * (r_bore**2 - (r_bore - sb) ** 2), rel=1e-3)
+    # without the race, the layer alone, as the wind-up's
+    xy, above, rings, depth = bearing_layer(drive, model, first)
+    assert depth == pytest.approx(LAYER_MM) and len(rings) == 1
+
+
+def test_the_ride_over_foundation_follows_hertz_from_the_rated_one():
+    """Hertz: a ball's approach goes as Q^(2/3), so its secant stiffness as Q^(1/3) and its tangent is 1.5 times its
+    secant. The ride-over foundation (secant at the closed form's ball load) over the rated one (tangent at
+    Stribeck's 5 F/Z) is then (Q_ride / Q_rated)^(1/3) / 1.5."""
+    from hdcad.fem.bearing import bearing_of, drive_foundation
+    from hdcad.fem.ratchet import ride_over_foundation
+    from hdcad.model.sizes import cad_sizes
+    from hdcad.strength.ratcheting import ball_load, support_of
+
+    drive = Drive(_design(0.0))
+    rated, force, _ = drive_foundation(drive)
+    ride, P = ride_over_foundation(drive)
+    Q = float(ball_load(support_of(drive.design, cad_sizes(drive.design)), P))
+    q_rated = 5.0 * force / bearing_of(drive).balls
+    assert ride / rated == pytest.approx((Q / q_rated) ** (1 / 3) / 1.5, rel=1e-6)
+    assert ride > rated  # the balls stiffen under the ride-over's load
+
+
+def test_the_turned_spring_reads_the_torque_the_load_controlled_run_applies(ring, tmp_path, ccx):
+    """The ring on the rigid cam, frictionless: turned to a rotation, the spring's torque; loaded by that torque,
+    the same rotation (the two controls of one equilibrium)."""
+    from hdcad.fem.calculix import read_dat_node_values, run_ccx
+    from hdcad.fem.ratchet import _torque_curve
+    from hdcad.fem.torque import _touch_rotation, write_deck
+
+    drive, model, g = ring
+    touch = _touch_rotation(drive, g)
+    turned = touch + 1.5e-4
+    rot, _ = write_deck(tmp_path / "turn.inp", drive, model, [], touch, turn_to=turned, turn_increment=1.0)
+    run_ccx(tmp_path, "turn")
+    _, rotation, torque = _torque_curve(tmp_path, "turn", rot)
+    assert rotation[-1] == pytest.approx(turned - torque[-1] * 1e3 / 1e9, rel=1e-5)  # the spring's stretch
+    T = float(torque[-1])
+    assert 10.0 < T < 200.0
+    rot, _ = write_deck(tmp_path / "load.inp", drive, model, [T], touch)
+    run_ccx(tmp_path, "load")
+    loaded = read_dat_node_values(tmp_path / "load.dat", rot, "displacements")
+    assert loaded[max(loaded)][0] == pytest.approx(rotation[-1], rel=2e-3)
+
+
+def test_fe_ratcheting_without_fe_is_refused_in_one_line(tmp_path):
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "datasheet", FEASIBLE, "--no-fe", "--fe-ratcheting", "-o",
+                          tmp_path / "sheet"], capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 2
+    assert len(run.stderr.strip().splitlines()) == 1 and "--fe-ratcheting" in run.stderr and "--no-fe" in run.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def three(tmp_path_factory):
+    """The FE ratcheting run of each working depth (a quarter of an hour each here)."""
+    from hdcad.fem.ratchet import fe_ratcheting
+
+    folder = tmp_path_factory.mktemp("ratchet")
+    return {name: (_design(change), fe_ratcheting(Drive(_design(change)), folder / name)) for name, change in DEPTHS.items()}
+
+
+@pytest.mark.slow
+def test_a_deeper_tooth_ratchets_later_by_fe(three, ccx):
+    runs = [three[name][1] for name in ("shallow", "optimum", "deep")]
+    depths = [float(Drive(three[name][0]).geometry.h0) for name in ("shallow", "optimum", "deep")]
+    assert depths == sorted(depths) and len(set(depths)) == 3
+    assert all(r.passed_peak for r in runs)  # each found its peak: the teeth rode over
+    torques = [r.torque_nm for r in runs]
+    assert torques == sorted(torques) and torques[0] < 0.95 * torques[-1], torques
