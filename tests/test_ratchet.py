@@ -96,15 +96,14 @@ def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
     held = xy[: len(above)]  # the foundation's inner surface, the nodes the cam moves
     assert np.hypot(*held.T) == pytest.approx(np.full(len(held), r_bore - depth), abs=1e-9)
     everything = np.vstack([model.fs_nodes, model.cs_nodes, xy])  # deck numbers are 1-based
-    for quads in rings:
-        assert len(quads) == len(rings[0])
+
+    def areas(quads):  # the corners' polygon (shoelace), positive counter-clockwise
         c = everything[quads[:, :4] - 1]
-        area = 0.5 * np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1) - np.roll(c[:, :, 0], -1, axis=1) * c[:, :, 1], axis=1)
-        assert np.all(area > 0)  # counter-clockwise, none inverted
-    race = np.concatenate(rings[:-1])
-    c = everything[race[:, :4] - 1]
-    area = 0.5 * np.sum(c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1) - np.roll(c[:, :, 0], -1, axis=1) * c[:, :, 1], axis=1)
-    assert area.sum() == pytest.approx(math.pi * (r_bore**2 - (r_bore - sb) ** 2), rel=1e-3)
+        return 0.5 * np.sum(c[..., 0] * np.roll(c[..., 1], -1, axis=1) - np.roll(c[..., 0], -1, axis=1) * c[..., 1], axis=1)
+
+    assert all(len(quads) == len(rings[0]) and np.all(areas(quads) > 0) for quads in rings)
+    race = areas(np.concatenate(rings[:-1])).sum()
+    assert race == pytest.approx(math.pi * (r_bore**2 - (r_bore - sb) ** 2), rel=1e-3)
     # without the race, the layer alone, as the wind-up's
     xy, above, rings, depth = bearing_layer(drive, model, first)
     assert depth == pytest.approx(LAYER_MM) and len(rings) == 1
