@@ -222,3 +222,44 @@ def test_robust_optimum_meets_its_yield_on_an_independent_sample(design):
     assert r.check["yield"] > nominal.yield_ + 0.2
     assert r.check["quantile_deg"] > 1.0 and np.quantile(nominal.samples.delivered_deg, 0.05) == 0.0
     assert r.search["yield"] >= r.settings["yield_search"]
+
+
+def test_the_tolerance_text_against_design_files_analysed_one_by_one(design, tmp_path):
+    """`hdcad tolerance`'s printed yield, failures, delivered Phi_a and worst sample against a plain loop: each
+    sample written as its own design file (MODEL.md 9's mapping, written out here), read back and analysed
+    alone on the tolerance analysis's grid."""
+    from hdcad.model.analysis import analyze
+    from hdcad.model.design import write_design
+    from hdcad.model.meshing import OPTIMIZER_STEP_DEG
+
+    path = tmp_path / "d.toml"
+    write_design(design, path)
+    n, seed = 300, 6
+    out = hdcad("tolerance", path, "--samples", n, "--seed", seed)
+    assert out.returncode == 0, out.stderr
+    text = out.stdout
+    m, tan_a = design.gear.module, math.tan(math.radians(design.gear.alpha_deg))
+    feasible, delivered, clearance, failing = [], [], [], {}
+    for i, dev in enumerate(design.tolerances.sample(n, seed) * 1e-3):
+        ds1, de2, ddf1, dda1, dda2, ddf2, dw0 = dev
+        x1, x2, h1, h2, w, c = design.mesh.planar()
+        made = Mesh(x1 + ds1 / (2 * m * tan_a), x2 + de2 / (2 * m * tan_a), h1 + (dda1 - ddf1) / (2 * m),
+                    h2 + (ddf2 - dda2) / (2 * m), w + dw0 / m, c + (dda2 / 2 - ddf1 / 2 - dw0) / m)  # fmt: skip
+        gear = replace(design.gear, rim_thickness=design.gear.rim_thickness + ddf1 / 2)
+        sample = tmp_path / f"sample{i}.toml"
+        write_design(replace(design, gear=gear).with_mesh(made), sample)
+        report = analyze(load_design(sample), OPTIMIZER_STEP_DEG)
+        feasible.append(report["feasible"])
+        delivered.append(report["phi_a_deg"] if report["feasible"] else 0.0)
+        clearance.append(report["constraints"]["g3"] + design.criteria.J0_um)  # the refined smallest g
+        for name, value in report["constraints"].items():
+            failing[name] = failing.get(name, 0) + (not value >= 0)
+    assert f"yield {100 * np.mean(feasible):.2f} % (every active constraint holds)" in text
+    assert 0 < np.mean(feasible) < 1 and min(delivered) == 0.0  # failing samples deliver nothing
+    shown = text.split("failing: ")[1].splitlines()[0]
+    expected = ", ".join(f"{k} {100 * v / n:.1f} %" for k, v in failing.items() if v and k in shown.split())
+    assert shown == expected and all(k not in shown.split() for k, v in failing.items() if not v)
+    p05, p50, p95 = np.quantile(delivered, [0.05, 0.5, 0.95])
+    row = next(line for line in text.splitlines() if "delivered Phi_a" in line).split()
+    assert [float(row[i]) for i in (5, 8, 11)] == pytest.approx([p05, p50, p95], abs=1.5e-3)
+    assert f"worst sample: min g {min(clearance):.3f} um" in text
