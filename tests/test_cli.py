@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import ROOT
 
@@ -202,6 +203,32 @@ def test_build_writes_every_file(tmp_path):
     assert all(p["valid"] for p in info["parts"].values())
     assert 0.0 < info["flank_deviation_um"] <= 0.05
     assert [p.name for p in tmp_path.iterdir()] == ["cad"]  # no staging folder left behind
+
+
+def test_build_defaults_to_exports_and_its_stl_tolerance_sets_the_mesh(tmp_path):
+    """Without -o the files go to exports/<design name>/ under the working folder; a coarser --stl-tolerance
+    gives fewer triangles, each vertex still on the solid and its facets within the tolerance of it."""
+    import trimesh
+
+    design = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+    fine = hdcad("build", design, "--format", "stl", cwd=tmp_path)
+    assert fine.returncode == 0, fine.stderr
+    made = tmp_path / "exports" / "xb60-feasible"
+    assert sorted(p.name for p in made.iterdir()) == sorted(f"{n}.stl" for n in ("flexspline", "circular_spline",
+                                                                                  "wave_generator", "assembly"))  # fmt: skip
+    coarse = hdcad("build", design, "--format", "stl", "--stl-tolerance", 0.02, "-o", tmp_path / "coarse")
+    assert coarse.returncode == 0, coarse.stderr
+    from hdcad.drive import Drive
+
+    r_out = Drive.from_file(design).sizes.cs_outer_diameter / 2
+    meshes = [trimesh.load(folder / "circular_spline.stl") for folder in (made, tmp_path / "coarse")]
+    assert len(meshes[1].faces) < len(meshes[0].faces)
+    for mesh, tolerance in zip(meshes, (1e-3, 0.02)):  # the outer cylinder's facets: their sag under the tolerance
+        centre = mesh.triangles_center
+        radius = np.hypot(centre[:, 0], centre[:, 1])
+        outside = (np.abs(mesh.face_normals[:, 2]) < 1e-6) & (radius > r_out - 0.1)
+        sag = r_out - radius[outside]
+        assert outside.sum() > 100 and np.all(sag > -1e-6) and tolerance / 4 < sag.max() <= tolerance, sag.max()
 
 
 @pytest.mark.parametrize(

@@ -174,3 +174,21 @@ def test_a_deeper_tooth_ratchets_later_by_fe(three, ccx):
     assert all(r.passed_peak for r in runs)  # each found its peak: the teeth rode over
     torques = [r.torque_nm for r in runs]
     assert torques == sorted(torques) and torques[0] < 0.95 * torques[-1], torques
+
+
+@pytest.mark.slow
+def test_the_closed_form_ratchets_below_the_fe_in_the_same_order(three, ccx):
+    """The closed form's point load on the circular spline's free ring and on one ball separates the parts more
+    than the FE's load spread over the teeth in contact and the race over several balls: it lies below the FE
+    on each working depth, and ranks the three as the FE does."""
+    runs = [three[name][1] for name in ("shallow", "optimum", "deep")]
+    assert all(r.agreement < 0 for r in runs), [(r.torque_nm, r.analytic_nm) for r in runs]
+    assert [r.analytic_nm for r in runs] == sorted(r.analytic_nm for r in runs)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the closed form lies 14 to 22 % below the FE, further as the teeth deepen"
+                                       " (more of them share the load): its point load is not yet spread")  # fmt: skip
+def test_the_closed_form_meets_the_fe_within_15_percent(three, ccx):
+    for name, (_, run) in three.items():
+        assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)

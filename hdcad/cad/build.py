@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from build123d import Axis, Compound, Unit, export_step, export_stl
+from build123d import Axis, Compound, Unit, export_step
 
 from ..drive import Drive
 from ..model.design import Design, DesignError, staging_folder
@@ -56,6 +56,10 @@ def build_set(drive: Drive | Design, wg_angle: float = 0.0) -> DriveSet:
     return DriveSet(fs, cs, wg, rim, assembly, seconds)
 
 
+#: Largest angle (rad) between neighbouring facets' normals of an STL file.
+STL_ANGULAR_TOLERANCE = 0.1
+
+
 def _write_step(shape, path):
     try:
         written = export_step(shape, str(path), unit=Unit.MM)
@@ -66,7 +70,15 @@ def _write_step(shape, path):
 
 
 def _write_stl(shape, path, tolerance):
-    if not export_stl(shape, str(path), tolerance=tolerance, angular_tolerance=0.1):
+    """The shape's facets within `tolerance` mm of it (absolute: build123d's export_stl takes its deflection
+    relative to each edge's size, 0.01 mm of sag on the circular spline's outside at 0.001), as binary STL."""
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.StlAPI import StlAPI_Writer
+
+    BRepMesh_IncrementalMesh(shape.wrapped, tolerance, False, STL_ANGULAR_TOLERANCE, True).Perform()
+    writer = StlAPI_Writer()
+    writer.ASCIIMode = False
+    if not writer.Write(shape.wrapped, str(path)):
         raise RuntimeError(f"{path.name}: the STL writer failed")
 
 
