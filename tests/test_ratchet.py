@@ -127,6 +127,7 @@ def test_the_ride_over_foundation_follows_hertz_from_the_rated_one():
     assert ride > rated  # the balls stiffen under the ride-over's load
 
 
+@pytest.mark.slow
 def test_the_turned_spring_reads_the_torque_the_load_controlled_run_applies(ring, tmp_path, ccx):
     """The ring on the rigid cam, frictionless: turned to a rotation, the spring's torque; loaded by that torque,
     the same rotation (the two controls of one equilibrium)."""
