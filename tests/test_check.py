@@ -144,3 +144,28 @@ def test_check_of_an_unbuildable_design_is_one_line(tmp_path):
     assert out.returncode == 2
     assert "fused" in out.stderr and len(out.stderr.strip().splitlines()) == 1
     assert not png.exists()
+
+
+def test_the_check_at_another_wave_generator_angle_without_the_angular_check(feasible, tmp_path):
+    """--wg-angle moves the teeth to their cam angles there (the kinematics), where mesh and model still agree;
+    --no-angular leaves the angular backlash out; --deflection sets the tessellation."""
+    from hdcad.model.design import write_design
+    from hdcad.model.meshing import curves
+
+    path = tmp_path / "feasible.toml"
+    write_design(feasible, path)
+    out = hdcad("check", path, "--wg-angle", 1.2, "--no-angular", "--deflection", 0.12, "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["angular_backlash"] is None and data["passed"] and data["backlash_passed"]
+    drive = Drive(feasible)
+    cam = np.degrees(drive.kinematics.tooth_cam_angles(math.radians(1.2)))
+    thetas = np.array([p["theta_deg"] for p in data["points"]])
+    # each checked tooth sits at its own cam angle at the wave generator's 1.2 deg, none at the default's
+    assert np.min(np.abs(thetas[:, None] - cam[None, :]), axis=1).max() < 1e-9
+    at_zero = np.degrees(drive.kinematics.tooth_cam_angles(0.0))
+    assert np.min(np.abs(thetas[:, None] - at_zero[None, :]), axis=1).min() > 0.1
+    _, g = curves(drive.gear, feasible.mesh.planar(), np.radians(thetas))
+    assert [p["analytic_um"] for p in data["points"]] == pytest.approx(g[0] * 1e3, abs=1e-6)
+    text = hdcad("check", path, "--wg-angle", 1.2, "--no-angular", "--deflection", 0.12).stdout
+    assert "linear deflection 0.12 um" in text and "angular backlash" not in text.lower()
