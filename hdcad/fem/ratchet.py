@@ -19,7 +19,6 @@ import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..model.sizes import cad_sizes
 from ..strength.ratcheting import ratcheting_torque, support_of
 from .bearing import drive_foundation
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
@@ -64,14 +63,14 @@ class FeRatchet:
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds}  # fmt: skip
 
 
-def ride_over_foundation(drive: Drive) -> tuple[float, float]:
+def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
     """The balls' foundation (N/mm^3) of the ratcheting run and the lobe load (N) it is taken at: the secant
     stiffness of the most loaded ball where the closed form finds the ride-over (its Q under the lobe's load P),
     spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
     from ..strength.ratcheting import ball_load, ride_over_load
 
     design = drive.design
-    support = support_of(design, cad_sizes(design))
+    support = support_of(design, drive.sizes) if support is None else support
     g = drive.geometry
     P = float(ride_over_load(support, float(g.h0) * design.gear.module, g.rf2))
     Q = float(ball_load(support, P))
@@ -112,7 +111,8 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
     model = _build(drive, mesh_size, teeth, spaces)
     touch = _touch_rotation(drive, g_model)
-    foundation, _ = ride_over_foundation(drive)
+    support = support_of(design, drive.sizes)
+    foundation, _ = ride_over_foundation(drive, support)
     turn = touch + TURN_PITCHES * 2.0 * math.pi / drive.gear.z1
     job = "ratchet"
     rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, [], touch, friction, foundation,
@@ -131,7 +131,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
         raise RuntimeError(f"the turn to {turn:.4g} rad did not reach the ratcheting torque in {folder / job}.inp")
     contact = read_frd_steps(folder / f"{job}.frd", n_nodes).get(times[peak], {}).get("CONTACT")
     in_contact = 0 if contact is None else len(_teeth_in_contact(model, contact[: len(model.fs_nodes), 3], drive.gear.z1))
-    analytic = float(ratcheting_torque(support_of(design, cad_sizes(design)), drive.geometry, design.gear.module))
+    analytic = float(ratcheting_torque(support, drive.geometry, design.gear.module))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), in_contact, friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, folder)  # fmt: skip
