@@ -52,14 +52,35 @@ STIFFNESS_KEYS = (
 )  # fmt: skip
 
 
+def race_force(drive: Drive) -> float:
+    """The force (N) of each lobe that ovalizes the bearing's outer race to w0 (MODEL.md 11.2's ring)."""
+    gear, mat, s = drive.gear, drive.material, drive.sizes
+    return ring_force(mat.E_gpa * 1e3, s.face_width, gear.bearing_thickness,
+                      (gear.bore_diameter - gear.bearing_thickness) / 2.0, float(drive.geometry.w0))  # fmt: skip
+
+
 def cam_force(drive: Drive) -> float:
     """The force (N) of each lobe that ovalizes the flexspline's rim and the bearing's outer race to w0 (MODEL.md
     11.2's ring, both rings)."""
     gear, mat, s = drive.gear, drive.material, drive.sizes
-    w0, E = float(drive.geometry.w0), mat.E_gpa * 1e3
-    rim = ring_force(E, s.face_width, gear.rim_thickness, (gear.bore_diameter + gear.rim_thickness) / 2.0, w0)
-    race = ring_force(E, s.face_width, gear.bearing_thickness, (gear.bore_diameter - gear.bearing_thickness) / 2.0, w0)
-    return rim + race
+    rim = ring_force(mat.E_gpa * 1e3, s.face_width, gear.rim_thickness, (gear.bore_diameter + gear.rim_thickness) / 2.0,
+                     float(drive.geometry.w0))  # fmt: skip
+    return rim + race_force(drive)
+
+
+def fe_lobe_loads(stiffness: dict | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """The loading branch of `hdcad stiffness`'s curve: torques (N m) and the larger lobe's load on the balls
+    through the ring (N), or None without it (a summary without the elastic bearing's loads)."""
+    if stiffness is None:
+        return None
+    curve = stiffness["stiffness"]["curve"]
+    applied = [p["applied_nm"] for p in curve]
+    top = int(np.argmax(applied))
+    rows = [(p["applied_nm"], p.get("bearing_lobe_load_n")) for p in curve[: top + 1]]
+    if any(load is None for _, load in rows):
+        return None
+    torque, load = np.array(rows, dtype=float).T
+    return torque, load
 
 
 def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = None, stiffness: dict | None = None,
@@ -106,12 +127,29 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     alpha_c = float(contact_angle(geo, m))
     R_c = float(contact_radius(geo, m))
     cam = cam_force(drive)
+    slope = 0.5 * 1e3 / R_c * math.tan(alpha_c)  # N of lobe load per N m
+    allowed = load_for_life(rating, load.life_hours, load.speed_rpm, gear.z1)
+    fe = fe_lobe_loads(stiffness)
+    if fe is None:
+        def lobe(T):
+            return lobe_load(T, R_c, alpha_c, cam)
 
-    def lobe(T):
-        return lobe_load(T, R_c, alpha_c, cam)
+        bearing_torque = max(0.0, (allowed - cam) / slope)
+    else:
+        # the loaded ring's lobe loads (the ring and its teeth through the balls' foundation) and the race's
+        # ring force, which the FE ring has not; past the curve's peak torque the closed form's slope
+        torque, through_ring = fe
+        race = race_force(drive)
 
-    bearing_torque = max(0.0, (load_for_life(rating, load.life_hours, load.speed_rpm, gear.z1) - cam)
-                         / (0.5 * 1e3 / R_c * math.tan(alpha_c)))  # fmt: skip
+        def lobe(T):
+            return float(np.interp(T, torque, through_ring) + max(0.0, T - torque[-1]) * slope) + race
+
+        ring_allowed = allowed - race
+        if ring_allowed <= through_ring[-1]:
+            bearing_torque = float(np.interp(ring_allowed, np.maximum.accumulate(through_ring), torque))
+        else:
+            bearing_torque = float(torque[-1] + (ring_allowed - through_ring[-1]) / slope)
+        bearing_torque = max(0.0, bearing_torque)
 
     fatigue_torque = float(infinite_life_torque(roots, mat, RATED_SAFETY))
     rated = min(fatigue_torque, bearing_torque)
@@ -152,14 +190,15 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "bearing_l10_h": "rolling fatigue of the wave-generator bearing (ISO 281)",
         },
         "sources": {
-            "rated_torque_nm": fatigue_source if fatigue_torque <= bearing_torque else "analytic",
+            "rated_torque_nm": fatigue_source if fatigue_torque <= bearing_torque else (
+                "analytic" if fe is None else "FE + analytic"),
             "repeated_peak_nm": fatigue_source,
             "momentary_peak_nm": fatigue_source if momentary == yielding else (
                 "FE" if (momentary_limit.startswith("buckling") and buckling is not None)
                 or (momentary_limit.startswith("ratcheting") and ratchet_run is not None) else "analytic"),
             "ratcheting_torque_nm": "FE" if ratchet_run is not None else "analytic",
             "buckling_torque_nm": "FE" if buckling is not None else "analytic",
-            "bearing_l10_h": "analytic",
+            "bearing_l10_h": "analytic" if fe is None else "FE + analytic",
         },
         "load": {"rated_torque_nm": load.rated_torque, "peak_torque_nm": load.peak_torque,
                  "speed_rpm": load.speed_rpm, "life_hours": load.life_hours, "source": "input"},
@@ -176,6 +215,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c,
             "ride_over_lobe_load_n": float(ride_over_load(support, float(geo.h0) * m, geo.rf2)),
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
+            "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
+            "closed_form_lobe_load_at_rated_n": float(lobe_load(rated, R_c, alpha_c, cam)),
             "buckling_closed_form_nm": buckling_closed,
             "ratcheting_closed_form_nm": ratchet_closed,
             "ratcheting_fe": ratchet_run.to_json() if ratchet_run is not None else None,
@@ -245,7 +286,9 @@ def lines(sheet: dict) -> list[str]:
     b = d["buckling_fe"]
     out.append(f"  ratcheting: flank angle {d['contact_angle_deg']:.1f} deg at R_c {d['contact_radius_mm']:.3f} mm, the"
                f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N; bearing C_r {d['bearing_rating_n']:,.0f} N"
-               f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque; buckling closed form"
+               f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque ({d['lobe_load_source']}"
+               + (f"; closed form {d['closed_form_lobe_load_at_rated_n']:,.0f} N" if d["lobe_load_source"] != "closed form"
+                  else "") + "); buckling closed form"
                f" {d['buckling_closed_form_nm']:,.0f} N m" + (f", FE {b['fe_nm']:,.0f} N m ({100 * b['agreement']:+.1f} %)"
                                                               if b else ""))  # fmt: skip
     r = d.get("ratcheting_fe")

@@ -105,6 +105,28 @@ def test_lost_motion_and_hysteresis_of_a_known_loop():
 # --------------------------------------------------------------------------- the cup in torsion
 
 
+def test_the_lobe_loads_of_a_pressure_of_known_shape():
+    """BearingContact's resultant of each half against the integrals of a pressure over a ring of radius r and
+    width b: a uniform pressure p on one half gives 2 p r b, and p0 cos 2phi on both halves (phi from the major
+    axis) (2/3) p0 r b each."""
+    from hdcad.fem.torque import LAYER_MM, BearingContact
+
+    r, b, k, n = 30.0, 10.0, 400.0, 3600
+    phi = (np.arange(n) + 0.5) * 2 * np.pi / n  # from the y axis, the major axis
+    normal = np.column_stack([np.sin(phi), np.cos(phi)])
+    ring = BearingContact(np.arange(n) + 1, np.arange(n) + n + 1, r * normal, (r - LAYER_MM) * normal,
+                          np.full(n, 2 * np.pi * r / n), normal)  # fmt: skip
+    held = np.zeros((n, 3))
+
+    def pressed(pressure):  # the bore moved in by the compression that gives this pressure
+        return np.column_stack([-(pressure / k)[:, None] * normal, np.zeros(n)])
+
+    uniform = np.where(normal[:, 1] > 0, 0.2, 0.0)
+    assert ring.lobe_loads(pressed(uniform), held, k, b) == pytest.approx([2 * 0.2 * r * b, 0.0], rel=1e-5, abs=1e-9)
+    oval = 0.15 * np.cos(2 * phi)
+    assert ring.lobe_loads(pressed(oval), held, k, b) == pytest.approx([0.1 * r * b] * 2, rel=1e-5)
+
+
 # --------------------------------------------------------------------------- the loop on the FE model
 
 OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
@@ -152,6 +174,26 @@ def test_a_rigid_bearing_reproduces_the_rigid_cam(held, tmp_path):
     stiff = _ring_run(drive, tmp_path, "stiff", path[:2], 0.4, 0.0, 1e3 * drive_foundation(drive)[0])
     assert stiff["rotation"][1] == pytest.approx(rigid["rotation"][1], rel=0.01)
     assert stiff["in_contact"][1] == rigid["in_contact"][1]
+
+
+@pytest.mark.slow
+def test_the_lobe_loads_on_the_balls_rise_with_the_torque_as_the_closed_form(tmp_path, ccx):
+    """The bore's pressure on the elastic bearing, summed over each half of the ring: the two lobes carry the
+    same load, and its rise from zero to the rated torque is MODEL.md 12.3's T/(2 r) tan(alpha) within 20 %
+    (the FE spreads it over the teeth in contact, each at its own flank angle); at zero torque the toothed
+    ring presses harder than the bare rim's ring force."""
+    from hdcad.fem.bearing import drive_foundation
+    from hdcad.fem.windup import _ring_run, lobe_load_check
+
+    drive = _optimum_drive()
+    path = np.array([0.0, 40.0, 80.0])
+    run = _ring_run(drive, tmp_path, "lobes", path, 0.4, 0.0, drive_foundation(drive)[0])
+    lobes = np.array(run["lobe_loads"])
+    assert np.all(np.abs(lobes[:, 0] / lobes[:, 1] - 1) < 1e-3)
+    assert np.all(np.diff(lobes[:, 0]) > 0)
+    check = lobe_load_check(drive, path, run["lobe_loads"], 80.0)
+    assert abs(check["rise_agreement"]) < 0.2, check
+    assert check["fe_at_zero_n"] > check["bare_rim_ring_force_n"]
 
 
 # --------------------------------------------------------------------------- the command
@@ -234,6 +276,8 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     for point in data["curve"]:
         assert {"torque_nm", "rotation_rad", "teeth_in_contact", "contact_share", "max_tooth_force_n",
                 "compliance_share"} <= point.keys()
+        assert point["bearing_lobe_load_n"] > 0  # the balls carry the ring at every level
+    assert abs(data["checks"]["bearing_lobe_load"]["rise_agreement"]) < 0.2
     assert data["friction"] == 0.1 and data["hysteresis_arcmin"] > 0.01  # friction opens the loop
     assert data["checks"]["cup_twist_passed"]
     path = np.array([p["applied_nm"] for p in data["curve"]])

@@ -208,6 +208,50 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     assert sheet["anchor"]["ratcheting_torque_nm"] == [880.0, 680.0]
 
 
+def test_the_datasheet_takes_the_bearings_lobe_loads_from_the_wind_up(tmp_path):
+    """With a wind-up whose loaded ring carries the lobe loads on the balls, L10 and the bearing's limit on the
+    rated torque come from them and the race's ring force (the FE ring has no race); without them, from the
+    closed form."""
+    from hdcad import datasheet
+    from hdcad.strength.hertz import ring_force
+
+    drive = Drive.from_file(FEASIBLE)
+    applied = [0.0, 400.0, 800.0, 3000.0, 800.0, 400.0, 0.0]
+    through_ring = [60.0, 2000.0, 3900.0, 14000.0, 4000.0, 2100.0, 70.0]  # N; the unloading branch must not be read
+    fit = {"T1_nm": 10.0, "T2_nm": 50.0, "K1": 1e4, "K2": 2e4, "K3": 3e4, "lost_motion_arcmin": 1.0,
+           "hysteresis_arcmin": 1.0, "secant_stiffness_rated": 2e4}  # fmt: skip
+    curve = [{"applied_nm": t, "bearing_lobe_load_n": f} for t, f in zip(applied, through_ring)]
+    sheet = datasheet.build(drive, None, stiffness={"stiffness": {**fit, "curve": curve}})
+    closed = datasheet.build(drive, None)
+    gear, load, d = drive.gear, drive.design.load, sheet["details"]
+    race = ring_force(drive.material.E_gpa * 1e3, drive.sizes.face_width, gear.bearing_thickness,
+                      (gear.bore_diameter - gear.bearing_thickness) / 2.0, drive.geometry.w0)  # fmt: skip
+    assert 50.0 < race < 500.0  # Roark's ring of the race (Sb 1.5 mm) to w0
+
+    def P(T):
+        return np.interp(T, applied[:4], through_ring[:4]) + race
+
+    rated = sheet["rated_torque_nm"]
+    assert 0 < rated < d["bearing_torque_nm"] < 3000.0 or 0 < d["bearing_torque_nm"] == rated < 3000.0
+    assert d["lobe_load_at_rated_n"] == pytest.approx(P(rated), rel=1e-9)
+    assert sheet["bearing_l10_h"] == pytest.approx(float(l10_hours(d["bearing_rating_n"], P(rated), load.speed_rpm, gear.z1)))
+    at_limit = float(l10_hours(d["bearing_rating_n"], P(d["bearing_torque_nm"]), load.speed_rpm, gear.z1))
+    assert at_limit == pytest.approx(load.life_hours, rel=1e-6)  # the bearing's limit gives the life asked
+    assert sheet["sources"]["bearing_l10_h"] == "FE + analytic" and closed["sources"]["bearing_l10_h"] == "analytic"
+    closed_form = 0.5 * rated * 1e3 / d["contact_radius_mm"] * math.tan(math.radians(d["contact_angle_deg"])) + d["cam_force_n"]
+    assert d["closed_form_lobe_load_at_rated_n"] == pytest.approx(closed_form, rel=1e-9)
+    assert d["cam_force_n"] > race  # the closed form's cam force: the rim's and the race's
+    # a curve that ends below the rated torque: past its peak, the closed form's slope
+    low = [{"applied_nm": t, "bearing_lobe_load_n": f} for t, f in ((0.0, 60.0), (100.0, 500.0), (0.0, 70.0))]
+    short = datasheet.build(drive, None, stiffness={"stiffness": {**fit, "curve": low}})
+    slope = 0.5e3 / d["contact_radius_mm"] * math.tan(math.radians(d["contact_angle_deg"]))
+    beyond = short["rated_torque_nm"]
+    assert beyond > 100.0
+    assert short["details"]["lobe_load_at_rated_n"] == pytest.approx(500.0 + (beyond - 100.0) * slope + race, rel=1e-9)
+    old = datasheet.build(drive, None, stiffness={"stiffness": {**fit, "curve": [{"applied_nm": t} for t in applied]}})
+    assert old["bearing_l10_h"] == pytest.approx(closed["bearing_l10_h"]) and old["sources"]["bearing_l10_h"] == "analytic"
+
+
 def test_the_datasheet_with_its_fe_models(tmp_path, ccx):
     """The rim model's roots and the buckling FE feed the page; the FE sources are named."""
     out = tmp_path / "sheet"

@@ -120,22 +120,32 @@ def read_frd(path: Path, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return last["DISP"], last["STRESS"]
 
 
-def read_dat_node_values(path: Path, node: int, kind: str = "") -> dict[float, np.ndarray]:
-    """Values a *NODE PRINT wrote for one node in a .dat file, by output time (last write per time); kind: only
-    the blocks whose header names it ("displacements", "forces")."""
+def read_dat_nodes(path: Path, nodes, kind: str = "") -> dict[float, np.ndarray]:
+    """Values a *NODE PRINT wrote for the given nodes in a .dat file, by output time (last write per time), each
+    (len(nodes), 3) in the order given, NaN where a node was not written; kind: only the blocks whose header names
+    it ("displacements", "forces")."""
+    row = {int(n): i for i, n in enumerate(nodes)}
     out: dict[float, np.ndarray] = {}
-    time = None
+    values = None
     header = re.compile(r"and time\s+(\S+)")
     with open(path) as f:
         for line in f:
             match = header.search(line)
             if match:
-                time = float(match.group(1)) if kind in line else None
+                values = None
+                if kind in line:
+                    values = out.setdefault(float(match.group(1)), np.full((len(row), 3), np.nan))
                 continue
             parts = line.split()
-            if time is not None and len(parts) == 4 and parts[0] == str(node):
-                out[time] = np.array([float(v) for v in parts[1:]])
+            if values is not None and len(parts) == 4 and parts[0].isdigit() and int(parts[0]) in row:
+                values[row[int(parts[0])]] = [float(v) for v in parts[1:]]
     return out
+
+
+def read_dat_node_values(path: Path, node: int, kind: str = "") -> dict[float, np.ndarray]:
+    """Values a *NODE PRINT wrote for one node in a .dat file, by output time (last write per time); kind: only
+    the blocks whose header names it ("displacements", "forces")."""
+    return {t: v[0] for t, v in read_dat_nodes(path, [node], kind).items() if not np.isnan(v[0]).any()}
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:

@@ -240,6 +240,65 @@ SLIPPERY = 1e-4
 RACE_ELEMENTS = 2
 
 
+def edge_weights(nodes: np.ndarray, a: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """The length (mm) of boundary each node stands for on quadratic edges (corners a, b, midside m): Simpson's
+    weights, a sixth of each edge at its corners and two thirds at its midside node."""
+    length = np.hypot(*(nodes[m] - nodes[a]).T) + np.hypot(*(nodes[b] - nodes[m]).T)
+    weight = np.zeros(len(nodes))
+    np.add.at(weight, a, length / 6)
+    np.add.at(weight, b, length / 6)
+    np.add.at(weight, m, 4 * length / 6)
+    return weight
+
+
+def bore_edges(drive: Drive, model: _Model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The flexspline mesh's quadratic edges on the bore: their corner, corner and midside nodes (indices)."""
+    r_bore = drive.gear.bore_diameter / 2.0
+    tri, nodes = model.fs_tri, model.fs_nodes
+    edges = boundary_edges(tri)
+    a, b, m = tri[edges[:, 0], edges[:, 1]], tri[edges[:, 0], (edges[:, 1] + 1) % 3], tri[edges[:, 0], 3 + edges[:, 1]]
+    on_bore = (np.abs(np.hypot(*nodes[a].T) - r_bore) < 1e-7 * r_bore) & (np.abs(np.hypot(*nodes[b].T) - r_bore) < 1e-7 * r_bore)
+    return a[on_bore], b[on_bore], m[on_bore]
+
+
+@dataclass(frozen=True)
+class BearingContact:
+    """The elastic bearing's layer node by node (no race): each bore node above its held node, the bore length
+    each stands for (Simpson's weights on the quadratic edges, mm) and the cam's normal there."""
+
+    bore_ids: np.ndarray  # deck ids of the bore's nodes
+    held_ids: np.ndarray  # deck ids of the layer's inner nodes under them
+    bore_xy: np.ndarray  # (k, 2) undeformed
+    held_xy: np.ndarray  # (k, 2) undeformed
+    weight: np.ndarray  # (k,) mm of bore
+    normal: np.ndarray  # (k, 2) the cam's outward normal under each bore node
+
+    def lobe_loads(self, u_bore: np.ndarray, u_held: np.ndarray, foundation: float, face_width: float) -> np.ndarray:
+        """The radial load (N) each lobe puts on the bearing: the foundation's pressure (foundation times the
+        layer's compression, its material has no Poisson coupling into the radial stress) over the bore, summed
+        as a vector over each half of the ring (the lobe's load zone, either side of the minor axis), and its
+        size. A bilateral foundation: where the bore would lift off it pulls, near the minor axis, where that
+        adds little to the lobe's resultant."""
+        gap = (self.bore_xy + u_bore[:, :2] - self.held_xy - u_held[:, :2]) * self.normal
+        pressure = foundation * (LAYER_MM - gap.sum(axis=1))
+        force = -(pressure * self.weight * face_width)[:, None] * self.normal  # on the bearing, inward
+        upper = self.bore_xy[:, 1] > 0  # the major axis is the y axis (hdcad.fem.cam)
+        return np.array([np.hypot(*force[upper].sum(axis=0)), np.hypot(*force[~upper].sum(axis=0))])
+
+
+def bearing_contact(drive: Drive, model: _Model) -> BearingContact:
+    """The layer of bearing_layer (without race) as BearingContact, in write_deck's numbering."""
+    a, b, m = bore_edges(drive, model)
+    nodes = model.fs_nodes
+    bore = np.unique(np.concatenate([a, b, m]))
+    weight = edge_weights(nodes, a, b, m)
+    first = len(model.fs_nodes) + len(model.cs_nodes) + 1
+    held_xy = nodes[bore] * (1.0 - LAYER_MM / (drive.gear.bore_diameter / 2.0))
+    outward = bore_position(drive, nodes[bore]) - bore_position(drive, nodes[bore], depth=LAYER_MM)
+    normal = outward / np.hypot(*outward.T)[:, None]
+    return BearingContact(bore + 1, np.arange(first, first + len(bore)), nodes[bore], held_xy, weight[bore], normal)
+
+
 def bearing_layer(drive: Drive, model: _Model, first_node: int, race: bool = False):
     """The rings of 8-node quadrilaterals under the bore's edges that carry the elastic bearing: with race, first
     the bearing's outer race (Sb thick, steel, its outside the bore's own nodes: pressed in), then the layer
@@ -250,11 +309,8 @@ def bearing_layer(drive: Drive, model: _Model, first_node: int, race: bool = Fal
     it would move that bore point); each ring's elements in deck numbers (m, 8, 1-based), the race's first;
     and the inner surface's depth under the bore (mm)."""
     r_bore = drive.gear.bore_diameter / 2.0
-    tri, nodes = model.fs_tri, model.fs_nodes
-    edges = boundary_edges(tri)
-    a, b, m = tri[edges[:, 0], edges[:, 1]], tri[edges[:, 0], (edges[:, 1] + 1) % 3], tri[edges[:, 0], 3 + edges[:, 1]]
-    on_bore = (np.abs(np.hypot(*nodes[a].T) - r_bore) < 1e-7 * r_bore) & (np.abs(np.hypot(*nodes[b].T) - r_bore) < 1e-7 * r_bore)
-    a, b, m = a[on_bore], b[on_bore], m[on_bore]
+    nodes = model.fs_nodes
+    a, b, m = bore_edges(drive, model)
     bore = np.unique(np.concatenate([a, b, m]))
     corners = np.unique(np.concatenate([a, b]))
     sb = drive.gear.bearing_thickness
@@ -360,6 +416,11 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         lines += ["*NSET, NSET=DRIVE", f"{drive_node}"]
     lines += set_lines("*NSET, NSET=BORE", held_ids) + set_lines("*NSET, NSET=OUTER", m.outer + n_fs + 1)
     lines += ["*NSET, NSET=ROT", f"{rot}"]
+    printed = ["*NODE PRINT, NSET=ROT", "U"]
+    if foundation is not None and not race:  # the bearing's compression, node by node (BearingContact)
+        contact = bearing_contact(drive, m)
+        lines += set_lines("*NSET, NSET=LAYER", np.concatenate([contact.bore_ids, contact.held_ids]))
+        printed += ["*NODE PRINT, NSET=LAYER", "U"]
     # edge k of a CPE6 (corners k, k + 1) is face S{k + 1}
     lines += ["*SURFACE, NAME=FS_TEETH, TYPE=ELEMENT"] + [f"{e + 1}, S{k + 1}" for e, k in m.fs_faces]
     lines += ["*SURFACE, NAME=CS_TEETH, TYPE=ELEMENT"] + [f"{e + e_cs}, S{k + 1}" for e, k in m.cs_faces]
@@ -421,7 +482,7 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
         outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
         steps.append((grip if i == 1 else [], loads, outputs))
-    lines_of = [(change, loads, ["*NODE PRINT, NSET=ROT", "U"] + outputs, *steady) for change, loads, outputs in steps]
+    lines_of = [(change, loads, printed + outputs, *steady) for change, loads, outputs in steps]
     if turn_to is not None:
         # small increments: the turn passes the torque's peak, where the teeth start to ride over
         turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {turn_to:.9g}"]

@@ -28,7 +28,7 @@ import numpy as np
 from ..drive import Drive
 from ..model.design import DesignError
 from .bearing import drive_foundation
-from .calculix import read_dat_node_values, read_frd_steps, run_ccx
+from .calculix import read_dat_node_values, read_dat_nodes, read_frd_steps, run_ccx
 from .torque import (
     CONTACT_WINDOW_MM,
     TORQUE_MESH_SIZE_MM,
@@ -39,6 +39,8 @@ from .torque import (
     HOLD_SPRING,
     _nearest,
     _window,
+    bearing_contact,
+    edge_weights,
     write_deck,
 )
 from .twist import cup_twist
@@ -149,6 +151,7 @@ class WindupPoint:
     max_tooth_force_n: float
     compliance_share: dict  # part -> share of the wind-up (loading branch), else None
     applied_nm: float  # the step's applied torque: what the teeth carry and the hold spring's
+    bearing_lobe_load_n: float | None = None  # the larger lobe's radial load on the balls (elastic bearing), N
 
 
 @dataclass(frozen=True)
@@ -182,7 +185,7 @@ class Windup:
             "curve": [{"torque_nm": p.torque_nm, "rotation_rad": p.rotation_rad, "ring_rad": p.ring_rad,
                        "cup_rad": p.cup_rad, "teeth_in_contact": p.teeth_in_contact, "contact_share": p.contact_share,
                        "max_tooth_force_n": p.max_tooth_force_n, "compliance_share": p.compliance_share,
-                       "applied_nm": p.applied_nm}
+                       "applied_nm": p.applied_nm, "bearing_lobe_load_n": p.bearing_lobe_load_n}
                       for p in self.points],
             "T1_nm": f.T1, "T2_nm": f.T2, "K1": f.K1, "K2": f.K2, "K3": f.K3,
             "secant_stiffness_rated": self.secant_stiffness_rated,
@@ -200,12 +203,7 @@ def _tooth_forces(model, steps_contact: np.ndarray, z1: int, face_width: float) 
     (Simpson's weights on each quadratic edge), times the face width."""
     tri, nodes = model.fs_tri, model.fs_nodes
     e, k = model.fs_faces[:, 0], model.fs_faces[:, 1]
-    a, b, m = tri[e, k], tri[e, (k + 1) % 3], tri[e, 3 + k]
-    length = np.hypot(*(nodes[m] - nodes[a]).T) + np.hypot(*(nodes[b] - nodes[m]).T)
-    weight = np.zeros(len(nodes))
-    np.add.at(weight, a, length / 6)
-    np.add.at(weight, b, length / 6)
-    np.add.at(weight, m, 4 * length / 6)
+    weight = edge_weights(nodes, tri[e, k], tri[e, (k + 1) % 3], tri[e, 3 + k])
     pressure = np.nan_to_num(steps_contact[: len(nodes), 3])
     force = np.zeros(z1)
     touched = np.flatnonzero(weight > 0)
@@ -240,8 +238,15 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
             rotation = np.array([rotations[t][0] for t in times])
             carried = path - HOLD_SPRING * rotation / 1e3  # N m: the hold spring's share taken off
             forces = [_tooth_forces(model, c, z1, drive.sizes.face_width) for c in contact]
+            lobes = None
+            if foundation is not None:  # each lobe's radial load on the bearing, from the layer's compression
+                layer = bearing_contact(drive, model)
+                k = len(layer.bore_ids)
+                shown = read_dat_nodes(folder / f"{job}.dat", np.concatenate([layer.bore_ids, layer.held_ids]),
+                                       "displacements")  # fmt: skip
+                lobes = [layer.lobe_loads(shown[t][:k], shown[t][k:], foundation, drive.sizes.face_width) for t in times]
             return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "forces": forces, "window": window,
-                    "nodes": n_nodes, "model": model}  # fmt: skip
+                    "nodes": n_nodes, "model": model, "lobe_loads": lobes}  # fmt: skip
         window *= 2
 
 
@@ -286,11 +291,13 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
                      "cup": float(cup_rad[i] / total[i])}  # fmt: skip
         n = len(elastic["in_contact"][i])
         points.append(WindupPoint(float(t), float(total[i]), float(ring[i]), float(cup_rad[i]), n, n / z1,
-                                  float(elastic["forces"][i].max()), share, float(path[i])))  # fmt: skip
+                                  float(elastic["forces"][i].max()), share, float(path[i]),
+                                  float(elastic["lobe_loads"][i].max())))  # fmt: skip
     fit = fit_three_segments(carried[up], total[up])
     at_rated = _at(carried, total, up, rated)
     checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
-              "bearing_ring_force_n": ring_force}  # fmt: skip
+              "bearing_ring_force_n": ring_force,
+              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated)}  # fmt: skip
     return Windup(
         points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
         lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
@@ -299,6 +306,33 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
         window_mm=elastic["window"], nodes=elastic["nodes"], mesh_size_mm=mesh_size,
         seconds=time.perf_counter() - start, directory=folder,
     )  # fmt: skip
+
+
+def _lobe_line(c: dict, rated: float) -> str:
+    return (f"  each lobe's load on the balls (FE): {c['fe_at_zero_n']:,.0f} N at zero torque (the bare rim's ring force"
+            f" {c['bare_rim_ring_force_n']:,.1f} N: the teeth stiffen the ring), rising by {c['fe_rise_to_rated_n']:,.0f} N"
+            f" to the rated {rated:g} N m (closed form {c['closed_form_rise_to_rated_n']:,.0f} N,"
+            f" {100 * c['rise_agreement']:+.1f} %)")
+
+
+def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: float) -> dict:
+    """The FE's lobe loads on the bearing beside MODEL.md 12.3's closed forms: their rise from zero to the rated
+    torque against half the teeth's tangential force times tan(alpha) (the FE's spreads over the teeth in
+    contact, each at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its
+    teeth, which stiffen it in bending: the FE's figure is the larger)."""
+    from ..strength.hertz import ring_force
+    from ..strength.life import lobe_load
+
+    gear = drive.gear
+    rim = ring_force(drive.material.E_gpa * 1e3, drive.sizes.face_width, gear.rim_thickness,
+                     (gear.bore_diameter + gear.rim_thickness) / 2.0, drive.geometry.w0)  # fmt: skip
+    up = branches(path)["loading"]
+    largest = np.array([lobe_loads[i].max() for i in up])
+    at_zero = float(largest[0])
+    at_rated = float(np.interp(rated, path[up], largest))
+    rise = float(lobe_load(rated, drive.geometry.r, math.radians(gear.alpha_deg)))
+    return {"fe_at_zero_n": at_zero, "bare_rim_ring_force_n": float(rim), "fe_rise_to_rated_n": at_rated - at_zero,
+            "closed_form_rise_to_rated_n": rise, "rise_agreement": rise / (at_rated - at_zero) - 1.0}  # fmt: skip
 
 
 def lines(w: Windup, name: str) -> list[str]:
@@ -318,6 +352,7 @@ def lines(w: Windup, name: str) -> list[str]:
         f" hysteresis at zero torque after +-{w.peak_torque_nm:g} N m: {w.hysteresis_arcmin:.3f} arcmin",
         f"  bearing: {w.foundation_n_per_mm3:.4g} N/mm^3 under the bore (balls {w.ball_stiffness_n_per_mm:.4g} N/mm each,"
         f" linearized at {w.checks['bearing_ring_force_n']:.0f} N a lobe)",
+        _lobe_line(w.checks["bearing_lobe_load"], w.rated_torque_nm),
         f"  cup in torsion: FE {cup.fe_nm_per_rad:.4g} N m/rad, closed form {cup.closed_form_nm_per_rad:.4g} (wall"
         f" {cup.wall_nm_per_rad:.4g}, diaphragm {cup.diaphragm_nm_per_rad:.4g}): {100 * cup.agreement:+.2f} %",
         "  torque N m | rotation mrad | teeth in contact | largest tooth force N | share: ring, bearing, cup",
