@@ -86,6 +86,44 @@ def test_optimize_writes_a_design_that_analyze_accepts(tmp_path):
     assert again["w0_mm"] == pytest.approx(data["best"]["w"] * 0.4)
 
 
+def _flat(tmp_path):
+    """The template without coning: one section, so that a small run stays quick."""
+    flat = tmp_path / "flat.toml"
+    flat.write_text(TEMPLATE.read_text().replace('law = "linear"', 'law = "none"'))
+    return flat
+
+
+def test_optimize_weighs_its_objective_by_alpha_and_beta_and_plots_a_front(tmp_path):
+    """--alpha/--beta reach the objective the optimizer maximises: F = alpha Phi_a - beta w0 in the JSON, and with
+    alpha = 0 the optimum is the smallest w0 the bounds allow (w on its lower bound, F = -beta w_low m). --pareto
+    without --cases plots the two-objective front."""
+    flat = _flat(tmp_path)
+    weighted = json.loads(hdcad("optimize", flat, *SMALL_RUN, "--alpha", "2", "--beta", "3", "--json").stdout)
+    assert weighted["objective"] == "face" and weighted["feasible"]
+    assert weighted["F"] == pytest.approx(2 * weighted["phi_a_deg"] - 3 * weighted["w0_mm"], abs=1e-9)
+    png = tmp_path / "front.png"
+    run = hdcad("optimize", flat, *SMALL_RUN, "--alpha", "0", "--beta", "1", "--pareto", png)
+    assert run.returncode == 0, run.stderr
+    low = float(re.search(r"^w = \[([0-9.]+),", flat.read_text(), re.M).group(1))
+    module = float(re.search(r"^module = ([0-9.]+)", flat.read_text(), re.M).group(1))
+    only_w0 = json.loads(hdcad("optimize", flat, *SMALL_RUN, "--alpha", "0", "--beta", "1", "--json").stdout)
+    assert only_w0["feasible"] and only_w0["best"]["w"] == pytest.approx(low, abs=1e-6)
+    assert only_w0["F"] == pytest.approx(-low * module, abs=1e-6)
+    front = int(re.search(r"Pareto front: (\d+) feasible non-dominated designs, plotted in", run.stdout).group(1))
+    assert front >= 1 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_optimize_without_the_root_constraints_keeps_the_seeds_five(tmp_path):
+    """--no-root-constraints: the optimum is searched and written under g1..g5 alone (MODEL.md 6)."""
+    best = tmp_path / "best.toml"
+    run = hdcad("optimize", _flat(tmp_path), *SMALL_RUN, "--no-root-constraints", "-o", best)
+    assert run.returncode == 0, run.stderr
+    assert "root_constraints = false" in best.read_text()
+    again = json.loads(hdcad("analyze", best, "--json").stdout)
+    assert set(again["constraints"]) == {f"g{i}" for i in range(1, 6)} and again["feasible"]
+    assert "g6 to g8 switched off" in hdcad("analyze", best).stdout
+
+
 @pytest.mark.slow
 def test_optimize_same_seed_same_output():
     runs = [hdcad("optimize", TEMPLATE, *SMALL_RUN, "--seed", "5", "--json") for _ in range(2)]

@@ -167,7 +167,9 @@ def test_convergence_and_comparison_of_two_designs(design, tmp_path):
     compare = summary["compare"]
     assert compare["design"] == "other" and compare["ratio"] < 1.0
     assert compare["ratio"] == pytest.approx(compare["ring_theory_ratio"], rel=0.03)
-    assert compare["ring_theory_ratio"] == pytest.approx(summary["result"]["ring_theory_mpa"] / compare["ring_theory_mpa"])
+    # a thin ring bent into w0 cos 2phi changes its curvature by 3 w0 / r^2: the stress goes as w0 (the model's ring
+    # theory, with the cam's exact curvature, lands within 1 % of that on these two designs)
+    assert compare["ring_theory_ratio"] == pytest.approx(design.mesh.w / other.mesh.w, rel=0.01)
     assert compare["seed_ratio"] == pytest.approx(313.5 / 457.7)
 
 
