@@ -185,6 +185,8 @@ def build_pages(
                 check_figure(report, design.criteria, check_result,
                              f"{drive.name}: c and g on the meshes (points) and analytic (lines)")
             )  # fmt: skip
+    else:
+        notes.append("mesh interference check: left out (--no-check)")
     tolerance = None
     if design.tolerances.varying:
         from .model.tolerance import analyze_tolerances
@@ -208,6 +210,8 @@ def build_pages(
     views = []
     if solids:
         views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
+    else:
+        notes.append("views of the solids: left out (--no-solids)")
 
     env = jinja2.Environment(
         loader=jinja2.PackageLoader("hdcad", "."), autoescape=jinja2.select_autoescape(["html", "html.j2"]),

@@ -40,8 +40,9 @@ def files(tmp_path_factory):
     write_design(load_design(INITIAL).with_mesh(PLANAR), out / "planar.toml")
     cases = out / "cases.json"
     run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--local-starts", "2",
-                "--results", cases)
+                "--results", cases, "--json", "--pareto", out / "front.png")  # fmt: skip
     assert run.returncode == 0, run.stderr
+    (out / "cases-stdout.json").write_text(run.stdout)
     fem = None
     if shutil.which("ccx") or os.environ.get("CI"):  # under CI the FE section is required
         run = hdcad("fem", feasible, "--mesh-size", "0.1", "-o", out / "fem", "--compare", INITIAL)
@@ -119,6 +120,15 @@ def test_feasible_report_holds_everything_inline(feasible_html, files, request):
         assert f"<strong>{torque['teeth_in_contact']}</strong> tooth pairs in contact" in html
 
 
+def test_optimize_cases_prints_its_results_as_json_and_plots_their_front(files):
+    """optimize --cases --json prints what --results writes (each case, the front's size) and --pareto plots it."""
+    out, cases = files[0], json.loads(files[2].read_text())
+    printed = json.loads((out / "cases-stdout.json").read_text())
+    assert printed["cases"] == cases["cases"] and len(printed["cases"]) == 5
+    assert printed["front"] == cases["front_summary"] and printed["front"]["size"] == len(cases["front"]) > 0
+    assert (out / "front.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_infeasible_report_shows_failed_constraints_first(tmp_path):
     design = load_design(INITIAL)
     html = build_report(design, check=True, solids=True)
@@ -167,6 +177,32 @@ def test_tolerance_section_sets_the_robust_optimum_beside_the_design():
     assert section.count("<img ") == 2  # one figure per design
     largest = Drive(design).analysis["angular_backlash"]["largest_arcsec"]
     assert f"Angular backlash at the output, no load: {largest:.2f} arcsec" in markdown
+
+def test_report_command_sets_the_robust_design_beside_and_leaves_out_what_it_is_told(files, tmp_path):
+    """report --robust --summary --no-check --no-solids from the command line: both designs' tolerance figures in the
+    page and the summary; no mesh check and no views of the solids, each said under "Not shown"."""
+    from dataclasses import replace
+
+    from hdcad.model.tolerance import analyze_tolerances
+
+    feasible = files[1]
+    robust = tmp_path / "robust.toml"
+    write_design(load_design(INITIAL).with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 - 0.01)), robust)
+    page, summary = tmp_path / "r.html", tmp_path / "r.md"
+    run = hdcad("report", feasible, "--robust", robust, "--no-check", "--no-solids", "-o", page, "--summary", summary)
+    assert run.returncode == 0, run.stderr
+    html, markdown = page.read_text(), summary.read_text()
+    section = html[html.index('id="tolerance"'):html.index('id="inspection"')]
+    yields = [analyze_tolerances(load_design(f), load_design(feasible).tolerances).yield_ for f in (feasible, robust)]
+    assert yields[0] != yields[1]
+    for text in (section, markdown):
+        assert all(f"{100 * y:.2f} %" in text for y in yields) and "robust" in text
+    assert section.count("<img ") == 2
+    assert 'id="check"' not in html and "Mesh check" not in markdown and 'id="solid-views"' not in html
+    assert "<svg" not in html
+    shown = html[html.index('id="notes"'):]
+    assert "mesh interference check: left out (--no-check)" in shown and "views of the solids: left out (--no-solids)" in shown
+
 
 @pytest.mark.parametrize(
     "args, key",
