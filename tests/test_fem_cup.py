@@ -6,6 +6,7 @@ import math
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -81,15 +82,30 @@ def test_bearing_edges_are_rounded_to_the_corner_radius():
     assert cup.edge_drop(np.array([0.0]), 10.0, e, False)[0] == 0.0  # a symmetry plane, not an edge
 
 
+def _cylinder_by_command(design, folder):
+    """`hdcad fem --cup --free-cylinder` on design: the summary's figures under CupResult's names."""
+    path = folder.parent / f"{folder.name}.toml"
+    write_design(design, path)
+    out = _hdcad("fem", path, "--cup", "--free-cylinder", "--mesh-size", COARSE, "-o", folder)
+    assert out.returncode == 0, out.stderr
+    assert "free cylinder" in out.stdout and str(folder) in out.stdout
+    c = json.loads((folder / "summary.json").read_text())["cup"]
+    assert c["free_cylinder"] is True and c["mesh_size_mm"] == COARSE
+    halves = c["contact_beta_deg"]
+    return SimpleNamespace(major_radial_mm=c["major_axis_radial_mm"], w0_mm=c["w0_mm"], mid_hoop_mpa=c["open_end_hoop_mpa"],
+                           ring_theory_mpa=c["ring_theory_mpa"], max_von_mises_mpa=c["max_von_mises_mpa"],
+                           contact_beta_deg=(halves["open_half"], halves["inner_half"]))  # fmt: skip
+
+
 @pytest.fixture(scope="module")
 def cylinders(design, tmp_path_factory):
-    """The free cylinder at the seed's w0 and at 1.25 times it."""
+    """The free cylinder at the seed's w0 (by the command) and at 1.25 times it (by the study)."""
     tool("ccx")
     tmp = tmp_path_factory.mktemp("cylinder")
     x = design.mesh.planar()
     x[4] *= 1.25
     more = design.with_mesh(Mesh.from_vector(x))
-    return [cup.CupStudy(d, COARSE, free_cylinder=True).run_staged(tmp / name) for name, d in (("w", design), ("w125", more))]
+    return [_cylinder_by_command(design, tmp / "w"), cup.CupStudy(more, COARSE, free_cylinder=True).run_staged(tmp / "w125")]
 
 
 @needs_ccx
