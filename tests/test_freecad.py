@@ -22,6 +22,8 @@ HDCAD = [sys.executable, "-m", "hdcad.cli"]
 UP_TO_DATE = ["Up-to-date"]  # a FreeCAD object's State when recomputed without error
 CHANGE = {"z1": 100, "z2": 102, "module": 0.6}
 #: Values hdcad cannot use: a gear key, a tooth that comes to a point, a [cad] size.
+#: A design file of other meshing parameters, imported into the optimized drive.
+FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
 IMPOSSIBLE = {"negative_module": ["module", -1.0], "pointed_tooth": ["x1", 0.5], "long_face": ["face_width", 60.0]}
 
 
@@ -133,26 +135,42 @@ def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session
         assert name in (key, f"{section.split('.')[-1]}_{key}"), (name, where)
 
 
+#: The unit a key's tooltip must name, by what the key's name says it is.
+UNITS = [(r"_um$", "um"), (r"_deg$", "deg"), (r"_gpa$", "GPa"), (r"_strength$", "MPa"), (r"_torque$", "N m"),
+         (r"_rpm$", "rpm"), (r"_hours$", ", h"), (r"root_fillet$", "modules"), (r"^mesh\.h[12]$", "modules"),
+         (r"^((cad|gear)\.\w*(diameter|thickness|width|length|circle|bore|radius|depth)|gear\.module)$", "mm")]  # fmt: skip
+
+
 def test_every_property_says_what_it_is_and_its_unit(session, templates):
-    """The tooltip names the file's key and its note; where the template comments a key, the note starts
-    with that comment."""
+    """Each tooltip names the file's key, then what it is: where the template comments the key, that comment,
+    and the unit its name implies; hdcad/MODEL.md last."""
     import re
 
-    from hdcad.freecad.notes import NOTES
-
     tooltips = session[0]["tooltips"]
-    for name, where in session[0]["keys"].items():
-        assert tooltips[name] == f"{where}: {NOTES[where]} (hdcad/MODEL.md)", name
-    section, compared = None, 0
+    comments = {}
+    section = None
     for line in (templates / "xb60-initial.toml").read_text().splitlines():
         header = re.match(r"\[([a-z.]+)\]", line)
         if header:
             section = header.group(1)
         entry = re.match(r"([A-Za-z0-9_]+) = [^#]*#\s*(.+)$", line)
         if entry and not line.startswith("#"):
-            assert NOTES[f"{section}.{entry.group(1)}"].startswith(entry.group(2).strip()), line
-            compared += 1
-    assert compared >= 30
+            comments[f"{section}.{entry.group(1)}"] = entry.group(2).strip()
+    assert len(comments) >= 30
+    commented = with_unit = 0
+    for name, where in session[0]["keys"].items():
+        tip = tooltips[name]
+        assert tip.startswith(f"{where}: ") and tip.endswith(" (hdcad/MODEL.md)"), (name, tip)
+        note = tip[len(where) + 2:-len(" (hdcad/MODEL.md)")]
+        assert len(note) >= 2 and note != where, (name, tip)
+        if where in comments:
+            assert note.startswith(comments[where]), (name, tip, comments[where])
+            commented += 1
+        units = [unit for pattern, unit in UNITS if re.search(pattern, where)]
+        assert all(unit in note for unit in units), (name, tip, units)
+        with_unit += bool(units)
+    assert commented == len([w for w in comments if w in session[0]["keys"].values()]) >= 30
+    assert with_unit >= 40
 
 
 def test_a_new_gear_size_rebuilds_with_its_tip_radius(session, optimum_file):
@@ -280,7 +298,8 @@ def gui(home, session, tmp_path_factory):
     shot = ROOT / "exports" / "freecad" / "hdcad-workbench.png"
     shot.parent.mkdir(parents=True, exist_ok=True)
     settings = {"template": str(ROOT / "templates" / "xb60-initial.toml"), "out": str(folder / "seen.json"),
-                "screenshot": str(folder / "screenshot.png"), "fcstd": session[1]["fcstd"]}  # fmt: skip
+                "screenshot": str(folder / "screenshot.png"), "fcstd": session[1]["fcstd"],
+                "exported": str(folder / "exported.toml"), "imported": str(FEASIBLE)}  # fmt: skip
     env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "QTWEBENGINE_DISABLE_SANDBOX": "1"}
     command = [tool("xvfb-run"), "-a", "-s", "-screen 0 1600x1000x24", tool("freecad"),
                str(ROOT / "tests" / "freecad" / "gui_session.py")]  # fmt: skip
@@ -288,7 +307,7 @@ def gui(home, session, tmp_path_factory):
     seen = json.loads(Path(settings["out"]).read_text())
     assert "error" not in seen, seen["error"] + out.stderr[-2000:]
     os.replace(settings["screenshot"], shot)  # the README's picture, whole or not at all
-    return seen, shot
+    return seen, shot, folder
 
 
 def test_the_toolbar_and_menu_hold_every_command(gui):
@@ -342,6 +361,26 @@ def test_check_and_report_run_from_the_workbench(gui):
     assert "geometry: accepted (no overlap)" in seen["check_report"], seen["check_report"][-3000:]
     assert len(seen["browser"]) == 1 and seen["browser"][0].endswith("xb60-initial.html")
     assert seen["report_file"] > 100_000
+
+
+def test_the_design_file_commands_and_a_command_without_a_drive(gui, optimum_file):
+    """Export writes the drive's properties as they stand (the optimum); import sets them from another file and
+    rebuilds; a command with no drive to act on says so."""
+    seen = gui[0]
+    assert any("select a harmonic drive first" in m for m in seen["without_drive"]), seen["without_drive"]
+    exported = gui[2] / "exported.toml"
+    assert f"design written to {exported}" in seen["export_report"]
+    written, optimum = load_design(exported), load_design(optimum_file)
+    for key, value in seen["optimized"]["mesh"].items():
+        assert getattr(written.mesh, key) == pytest.approx(value, abs=1e-12), key
+    assert written.gear == optimum.gear and written.coning == optimum.coning
+    imported, other = seen["imported"], load_design(FEASIBLE)
+    assert "Up-to-date" in imported["state"] and "Invalid" not in imported["state"], imported["status"]  # the tree
+    # item stays "Expanded" from the screenshot
+    assert imported["source"] == str(FEASIBLE)
+    for key, value in imported["mesh"].items():
+        assert value == pytest.approx(getattr(other.mesh, key), abs=1e-12), key
+    assert any(abs(getattr(other.mesh, k) - v) > 1e-3 for k, v in seen["optimized"]["mesh"].items())
 
 
 def test_the_screenshot_shows_the_drive(gui):

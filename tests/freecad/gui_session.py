@@ -86,6 +86,9 @@ try:
     App.closeDocument(saved.Name)
 
     App.newDocument("drive")
+    Gui.runCommand("hdcad_Analyse")  # a document without a drive: the command says what it needs
+    settle()
+    seen["without_drive"], seen["messages"] = seen["messages"], []
     Gui.runCommand("hdcad_NewDrive")
     drive = [o for o in App.ActiveDocument.Objects if getattr(getattr(o, "Proxy", None), "Type", "") ==
              "hdcad::HarmonicDrive"][0]  # fmt: skip
@@ -116,6 +119,12 @@ try:
 
     seen["report_file"] = os.path.getsize(seen["browser"][0]) if seen["browser"] else None
 
+    # the optimum's properties written as a design file through the export command's file dialog
+    QtGui.QFileDialog.getSaveFileName = staticmethod(lambda *args, **kw: (settings["exported"], ""))
+    Gui.runCommand("hdcad_ExportDesign")
+    settle()
+    seen["export_report"] = report_view()
+
     # the screenshot: the optimum's analysis in the report view, the parts in the tree, seen from the open end
     Gui.runCommand("hdcad_Analyse")
     window = Gui.getMainWindow()
@@ -136,6 +145,13 @@ try:
     view.fitAll()
     settle()
     screenshot(settings["screenshot"])
+
+    # another design file read into the same drive through the import command's file dialog
+    QtGui.QFileDialog.getOpenFileName = staticmethod(lambda *args, **kw: (settings["imported"], ""))
+    Gui.runCommand("hdcad_ImportDesign")
+    wait_for_background()
+    seen["imported"] = {"state": list(drive.State), "status": drive.getStatusString(), "source": drive.source_file,
+                        "mesh": {k: getattr(drive, k) for k in ("x1", "x2", "h1", "h2", "w", "c")}}  # fmt: skip
 except Exception:
     import traceback
 
