@@ -104,6 +104,17 @@ def test_default_result_is_confirmed_on_the_analysis_grid(design, default_run):
     assert default_run.algorithm == "default"
 
 
+#: F of case III's optimum in the design section, from tests/benchmarks/bench_optimizer.py's independent long
+#: search (scipy's differential evolution over 129,000 designs, then a Nelder-Mead polish on the analysis grid).
+LONG_SEARCH_F = 16.2656
+
+
+def test_the_xb60_optimum_is_the_long_searchs(default_run):
+    """The default algorithm lands on the figure an independent long search finds (to its printed digits)."""
+    assert default_run.F == pytest.approx(LONG_SEARCH_F, abs=1e-3)
+    assert default_run.mesh.c == pytest.approx(0.9) and default_run.mesh.h1 == pytest.approx(1.9, abs=1e-6)
+
+
 def test_default_is_the_seed_ga_followed_by_the_refinement(design, default_run):
     """The default's first stage is the seed's GA with the same seed; the refinement only improves on it."""
     seed = optimize(design, seed=1, progress=False, algorithm="seed")

@@ -2,7 +2,7 @@
 (the seed's objective) and over the whole face (MODEL.md 10: linear coning, taper and crowning).
 
 Run: .venv/bin/python tests/benchmarks/bench_optimizer.py [--seeds 5] [--reference-evaluations 120000]
-     [--objective section|face|both] [--reference-seeds 3]
+     [--objective section|face|both|strength] [--reference-seeds 3]
 
 For XB60 case III (alpha 1, beta 1.5) and a ratio-50 and a ratio-160 drive
 (tests/benchmarks/ratio50.toml, ratio160.toml; the template's bounds, taper in
@@ -20,6 +20,12 @@ For XB60 case III (alpha 1, beta 1.5) and a ratio-50 and a ratio-160 drive
   F and the default's shortfall from it (positive: the default is behind);
 - the seed's plain GA (population 400, 100 generations) timed through the command
   line, start-up included, and the default's time as a ratio of it.
+
+With --objective strength it runs the XB60 alone over the face, under the strength
+constraints as `make run` sets them (g9: a ratcheting torque of at least 1,950 N m
+at every section) and g10 (Goodman's safety of at least STRENGTH_SAFETY at the rated
+torque, with the roots' notch factor STRENGTH_NOTCH_FACTOR given instead of the rim
+model's, so that the benchmark needs no FE), against the same reference.
 """
 
 from __future__ import annotations
@@ -50,6 +56,10 @@ DRIVES = {
     "ratio 160": ROOT / "tests" / "benchmarks" / "ratio160.toml",
 }
 ALPHA, BETA = 1.0, 1.5
+#: --objective strength: make run's g9 limit (N m), a g10 limit and the roots' fatigue notch factor it is taken at.
+STRENGTH_RATCHETING_NM = 1950.0
+STRENGTH_SAFETY = 1.2
+STRENGTH_NOTCH_FACTOR = 1.3
 
 
 def reference(design, evaluations: int, seed: int = 12345) -> tuple[float, np.ndarray, int]:
@@ -96,18 +106,24 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5)
     parser.add_argument("--reference-evaluations", type=int, default=120_000)
     parser.add_argument("--reference-seeds", type=int, default=3, help="differential evolutions over a face")
-    parser.add_argument("--objective", choices=("section", "face", "both"), default="both")
+    parser.add_argument("--objective", choices=("section", "face", "both", "strength"), default="both")
     args = parser.parse_args()
     optimize(load_design(DRIVES["XB60 (ratio 75)"]), population=8, generations=1, local_starts=1, progress=False)
     objectives = ("section", "face") if args.objective == "both" else (args.objective,)
+    drives = {"XB60 (ratio 75)": DRIVES["XB60 (ratio 75)"]} if args.objective == "strength" else DRIVES
 
     summary = {}
-    for objective, (name, path) in ((o, d) for o in objectives for d in DRIVES.items()):
+    for objective, (name, path) in ((o, d) for o in objectives for d in drives.items()):
         label = f"{name}, {objective}"
         design = load_design(path)
         # over a face: the linear coning of MODEL.md 10; over the design section alone: the planar model
-        coning = Coning("linear") if objective == "face" else Coning()
-        design = replace(design, coning=coning, criteria=replace(design.criteria, objective=objective))
+        over = "section" if objective == "section" else "face"
+        coning = Coning("linear") if over == "face" else Coning()
+        criteria = replace(design.criteria, objective=over)
+        if objective == "strength":
+            criteria = replace(criteria, min_ratcheting_torque=STRENGTH_RATCHETING_NM, min_fatigue_safety=STRENGTH_SAFETY)
+            design = replace(design, material=replace(design.material, root_fatigue_factor=STRENGTH_NOTCH_FACTOR))
+        design = replace(design, coning=coning, criteria=criteria)
         runs = []
         for seed in range(1, args.seeds + 1):
             start = time.perf_counter()
@@ -118,7 +134,7 @@ def main() -> None:
                   f" the GA alone F = {result.ga_F:.4f}", flush=True)  # fmt: skip
         start = time.perf_counter()
         tries = [reference(design, args.reference_evaluations, 12345 + k)
-                 for k in range(args.reference_seeds if objective == "face" else 1)]  # fmt: skip
+                 for k in range(args.reference_seeds if over == "face" else 1)]  # fmt: skip
         ref_F, ref_x, _ = max(tries, key=lambda t: t[0])
         spent = sum(t[2] for t in tries)
         ref_wall = time.perf_counter() - start
@@ -133,7 +149,20 @@ def main() -> None:
               f" the analysis grid) F = {ref_F:.4f} in {ref_wall:.0f} s (each run: {', '.join(f'{t[0]:.4f}' for t in tries)})"
               f" at x = {np.round(ref_x, 4).tolist()}; shortfall of the default's worst seed: {ref_F - min(F):+.5f}"
               " (target: under 0.01)", flush=True)  # fmt: skip
+        if objective == "strength":  # how near g9 and g10 the two optima sit: the smallest over the face
+            from hdcad.model.analysis import analyze
 
+            worst = min(runs, key=lambda r: r[1].F)[1].mesh
+            for who, mesh in (("default's worst seed", worst), ("reference", SearchProblem(design).mesh(ref_x))):
+                report = analyze(design.with_mesh(mesh))
+                rows = [report["constraints"]] + [row["constraints"] for row in report.get("sections", [])]
+                least = {g: min(row[g] for row in rows if g in row) for g in ("g3", "g4", "g9", "g10")}
+                print(f"{label}: {who}: smallest over the face " + ", ".join(f"{g} {v:.4g}" for g, v in least.items()),
+                      flush=True)  # fmt: skip
+
+    if args.objective == "strength":
+        print(json.dumps(summary))
+        return
     seed_seconds = [seed_run_seconds(DRIVES["XB60 (ratio 75)"]) for _ in range(3)]
     default_median = summary[f"XB60 (ratio 75), {objectives[0]}"]["median_seconds"]
     print(f"seed's GA, 400 x 100 through the command line: {statistics.median(seed_seconds):.1f} s median of 3"
