@@ -71,10 +71,11 @@ class Cluster:
         self.address = json.loads(self.file.read_text())["address"]
         self.workers = []
 
-    def add_worker(self):
+    def add_worker(self, preload: Path | None = None, env: dict | None = None):
+        extra = ["--preload", str(preload)] if preload is not None else []
         worker = subprocess.Popen([DASK, "worker", "--scheduler-file", self.file, "--nthreads", "1", "--nworkers", "1",
-                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                                  start_new_session=True)  # fmt: skip
+                                   "--no-dashboard", *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  start_new_session=True, env={**os.environ, **(env or {})})  # fmt: skip
         self.workers.append(worker)
         return worker
 
@@ -185,24 +186,63 @@ def test_a_lost_worker_loses_no_point(cluster, tmp_path):
     assert cluster.wait_for(2) == 2
 
 
+#: A `dask worker --preload` module: the worker's first sweep point runs, every later one waits for good, so that
+#: a sweep killed once its first point is written has exactly that one, whatever the machine's speed.
+GATE = """
+import os
+import time
+
+import hdcad.sweep.run as run
+
+_point = getattr(run.run_point, "__wrapped__", run.run_point)  # the module may be run twice in one process
+
+
+def first_only(*args, **kwargs):
+    try:
+        os.close(os.open(os.environ["HDCAD_TEST_FIRST"], os.O_CREAT | os.O_EXCL))
+    except FileExistsError:
+        while True:
+            time.sleep(1.0)
+    return _point(*args, **kwargs)
+
+
+first_only.__wrapped__ = _point
+run.run_point = first_only  # the tasks name the function by module and name: the worker finds this one
+"""
+
+
 def test_a_rerun_after_an_interruption_computes_only_the_missing_points(tmp_path):
-    path = sweep_file(tmp_path, seed=7)
-    run = subprocess.Popen([sys.executable, "-m", "hdcad.cli", "sweep", path, "-o", tmp_path / "out", "--workers", "1"],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
+    """Killed once its first point is written, on a worker that can finish no other, the sweep leaves that point
+    whole and no tables; the rerun computes the other three and leaves the first untouched."""
+    gate = tmp_path / "first_only.py"
+    gate.write_text(GATE)
+    cluster = Cluster(tmp_path)
     points = tmp_path / "out" / "points"
-    deadline = time.time() + 300
-    while not (points.exists() and any(points.glob("*.json"))):
-        assert time.time() < deadline and run.poll() is None
-        time.sleep(0.2)
-    os.killpg(run.pid, signal.SIGKILL)  # the command and its cluster
-    run.wait()
+    path = sweep_file(tmp_path, seed=7)
+    try:
+        cluster.add_worker(preload=gate, env={"HDCAD_TEST_FIRST": str(tmp_path / "first")})
+        assert cluster.wait_for(1) == 1
+        run = subprocess.Popen([sys.executable, "-m", "hdcad.cli", "sweep", path, "-o", tmp_path / "out", "--scheduler",
+                                cluster.address], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True)  # fmt: skip
+        deadline = time.time() + 300
+        while not (points.exists() and any(points.glob("*.json"))):
+            assert time.time() < deadline and run.poll() is None
+            time.sleep(0.2)
+        os.killpg(run.pid, signal.SIGKILL)
+        run.wait()
+    finally:
+        for worker in cluster.workers:  # its thread waits for good: no graceful close
+            os.killpg(worker.pid, signal.SIGKILL)
+        cluster.close()
     finished = {p.name: p.stat().st_mtime_ns for p in points.glob("*.json")}
-    assert 1 <= len(finished) < 4
+    assert len(finished) == 1 and (tmp_path / "first").exists()
+    json.loads(next(points.glob("*.json")).read_text())  # whole
     assert not list((tmp_path / "out").glob("results.*"))  # nothing half-written: the tables come at the end
     again = hdcad("sweep", path, "-o", tmp_path / "out", "--json")
     assert again.returncode == 0, again.stderr
     data = json.loads(again.stdout)
-    assert data["skipped"] == len(finished) and data["computed"] == 4 - len(finished)
+    assert data["skipped"] == 1 and data["computed"] == 3
     assert {p.name: p.stat().st_mtime_ns for p in points.glob("*.json") if p.name in finished} == finished
 
 
