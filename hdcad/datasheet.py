@@ -26,7 +26,6 @@ from .model import catalogue
 from .model.face import evaluate_face
 from .strength.buckling import cup_buckling_torque
 from .strength.fatigue import fatigue_safety, infinite_life_torque, root_load, yield_torque
-from .strength.hertz import ring_force
 from .strength.life import dynamic_rating, l10_hours, load_for_life, lobe_load
 from .strength.ratcheting import contact_angle, contact_radius, ratcheting_torque, ride_over_load, support_of
 
@@ -52,20 +51,12 @@ STIFFNESS_KEYS = (
 )  # fmt: skip
 
 
-def race_force(drive: Drive) -> float:
-    """The force (N) of each lobe that ovalizes the bearing's outer race to w0 (MODEL.md 11.2's ring)."""
-    gear, mat, s = drive.gear, drive.material, drive.sizes
-    return ring_force(mat.E_gpa * 1e3, s.face_width, gear.bearing_thickness,
-                      (gear.bore_diameter - gear.bearing_thickness) / 2.0, float(drive.geometry.w0))  # fmt: skip
-
-
 def cam_force(drive: Drive) -> float:
     """The force (N) of each lobe that ovalizes the flexspline's rim and the bearing's outer race to w0 (MODEL.md
     11.2's ring, both rings)."""
-    gear, mat, s = drive.gear, drive.material, drive.sizes
-    rim = ring_force(mat.E_gpa * 1e3, s.face_width, gear.rim_thickness, (gear.bore_diameter + gear.rim_thickness) / 2.0,
-                     float(drive.geometry.w0))  # fmt: skip
-    return rim + race_force(drive)
+    from .fem.bearing import race_force, rim_force
+
+    return rim_force(drive) + race_force(drive)
 
 
 def fe_lobe_loads(stiffness: dict | None) -> tuple[np.ndarray, np.ndarray] | None:
@@ -138,6 +129,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     else:
         # the loaded ring's lobe loads (the ring and its teeth through the balls' foundation) and the race's
         # ring force, which the FE ring has not; past the curve's peak torque the closed form's slope
+        from .fem.bearing import race_force
+
         torque, through_ring = fe
         race = race_force(drive)
 

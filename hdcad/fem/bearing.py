@@ -15,12 +15,25 @@ def bearing_of(drive) -> Bearing:
     return Bearing(gear.bore_diameter, gear.bearing_thickness, s.balls, s.ball_diameter, mat.E_gpa * 1e3, mat.nu)
 
 
+def rim_force(drive) -> float:
+    """The force (N) of each lobe that ovalizes the flexspline's bare rim to w0 (MODEL.md 11.2's ring)."""
+    gear, mat = drive.gear, drive.material
+    return ring_force(mat.E_gpa * 1e3, drive.sizes.face_width, gear.rim_thickness,
+                      (gear.bore_diameter + gear.rim_thickness) / 2.0, float(drive.geometry.w0))  # fmt: skip
+
+
+def race_force(drive) -> float:
+    """The force (N) of each lobe that ovalizes the bearing's outer race to w0 (MODEL.md 11.2's ring)."""
+    gear, mat = drive.gear, drive.material
+    return ring_force(mat.E_gpa * 1e3, drive.sizes.face_width, gear.bearing_thickness,
+                      (gear.bore_diameter - gear.bearing_thickness) / 2.0, float(drive.geometry.w0))  # fmt: skip
+
+
 def drive_foundation(drive) -> tuple[float, float, float]:
     """The drive's foundation stiffness (N/mm^3), the radial force (N) of one lobe it is linearized at (the
     cam's ring force plus the teeth's at the rated torque), and the most loaded ball's tangent stiffness (N/mm)."""
     bearing = bearing_of(drive)
     gear = drive.gear
-    cam = ring_force(drive.material.E_gpa * 1e3, drive.sizes.face_width, gear.rim_thickness,
-                     (gear.bore_diameter + gear.rim_thickness) / 2.0, drive.geometry.w0)  # fmt: skip
-    force = float(lobe_load(drive.design.load.rated_torque, drive.geometry.r, math.radians(gear.alpha_deg), cam))
+    force = float(lobe_load(drive.design.load.rated_torque, drive.geometry.r, math.radians(gear.alpha_deg),
+                            rim_force(drive)))  # fmt: skip
     return bearing.foundation(force, drive.sizes.face_width), force, bearing.ball_stiffness(bearing.radial_load(force))

@@ -320,12 +320,11 @@ def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: flo
     torque against half the teeth's tangential force times tan(alpha) (the FE's spreads over the teeth in
     contact, each at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its
     teeth, which stiffen it in bending: the FE's figure is the larger)."""
-    from ..strength.hertz import ring_force
     from ..strength.life import lobe_load
+    from .bearing import rim_force
 
     gear = drive.gear
-    rim = ring_force(drive.material.E_gpa * 1e3, drive.sizes.face_width, gear.rim_thickness,
-                     (gear.bore_diameter + gear.rim_thickness) / 2.0, drive.geometry.w0)  # fmt: skip
+    rim = rim_force(drive)
     up = branches(path)["loading"]
     largest = np.array([lobe_loads[i].max() for i in up])
     at_zero = float(largest[0])
