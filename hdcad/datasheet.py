@@ -179,7 +179,7 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "repeated_peak_nm": repeated_limit,
             "momentary_peak_nm": momentary_limit,
             "ratcheting_torque_nm": "the teeth ride over: the lobes' separation reaches the working depth",
-            "buckling_torque_nm": "torsional buckling of the cup's wall",
+            "buckling_torque_nm": "torsional buckling of the cup",
             "bearing_l10_h": "rolling fatigue of the wave-generator bearing (ISO 281)",
         },
         "sources": {

@@ -177,6 +177,76 @@ def test_the_buckling_fe_of_the_cup_wall_meets_its_closed_form(tmp_path, ccx):
     assert fe2 / fe == pytest.approx(2 ** 2.25, rel=0.1)
 
 
+def _with_sizes(drive, **changes):
+    """The drive with [cad] sizes changed (the FE models read only these attributes)."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(sizes=replace(drive.sizes, **changes), gear=drive.gear, geometry=drive.geometry,
+                           material=drive.material, design=drive.design)  # fmt: skip
+
+
+def test_the_whole_cups_mesh_is_the_turned_profile():
+    """The whole cup's volume against the profile's (rim, wall and diaphragm) turned around the axis, with the
+    polygon's chord loss; the traction on the rim's outside carries exactly its torque; hub and bore sets."""
+    from hdcad.fem.buckling import cup_mesh
+
+    drive = Drive(load_design(FEASIBLE))
+    s = drive.sizes
+    mesh = cup_mesh(drive, 3.0)
+    nodes, hexes = mesh.nodes, mesh.hexes
+    c = nodes[hexes[:, :8]]  # a hexahedron's volume: the six tetrahedra of its corners
+    tets = [(0, 1, 2, 6), (0, 2, 3, 6), (0, 3, 7, 6), (0, 7, 4, 6), (0, 4, 5, 6), (0, 5, 1, 6)]
+    volume = sum(np.einsum("ij,ij->i", np.cross(c[:, b] - c[:, a], c[:, cc] - c[:, a]), c[:, d] - c[:, a]) / 6.0
+                 for a, b, cc, d in tets)  # fmt: skip
+    assert np.all(volume > 0)  # none inverted
+    ri, rr, rh = drive.gear.bore_diameter / 2, float(drive.geometry.rf1), s.hub_diameter / 2
+    rw = ri + s.wall_thickness
+    fw, L, td = s.face_width, s.cup_length, s.diaphragm_thickness
+    ring = lambda a, b, h: math.pi * (b**2 - a**2) * h  # noqa: E731
+    exact = ring(ri, rr, fw) + ring(ri, rw, L - fw - td) + ring(rh, rw, td)
+    n_t = len(np.unique(np.round(np.arctan2(nodes[:, 1], nodes[:, 0]), 9))) // 2
+    chord = math.sin(2 * math.pi / n_t) / (2 * math.pi / n_t)  # a polygon of n_t sides in place of the circle
+    assert volume.sum() == pytest.approx(exact * chord, rel=2e-3)
+    r = np.hypot(nodes[:, 0], nodes[:, 1])
+    loaded = np.flatnonzero(mesh.unit_forces)
+    assert np.allclose(r[loaded], rr) and nodes[loaded, 2].max() == pytest.approx(fw)
+    assert float(np.sum(mesh.unit_forces * r)) == pytest.approx(1.0)
+    assert np.allclose(r[mesh.hub], rh) and np.allclose(r[mesh.bore], ri)
+    assert nodes[mesh.bore, 2].max() == pytest.approx(min(s.cam_width, fw))
+
+
+def test_the_whole_cups_torsion_meets_the_closed_form(tmp_path, ccx):
+    """A static solve on the buckling model's mesh and supports: the rim's mean turn under the torque against
+    11.3's wall and diaphragm in series with the rim's own twist under a load spread evenly over the face,
+    fw / (3 G J_rim) (the torque in the rim grows from nothing at its open end)."""
+    from hdcad.fem.buckling import cup_twist_on_mesh
+    from hdcad.fem.twist import closed_form
+
+    drive = Drive(load_design(FEASIBLE))
+    s, mat = drive.sizes, drive.material
+    wall, diaphragm, _ = closed_form(drive)
+    G = mat.E_gpa * 1e3 / (2 * (1 + mat.nu))
+    ri, rr = drive.gear.bore_diameter / 2, float(drive.geometry.rf1)
+    rim = G * math.pi / 2 * (rr**4 - ri**4) / (s.face_width / 3) / 1e3  # N m/rad
+    expected = 1.0 / (1.0 / wall + 1.0 / diaphragm + 1.0 / rim)
+    assert cup_twist_on_mesh(drive, tmp_path, 3.0) == pytest.approx(expected, rel=0.02)
+
+
+def test_the_buckling_fe_of_the_whole_cup_meets_the_closed_form_and_sees_its_diaphragm(tmp_path, ccx):
+    """The whole cup (3 mm elements) buckles within 5 % of the wall's clamped closed form (the issue asks 20 %):
+    the XB60's diaphragm, four times the wall, holds the wall's end nearly clamped. A diaphragm as thin as the
+    wall buckles itself, at well under the wall's torque: the closed form and the tube cannot see it."""
+    from hdcad.fem.buckling import cup_buckling, cup_buckling_fe
+
+    drive = Drive(load_design(FEASIBLE))
+    result = cup_buckling(drive, tmp_path / "cup", 3.0)
+    assert abs(result.agreement) < 0.05, (result.fe_nm, result.closed_form_nm)
+    assert result.fe_nm == pytest.approx(100.0 * min(f for f in result.factors if f > 0))
+    thin = _with_sizes(drive, diaphragm_thickness=drive.sizes.wall_thickness)
+    fe_thin, _, _ = cup_buckling_fe(thin, tmp_path / "thin", 3.0)
+    assert fe_thin < 0.6 * result.fe_nm
+
+
 # --------------------------------------------------------------------------- the datasheet
 
 
