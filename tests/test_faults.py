@@ -1,8 +1,10 @@
-"""Faults injected into valid runs: a full disk, a CAD kernel or gmsh that fails, a design file that changes
-while a sweep runs. Each failure is one line, exit status 1 (the input was valid), and writes nothing."""
+"""Faults injected into valid runs: a full disk, an output folder that cannot be written, a CAD kernel or gmsh
+that fails, a design file that changes while a sweep runs. Each failure is one line, exit status 1 (the input was valid), and writes nothing."""
 
 import json
+import os
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -46,6 +48,41 @@ def test_report_on_a_full_disk_is_one_line_and_leaves_nothing(tmp_path):
     assert run.returncode == 1, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and "report.html: File too large" in run.stderr, run.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+#: Root writes into any folder whatever its mode: the CLI runs without the two capabilities that let it.
+WITHOUT_OVERRIDE = ["--bounding-set=-dac_override,-dac_read_search", "--inh-caps=-dac_override,-dac_read_search"]
+
+
+def hdcad_bound_by_permissions(*args, cwd=None):
+    """The CLI bound by the folders' modes: as itself, or under root without CAP_DAC_OVERRIDE (setpriv)."""
+    prefix = []
+    if os.geteuid() == 0:
+        setpriv = shutil.which("setpriv")
+        assert setpriv, "setpriv (util-linux) is needed to take root's permission override away"
+        prefix = [setpriv, *WITHOUT_OVERRIDE]
+    return subprocess.run([*prefix, sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)  # fmt: skip
+
+
+@pytest.mark.parametrize("command", ["build", "report", "sweep"])
+def test_a_read_only_output_folder_is_one_line_and_leaves_nothing(tmp_path, command):
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text(SWEEP.format(base=ROOT / "templates" / "xb60-initial.toml"))
+    folder = tmp_path / "read-only"
+    folder.mkdir()
+    args = {"build": ("build", FEASIBLE, "-o", folder / "cad", "--format", "step"),
+            "report": ("report", FEASIBLE, "--no-solids", "--no-check", "-o", folder / "report.html"),
+            "sweep": ("sweep", sweep, "-o", folder / "out", "--workers", "1")}[command]  # fmt: skip
+    folder.chmod(0o555)
+    try:
+        run = hdcad_bound_by_permissions(*args)
+    finally:
+        folder.chmod(0o755)
+    assert run.returncode == 1, run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1 and run.stderr.startswith("hdcad: error:"), run.stderr
+    assert str(folder) in run.stderr and "Permission denied" in run.stderr, run.stderr
+    assert list(folder.iterdir()) == []
 
 
 def test_a_cad_kernel_failure_is_one_line_exit_1_and_writes_nothing(tmp_path, monkeypatch, capsys):
