@@ -4,6 +4,7 @@ the product line's rules, the tables and the page, bad input."""
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -107,11 +108,15 @@ def cluster(tmp_path_factory):
     c.close()
 
 
+#: The sweep the README shows, as shipped: 2 sizes x 2 weight cases, its own GA settings.
+EXAMPLE = ROOT / "templates" / "sweep-example.toml"
+
+
 @pytest.fixture(scope="module")
 def embedded(tmp_path_factory):
-    """The small sweep on the embedded LocalCluster (the default engine)."""
+    """templates/sweep-example.toml on the embedded LocalCluster (the default engine)."""
     folder = tmp_path_factory.mktemp("embedded")
-    run = hdcad("sweep", sweep_file(folder), "-o", folder / "out", "--json")
+    run = hdcad("sweep", EXAMPLE, "-o", folder / "out", "--json")
     assert run.returncode == 0, run.stderr
     return folder / "out", json.loads(run.stdout)
 
@@ -147,11 +152,15 @@ def test_embedded_default_writes_every_point_the_tables_and_the_page(embedded):
     assert page.count("data:image/png;base64,") == 2
 
 
-def test_an_existing_cluster_gives_the_numbers_of_the_embedded_default(cluster, embedded, tmp_path):
-    run = hdcad("sweep", sweep_file(tmp_path), "-o", tmp_path / "out", "--scheduler", cluster.address, "--json")
-    assert run.returncode == 0, run.stderr
+def test_an_existing_cluster_gives_the_numbers_of_the_embedded_default(cluster, tmp_path):
+    path = sweep_file(tmp_path)
+    here = hdcad("sweep", path, "-o", tmp_path / "here", "--json")
+    run = hdcad("sweep", path, "-o", tmp_path / "out", "--scheduler", cluster.address, "--json")
+    assert here.returncode == 0 and run.returncode == 0, here.stderr + run.stderr
     rows = {r["key"]: r for r in json.loads(run.stdout)["rows"]}
-    for r in embedded[1]["rows"]:
+    embedded = json.loads(here.stdout)["rows"]
+    assert set(rows) == {r["key"] for r in embedded} and len(rows) == 4
+    for r in embedded:
         assert {k: rows[r["key"]][k] for k in NUMBERS} == {k: r[k] for k in NUMBERS}
 
 
@@ -256,8 +265,32 @@ def test_the_product_line_follows_its_rules():
         assert g["module"] == pytest.approx(d / g["z1"]) and g["bore_diameter"] == pytest.approx(g["module"] * g["z1"])
         assert g["rim_thickness"] == pytest.approx(0.3 * d / 60) and g["bearing_thickness"] == pytest.approx(1.5 * d / 60)
     assert len({p.key for p in sweep.points}) == 30
-    example = load_sweep(ROOT / "templates" / "sweep-example.toml")
-    assert len(example.points) == 4
+
+
+def test_a_product_line_point_runs_by_its_rules_on_an_axis_of_seeds(tmp_path):
+    """templates/product-line.toml cut to its size-25 ratio-80 point, a short GA and two seeds: two points, each
+    run with its own seed (the two searches differ in their last digits, not a copy of one) to the same optimum,
+    whose gear is the rules'."""
+    text = (ROOT / "templates" / "product-line.toml").read_text()
+    cuts = {r"pitch_diameters = \[[^\]]*\]": "pitch_diameters = [63.5]", r"ratios = \[[^\]]*\]": "ratios = [80]",
+            r"seeds = \[1\]": "seeds = [3, 5]\npopulation = 24\ngenerations = 4\nlocal_starts = 1",
+            r'base = "xb60-initial.toml"': f'base = "{ROOT / "templates" / "xb60-initial.toml"}"'}  # fmt: skip
+    for pattern, repl in cuts.items():
+        text, n = re.subn(pattern, lambda _, repl=repl: repl, text, count=1)
+        assert n == 1, pattern
+    path = tmp_path / "line.toml"
+    path.write_text(text)
+    run = hdcad("sweep", path, "-o", tmp_path / "out", "--json")
+    assert run.returncode == 0, run.stderr
+    rows = sorted(json.loads(run.stdout)["rows"], key=lambda r: r["seed"])
+    assert [r["seed"] for r in rows] == [3, 5] and len({r["key"] for r in rows}) == 2
+    for r in rows:
+        assert (r["z1"], r["z2"], r["ratio"]) == (160, 162, 80)
+        assert r["module"] == pytest.approx(63.5 / 160) and r["bore_diameter"] == pytest.approx(63.5)
+        assert r["rim_thickness"] == pytest.approx(0.3 * 63.5 / 60) and r["feasible"]
+        assert load_design(tmp_path / "out" / r["design_file"]).gear.z1 == 160
+    assert rows[0]["F"] == pytest.approx(rows[1]["F"], rel=1e-6)
+    assert any(rows[0][k] != rows[1][k] for k in ("x1", "x2", "h1", "h2", "w"))
 
 
 @pytest.mark.parametrize(
