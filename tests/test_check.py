@@ -62,6 +62,35 @@ def test_mesh_clearance_agrees_with_the_analytic_one_on_a_lobe(feasible, feasibl
     assert min(ring.clearance_um.min(), r.rings[1].clearance_um.min()) >= ev.g_min[0] * 1e3 - AGREEMENT_UM
 
 
+def _outline_chords(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """The side walls' edges on a prism mesh's top face: their end points (n, 2, 2) and mid-points (n, 2)."""
+    top = mesh.vertices[:, 2].max()
+    walls = mesh.faces[np.abs(mesh.face_normals[:, 2]) < 0.5]
+    edges = np.unique(np.sort(np.concatenate([walls[:, [0, 1]], walls[:, [1, 2]], walls[:, [2, 0]]]), axis=1), axis=0)
+    v = mesh.vertices
+    edges = edges[np.isclose(v[edges[:, 0], 2], top) & np.isclose(v[edges[:, 1], 2], top)]
+    ends = v[edges][:, :, :2]
+    return ends, ends.mean(axis=1)
+
+
+@pytest.mark.parametrize("deflection_mm", [1e-4, 2e-5])
+def test_the_tessellated_teeth_lie_within_the_deflection_of_the_exact_outlines(feasible, deflection_mm):
+    """The check's meshes (the clearance's 0.1 um, the angular backlash's 0.02 um) against the exact outlines of
+    MODEL.md 2: every chord of the teeth, from root to tip, sags from the exact curve by less than the deflection
+    (OCCT's deflection is relative to each edge's size; the teeth's edges are short enough), and the vertices lie
+    on the solids' flank splines, within 0.05 um of the exact curve."""
+    drive = Drive(feasible)
+    pair = ToothPair(feasible, deflection_mm)
+    g = drive.geometry
+    for mesh, outline, teeth in ((pair.tooth, drive.flexspline_outline, lambda r: r > g.rf1 - 1e-4),
+                                 (pair.sector, drive.circular_spline_outline, lambda r: r < g.rf2 + 1e-4)):  # fmt: skip
+        ends, mids = _outline_chords(mesh)
+        on_teeth = teeth(np.hypot(*mids.T))
+        assert on_teeth.sum() > 100
+        assert outline.distance(mids[on_teeth]).max() < deflection_mm
+        assert outline.distance(ends[on_teeth].reshape(-1, 2)).max() < 5e-5
+
+
 def test_ring_placement_equals_the_kinematic_placement(feasible):
     # a tooth of the whole ring (its place from the deformed rim) and the same
     # cam angle placed by the kinematics of MODEL.md 3 give the same clearance

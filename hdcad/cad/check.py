@@ -2,7 +2,9 @@
 
 The flexspline tooth solid and a sector of the circular-spline solid (six teeth
 around one tooth space, cut from the CircularSpline part by a boolean) are
-tessellated once with OCCT at a linear deflection of 0.1 um; every check places
+tessellated once with OCCT at a linear deflection of 0.1 um (OCCT's relative
+mode, scaled by each edge's size: on the teeth, whose edges are short, every chord
+stays within it of the exact outline, as the tests measure); every check places
 the tooth mesh rigidly by the kinematics of MODEL.md 3 in the frame of the sector
 and measures, on the meshes:
 
