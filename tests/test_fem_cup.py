@@ -82,30 +82,79 @@ def test_bearing_edges_are_rounded_to_the_corner_radius():
     assert cup.edge_drop(np.array([0.0]), 10.0, e, False)[0] == 0.0  # a symmetry plane, not an edge
 
 
-def _cylinder_by_command(design, folder):
-    """`hdcad fem --cup --free-cylinder` on design: the summary's figures under CupResult's names."""
-    path = folder.parent / f"{folder.name}.toml"
-    write_design(design, path)
-    out = _hdcad("fem", path, "--cup", "--free-cylinder", "--mesh-size", COARSE, "-o", folder)
-    assert out.returncode == 0, out.stderr
-    assert "free cylinder" in out.stdout and str(folder) in out.stdout
-    c = json.loads((folder / "summary.json").read_text())["cup"]
-    assert c["free_cylinder"] is True and c["mesh_size_mm"] == COARSE
+def _figures(c: dict) -> SimpleNamespace:
+    """A cup summary's figures under CupResult's names."""
     halves = c["contact_beta_deg"]
     return SimpleNamespace(major_radial_mm=c["major_axis_radial_mm"], w0_mm=c["w0_mm"], mid_hoop_mpa=c["open_end_hoop_mpa"],
                            ring_theory_mpa=c["ring_theory_mpa"], max_von_mises_mpa=c["max_von_mises_mpa"],
-                           contact_beta_deg=(halves["open_half"], halves["inner_half"]))  # fmt: skip
+                           contact_beta_deg=(halves["open_half"], halves["inner_half"]),
+                           mesh_size_mm=c["mesh_size_mm"], elements=c["elements"])  # fmt: skip
+
+
+def _designs(design, folder):
+    """Design files of the seed's w0 and of 1.25 times it."""
+    x = design.mesh.planar()
+    x[4] *= 1.25
+    write_design(design, folder / "w.toml")
+    write_design(design.with_mesh(Mesh.from_vector(x)), folder / "w125.toml")
+    return folder / "w.toml", folder / "w125.toml"
 
 
 @pytest.fixture(scope="module")
-def cylinders(design, tmp_path_factory):
-    """The free cylinder at the seed's w0 (by the command) and at 1.25 times it (by the study)."""
+def cylinder_study(design, tmp_path_factory):
+    """`hdcad fem --cup --free-cylinder --convergence` at the coarse size on the seed's design; the summary and
+    the files of the seed's w0 and of 1.25 times it."""
     tool("ccx")
     tmp = tmp_path_factory.mktemp("cylinder")
-    x = design.mesh.planar()
-    x[4] *= 1.25
-    more = design.with_mesh(Mesh.from_vector(x))
-    return [_cylinder_by_command(design, tmp / "w"), cup.CupStudy(more, COARSE, free_cylinder=True).run_staged(tmp / "w125")]
+    w, w125 = _designs(design, tmp)
+    out = _hdcad("fem", w, "--cup", "--free-cylinder", "--mesh-size", COARSE, "--convergence", "-o", tmp / "w")
+    assert out.returncode == 0, out.stderr
+    assert "free cylinder" in out.stdout and str(tmp / "w") in out.stdout and "mesh convergence" in out.stdout
+    summary = json.loads((tmp / "w" / "summary.json").read_text())
+    assert summary["cup"]["free_cylinder"] is True and summary["cup"]["mesh_size_mm"] == COARSE
+    return summary, w125
+
+
+@pytest.fixture(scope="module")
+def cylinders(cylinder_study, tmp_path_factory):
+    """The free cylinder at the seed's w0 (by the command) and at 1.25 times it (by the study)."""
+    summary, w125 = cylinder_study
+    study = cup.CupStudy(load_design(w125), COARSE, free_cylinder=True)
+    return [_figures(summary["cup"]), study.run_staged(tmp_path_factory.mktemp("w125") / "fem")]
+
+
+@needs_ccx
+def test_the_free_cylinders_convergence_closes_on_ring_theory(cylinder_study):
+    """--convergence under --cup: the cylinder at twice and half the size, coarse first, the middle one the run
+    itself; the open end's hoop stress closes on ring theory as the elements shrink, to within 0.5 % at the run's
+    size."""
+    summary, _ = cylinder_study
+    rows = [_figures(c) for c in summary["convergence"]]
+    assert [r.mesh_size_mm for r in rows] == [2 * COARSE, COARSE, COARSE / 2]
+    assert rows[1].max_von_mises_mpa == summary["cup"]["max_von_mises_mpa"]
+    assert rows[0].elements < rows[1].elements < rows[2].elements
+    errors = [abs(r.mid_hoop_mpa / r.ring_theory_mpa - 1) for r in rows]
+    assert errors[0] > errors[1] >= errors[2] and errors[1] < 0.005, errors
+
+
+@needs_ccx
+def test_the_comparison_under_cup_is_the_same_model_on_the_other_design(design, tmp_path):
+    """--compare under --cup (4 mm elements): the other design's cup through the same model, as the other design
+    run alone gives it; its w0 is 1.25 times ours and so is ring theory's stress. The cup's largest stress, at the
+    bearing's edge where the coning adds to the ring's bending, grows less than w0."""
+    w, w125 = _designs(design, tmp_path)
+    out = _hdcad("fem", w, "--cup", "--mesh-size", 4, "--compare", w125, "-o", tmp_path / "fem")
+    alone = _hdcad("fem", w125, "--cup", "--mesh-size", 4, "-o", tmp_path / "alone")
+    assert out.returncode == 0 and alone.returncode == 0, out.stderr + alone.stderr
+    summary = json.loads((tmp_path / "fem" / "summary.json").read_text())
+    ours, compare = summary["cup"], summary["compare"]
+    theirs = json.loads((tmp_path / "alone" / "summary.json").read_text())["cup"]
+    assert compare["design"] == "w125" and compare["free_cylinder"] is False and compare["mesh_size_mm"] == 4
+    assert compare["max_von_mises_mpa"] == pytest.approx(theirs["max_von_mises_mpa"], rel=1e-9)
+    assert compare["w0_mm"] == pytest.approx(1.25 * ours["w0_mm"])
+    assert 1 / compare["ring_theory_ratio"] == pytest.approx(1.25, rel=0.05)
+    assert compare["ratio"] == pytest.approx(ours["max_von_mises_mpa"] / theirs["max_von_mises_mpa"], rel=1e-9)
+    assert compare["ring_theory_ratio"] < compare["ratio"] < 1.0
 
 
 @needs_ccx
