@@ -168,3 +168,30 @@ def test_compare_runs_the_same_model_on_the_other_design(loaded, tmp_path):
     assert summary["compare"]["stiffness_ratio"] == pytest.approx(ratio, rel=1e-9)
     assert f"stiffness ratio mine / other: {ratio:.3f}" in run.stdout and "0.933" in run.stdout  # the seed: 3.34e4 / 3.58e4
     assert (tmp_path / "fem" / "other" / "torque.inp").exists()
+
+
+@pytest.mark.slow
+def test_convergence_under_torque_closes_on_the_stiffness(loaded, tmp_path):
+    """--convergence under --torque (make validate): the loaded ring at 0.8, 0.4 and 0.2 mm, coarse first, the
+    middle one the run itself; the torsional stiffness moves less at each halving, and the no-load clearance
+    of the meshes closes on the model's."""
+    import json
+    import subprocess
+    import sys
+
+    from hdcad.model.design import write_design
+
+    path = tmp_path / "mine.toml"
+    write_design(loaded[0], path)
+    run = subprocess.run([sys.executable, "-m", "hdcad.cli", "fem", str(path), "--torque", str(TORQUE), "--mesh-size",
+                          "0.4", "--convergence", "-o", str(tmp_path / "fem")], capture_output=True, text=True)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    summary = json.loads((tmp_path / "fem" / "summary.json").read_text())
+    rows = summary["convergence"]
+    assert [r["mesh_size_mm"] for r in rows] == [0.8, 0.4, 0.2] and "mesh convergence" in run.stdout
+    assert rows[1]["torsional_stiffness_nm_per_rad"] == summary["torque"]["torsional_stiffness_nm_per_rad"]
+    assert rows[0]["nodes"] < rows[1]["nodes"] < rows[2]["nodes"]
+    k = [r["torsional_stiffness_nm_per_rad"] for r in rows]
+    assert abs(k[2] / k[1] - 1) < abs(k[1] / k[0] - 1), k
+    errors = [r["no_load_clearance_error_um"] for r in rows]
+    assert errors[2] <= errors[0], errors

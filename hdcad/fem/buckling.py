@@ -131,13 +131,19 @@ def buckling_fe(radius: float, thickness: float, length: float, E_mpa: float, nu
               "*STEP", "*BUCKLE", f"{MODES}", "*CLOAD"]  # fmt: skip
     lines += [f"{n + 1}, 2, {forces[n]:.12g}" for n in loaded if forces[n] != 0.0]  # tangential: the local 2
     lines += ["*NODE FILE", "U", "*END STEP", ""]
+    return (*_solve_buckling(folder, lines), len(hexes))
+
+
+def _solve_buckling(folder: Path, lines: list[str]) -> tuple[float, tuple]:
+    """Solve a *BUCKLE deck in folder: the lowest positive factor times the reference torque (N m), and the
+    factors."""
     (folder / "buckling.inp").write_text("\n".join(lines))
     run_ccx(folder, "buckling")
     factors = read_buckling_factors(folder / "buckling.dat")
     if not factors:
         raise RuntimeError(f"{folder / 'buckling.dat'}: CalculiX wrote no buckling factors")
     positive = sorted(f for f in factors if f > 0)
-    return REFERENCE_TORQUE_NM * positive[0], tuple(factors), len(hexes)
+    return REFERENCE_TORQUE_NM * positive[0], tuple(factors)
 
 
 def read_buckling_factors(path: Path) -> list[float]:
@@ -276,13 +282,7 @@ def cup_buckling_fe(drive, folder: Path, size: float = CUP_BUCKLING_MESH_SIZE_MM
     folder.mkdir(parents=True, exist_ok=True)
     mesh = cup_mesh(drive, size)
     lines = _cup_deck(drive, mesh, ["*BUCKLE", f"{MODES}"], REFERENCE_TORQUE_NM * 1e3)
-    (folder / "buckling.inp").write_text("\n".join(lines))
-    run_ccx(folder, "buckling")
-    factors = read_buckling_factors(folder / "buckling.dat")
-    if not factors:
-        raise RuntimeError(f"{folder / 'buckling.dat'}: CalculiX wrote no buckling factors")
-    positive = sorted(f for f in factors if f > 0)
-    return REFERENCE_TORQUE_NM * positive[0], tuple(factors), len(mesh.hexes)
+    return (*_solve_buckling(folder, lines), len(mesh.hexes))
 
 
 def cup_buckling(drive, folder: Path, size: float = CUP_BUCKLING_MESH_SIZE_MM) -> Buckling:
