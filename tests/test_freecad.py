@@ -429,6 +429,34 @@ def test_the_service_answers_bad_requests_with_one_line_and_keeps_running(tmp_pa
         assert process.wait(timeout=60) == 0  # stdin closed: the service ends
 
 
+def test_the_service_writes_a_design_it_cannot_build(tmp_path):
+    """The seed's initial design (its FS roots fused: no solids) loads and writes back as the file it was, as
+    `hdcad optimize -o` writes one; building it is refused, and a bad table is refused with nothing written."""
+    initial = ROOT / "templates" / "xb60-initial.toml"
+    process = _service()
+    try:
+        process.stdout.readline()
+        loaded = _ask(process, json.dumps({"op": "load", "path": str(initial)}))
+        built = _ask(process, json.dumps({"op": "build", "tables": loaded["tables"], "folder": str(tmp_path)}))
+        out = tmp_path / "initial.toml"
+        written = _ask(process, json.dumps({"op": "write", "tables": loaded["tables"], "name": "xb60-initial",
+                                            "path": str(out)}))  # fmt: skip
+        bad_tables = {**loaded["tables"], "mesh": {**loaded["tables"]["mesh"], "w": "far"}}
+        bad = _ask(process, json.dumps({"op": "write", "tables": bad_tables, "path": str(tmp_path / "bad.toml")}))
+    finally:
+        process.stdin.close()
+        process.wait(timeout=60)
+    assert built["ok"] is False and built["kind"] == "design" and "fused" in built["error"]
+    assert written["ok"] is True and written["path"] == str(out)
+    back, original = load_design(out), load_design(initial)
+    # the same design: the workbench writes the [cad] sizes it shows (the defaults filled in) as keys
+    assert {k: v for k, v in design_to_dict(back).items() if k != "cad"} == \
+        {k: v for k, v in design_to_dict(original).items() if k != "cad"}  # fmt: skip
+    assert Drive(back).sizes == Drive(original).sizes
+    assert bad["ok"] is False and bad["kind"] == "design" and "mesh.w" in bad["error"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["initial.toml"]
+
+
 def test_the_service_gives_cad_sizes_as_their_kinds(tmp_path, templates):
     """A size written as a whole number in the file is a float, as its property is, and so is its default."""
     path = tmp_path / "whole.toml"

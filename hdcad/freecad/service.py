@@ -149,10 +149,11 @@ class Service:
         return {**described, "parts": parts}
 
     def op_write(self, request):
+        """The design file, validated as a file only, as `hdcad optimize -o` writes one: a design whose solids
+        cannot be built (the seed's initial design, its roots fused) is still a design to keep."""
         from ..model.design import write_design
 
-        drive = _drive(request)
-        design = drive.design
+        design = design_from_dict(request["tables"], name=request.get("name") or "drive")
         path = Path(request["path"])
         write_design(design, path)
         return {"path": str(path)}
