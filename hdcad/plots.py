@@ -247,12 +247,16 @@ def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
     r = drive.geometry.r
     cams = drive.kinematics.tooth_cam_angles(0.0)
     rows = drive.kinematics.tooth_placements(0.0, cams)
-    fig = _figure(figsize=(10, 7.2))[0]
+    m = drive.gear.module
+    pitch = 2 * np.pi * r / z1
+    # the top row as tall as its true scale needs (no blank band above or below it), the windows square
+    top = 9.0 * (3.8 * m) / (7.0 * pitch)
+    window = 9.0 / len(teeth) - 0.5
+    fig = _figure(figsize=(10, top + window + 1.8))[0]
     fig.clf()
-    grid = fig.add_gridspec(2, len(teeth), height_ratios=[1.25, 1.0])
+    grid = fig.add_gridspec(2, len(teeth), height_ratios=[top, window])
     ax = fig.add_subplot(grid[0, :])
     fs_coarse = fs.sector_points(60)
-    m = drive.gear.module
     # CS material: the teeth's outline closed by an arc outside the roots
     cs_band = np.vstack([rotate(cs.sector_points(60), 2 * np.pi * j / z2) for j in range(-3, 5)])
     rad = np.hypot(cs_band[:, 0], cs_band[:, 1]).max() + 2 * m
@@ -265,7 +269,6 @@ def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
         ax.fill(np.r_[pts[:, 0], inner[::-1, 0]], np.r_[pts[:, 1], inner[::-1, 1]], color="C0", alpha=0.25, lw=0)
         ax.plot(pts[:, 0], pts[:, 1], color="C0", lw=1.0)
         ax.annotate(f"{k}", (rows[k % z1][0], rows[k % z1][1] - 0.9 * m), ha="center", fontsize=7, color="C0")
-    pitch = 2 * np.pi * r / z1
     ax.set_xlim(-2.5 * pitch, 4.5 * pitch)
     ra2 = drive.geometry.ra2
     ax.set_ylim(ra2 - 1.8 * m, ra2 + 2.0 * m)

@@ -318,6 +318,9 @@ def test_the_toolbar_and_menu_hold_every_command(gui):
              "Design review report"]  # fmt: skip
     assert seen["workbench"] == "HdcadWorkbench"
     assert seen["toolbar"] == names and seen["menu"] == names
+    # seven commands, seven icons, each drawn
+    assert set(seen["icons"]) == set(names) and all(visible for _, visible in seen["icons"].values())
+    assert len({digest for digest, _ in seen["icons"].values()}) == len(names)
     assert seen["messages"] == []  # no command failed
     # a fresh FreeCAD shows 2 decimals: the workbench says how to read the meshing parameters
     assert "the property editor shows 2 decimals" in seen["activated"]

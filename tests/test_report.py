@@ -56,6 +56,11 @@ def feasible_html(files, request):
     out, feasible, cases, fem = files
     page = out / "feasible.html"
     extra = ["--fem", fem] if fem else []
+    for design in (feasible, INITIAL):  # two datasheets side by side: the report's widest table
+        sheet = out / f"sheet-{design.stem}"
+        run = hdcad("datasheet", design, "--no-fe", "-o", sheet)
+        assert run.returncode == 0, run.stderr
+        extra += ["--datasheet", sheet / "datasheet.json"]
     if fem:  # and the loaded solve's summary beside the deformation's
         extra += ["--fem", request.getfixturevalue("torque_run")[3] / "summary.json"]
     run = hdcad("report", feasible, "--compare", INITIAL, "--optimization", cases, "--planar", out / "planar.toml", *extra,
@@ -215,7 +220,27 @@ def test_report_bad_input_is_one_line_and_writes_nothing(args, key, tmp_path):
     assert not any(tmp_path.rglob("*.html"))
 
 
-@pytest.mark.parametrize("width", [1280, 820])
+def test_no_picture_holds_a_blank_band(feasible_html):
+    """Every inline picture is drawn edge to edge: no run of blank rows over 8 % of its height (a true-scale axis
+    in a figure taller than it leaves one)."""
+    import io
+
+    import matplotlib.image
+
+    html = feasible_html.read_text()
+    pictures = [src for src in _inline_images(html) if src.startswith("data:image/png;base64,")]
+    assert len(pictures) >= 7
+    for src in pictures:
+        picture = matplotlib.image.imread(io.BytesIO(base64.b64decode(src.split(",", 1)[1])), format="png")
+        blank = np.all(picture[..., :3] > 0.98, axis=(1, 2))
+        longest = run = 0
+        for row in blank:
+            run = run + 1 if row else 0
+            longest = max(longest, run)
+        assert longest < 0.08 * len(blank), (longest, picture.shape)
+
+
+@pytest.mark.parametrize("width", [1400, 1280, 820])
 def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, chromium):
     sync_playwright = package("playwright.sync_api").sync_playwright
     import matplotlib.image
@@ -237,6 +262,12 @@ def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, ch
                     i.getBoundingClientRect().left, i.getBoundingClientRect().right, i.getBoundingClientRect().width]),
                 svgs: Array.from(document.querySelectorAll('svg.solid-view')).map(s => [
                     s.getBoundingClientRect().left, s.getBoundingClientRect().right, s.getBoundingClientRect().height]),
+                column: (() => { const m = document.querySelector('main'), r = m.getBoundingClientRect(),
+                                       pad = parseFloat(getComputedStyle(m).paddingRight);
+                                 return r.right - pad; })(),
+                tables: Array.from(document.querySelectorAll('table')).map(t => [
+                    t.id || (t.previousElementSibling || t.parentElement.previousElementSibling || {}).id || '',
+                    t.getBoundingClientRect().right, t.parentElement.scrollWidth, t.parentElement.clientWidth]),
             })"""
         )
         page.screenshot(path=str(shot), full_page=True)
@@ -248,6 +279,10 @@ def test_report_lays_out_in_headless_chromium(feasible_html, width, tmp_path, ch
         assert loaded and left >= 0 and right <= width and w > 0.5 * min(width, 1100) - 60
     for left, right, height in layout["svgs"]:
         assert left >= 0 and right <= width and height > 100
+    assert len(layout["tables"]) > 10
+    if width >= 1280:  # a desktop page: every table whole in the column, none scrolled sideways in its frame
+        for name, right, scroll, client in layout["tables"]:
+            assert right <= layout["column"] + 0.5 and scroll <= client + 1, (name, right, scroll, client)
     picture = matplotlib.image.imread(shot)
     assert picture.shape[1] == width and picture.shape[0] > 3000
     assert np.std(picture[..., :3]) > 0.05  # drawn, not blank

@@ -77,6 +77,15 @@ try:
     seen["activated"] = report_view()
     bar = Gui.getMainWindow().findChild(QtGui.QToolBar, "hdcad")
     seen["toolbar"] = [a.text() for a in bar.actions()] if bar is not None else None
+    # each button's icon as FreeCAD drew it: its pixels' digest, and whether any are drawn
+    import hashlib
+
+    def drawn(action):
+        image = action.icon().pixmap(32, 32).toImage()
+        pixels = [image.pixel(x, y) for y in range(image.height()) for x in range(image.width())]
+        return [hashlib.sha1(repr(pixels).encode()).hexdigest(), any(p >> 24 for p in pixels)]  # any opaque pixel
+
+    seen["icons"] = {a.text(): drawn(a) for a in bar.actions()} if bar is not None else None
     menu = [m for m in Gui.getMainWindow().menuBar().actions() if m.text().replace("&", "") == "hdcad"]
     seen["menu"] = [a.text() for a in menu[0].menu().actions()] if menu else None
 

@@ -17,7 +17,8 @@ import os
 
 from .client import Service, ServiceError
 
-ICON = os.path.join(os.path.dirname(__file__), "icons", "hdcad.svg")
+ICONS = os.path.join(os.path.dirname(__file__), "icons")
+ICON = os.path.join(ICONS, "hdcad.svg")  # the workbench's and the drive's; each command has its own
 
 _service = None
 _python = None
@@ -70,4 +71,4 @@ def export_design(obj, path):
     return write(obj, path)
 
 
-__all__ = ["ICON", "ServiceError", "configure", "export_design", "import_design", "make_drive", "service"]
+__all__ = ["ICON", "ICONS", "ServiceError", "configure", "export_design", "import_design", "make_drive", "service"]

@@ -14,7 +14,7 @@ import FreeCAD as App
 import FreeCADGui as Gui
 from PySide import QtCore, QtGui
 
-from . import ICON, service
+from . import ICONS, service
 from .client import ServiceError
 from .drive import HarmonicDrive, export_design, import_design, make_drive, tables_of
 
@@ -108,11 +108,11 @@ class _Background:
 
 
 class _Command:
-    menu = tip = ""
+    menu = tip = icon = ""  # icon: its file in icons/
     needs_drive = True
 
     def GetResources(self):
-        return {"Pixmap": ICON, "MenuText": self.menu, "ToolTip": self.tip}
+        return {"Pixmap": os.path.join(ICONS, self.icon), "MenuText": self.menu, "ToolTip": self.tip}
 
     def IsActive(self):
         return App.ActiveDocument is not None or not self.needs_drive
@@ -126,6 +126,7 @@ class _Command:
 
 class NewDrive(_Command):
     menu, tip, needs_drive = "New drive", "A harmonic drive from a design file or a template", False
+    icon = "new-drive.svg"
 
     def run(self):
         start = service().request("templates")["folder"]
@@ -139,6 +140,7 @@ class NewDrive(_Command):
 
 class ImportDesign(_Command):
     menu, tip = "Import design file", "Set the selected drive's properties from a design file"
+    icon = "import-design.svg"
 
     def run(self):
         drive = selected_drive()
@@ -150,6 +152,7 @@ class ImportDesign(_Command):
 
 class ExportDesign(_Command):
     menu, tip = "Export design file", "Write the selected drive's properties as a design file"
+    icon = "export-design.svg"
 
     def run(self):
         drive = selected_drive()
@@ -161,6 +164,7 @@ class ExportDesign(_Command):
 
 class Analyse(_Command):
     menu, tip = "Analyse", "The meshing analysis (hdcad analyze) in the report view"
+    icon = "analyse.svg"
 
     def run(self):
         drive = selected_drive()
@@ -170,6 +174,7 @@ class Analyse(_Command):
 
 class Optimize(_Command):
     menu, tip = "Optimize", "hdcad optimize: the best meshing parameters, written back to the drive"
+    icon = "optimize.svg"
 
     def run(self):
         drive = selected_drive()
@@ -184,6 +189,7 @@ class Optimize(_Command):
 
 class Check(_Command):
     menu, tip = "Check", "hdcad check: interference and backlash on the solids, in the report view"
+    icon = "check.svg"
 
     def run(self):
         drive = selected_drive()
@@ -193,6 +199,7 @@ class Check(_Command):
 
 class Report(_Command):
     menu, tip = "Design review report", "hdcad report: the design review, opened in FreeCAD's browser"
+    icon = "report.svg"
 
     def run(self):
         drive = selected_drive()
