@@ -388,6 +388,51 @@ def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
             np.testing.assert_allclose(getattr(far, field), getattr(near, field), rtol=1e-12, atol=1e-12, err_msg=field)
 
 
+@pytest.mark.slow
+def test_optimize_robust_on_the_cluster_writes_the_optimum_of_one_machine(cluster, tmp_path):
+    """`hdcad optimize --robust -o` from the command line, on one machine and on the cluster (--scheduler), end to
+    end (make validate: minutes): the same robust optimum, the design file holding it, and the check's yield on
+    its own sample meeting the target. The design section alone: over a face the cluster evaluates every sample
+    on the whole model where one machine takes them to first order, so only a planar search is the same on both."""
+    from conftest import planar
+
+    from hdcad.model.design import write_design
+
+    path = tmp_path / "planar.toml"
+    write_design(planar(load_design(ROOT / "templates" / "xb60-initial.toml")), path)
+    args = ["optimize", path, "--robust", "--population", "16", "--generations", "3", "--local-starts", "1", "--json"]
+    here = hdcad(*args, "-o", tmp_path / "here.toml")
+    there = hdcad(*args, "-o", tmp_path / "there.toml", "--scheduler", cluster.address)
+    assert here.returncode == 0 and there.returncode == 0, here.stderr + there.stderr
+    mine, theirs = json.loads(here.stdout), json.loads(there.stdout)
+    assert mine["best"] == pytest.approx(theirs["best"], rel=1e-9)
+    assert mine["check"]["yield_meets_target"] and mine["check"]["yield"] >= mine["settings"]["yield_target"] - 3 * \
+        mine["check"]["yield_se"]  # fmt: skip
+    for name in ("here", "there"):
+        written = load_design(tmp_path / f"{name}.toml").mesh
+        assert {k: getattr(written, k) for k in mine["best"]} == pytest.approx(mine["best"], rel=1e-12)
+
+
+@pytest.mark.slow
+def test_optimize_cases_robust_gives_each_weight_case_its_robust_optimum(tmp_path):
+    """`hdcad optimize --cases --robust` from the command line (make validate): the seed's five weight cases, each
+    searched under its own weights from its nominal optimum, each delivering its quantile at a yield that meets
+    the target on the check's own sample; the text and the JSON tell the same designs."""
+    args = ["optimize", ROOT / "templates" / "xb60-initial.toml", "--cases", "--robust", "--population", "16",
+            "--generations", "3", "--local-starts", "1"]  # fmt: skip
+    run, text = hdcad(*args, "--json"), hdcad(*args)
+    assert run.returncode == 0 and text.returncode == 0, run.stderr + text.stderr
+    cases = json.loads(run.stdout)
+    betas = sorted({c["settings"]["beta"] for c in cases})
+    assert len(cases) == 5 and len(betas) == 5 and {c["settings"]["alpha"] for c in cases} == {1.0}
+    for c in cases:
+        check = c["check"]
+        assert check["yield_meets_target"] and check["yield"] >= c["settings"]["yield_target"] - 3 * check["yield_se"]
+        assert check["quantile_deg"] <= check["nominal_phi_a_deg"]  # the quantile lies below the nominal interval
+        row = next(line for line in text.stdout.splitlines() if line.split()[:1] == [c["case"]])
+        assert f"{c['best']['x1']:.4f}" in row and f"{check['w0_mm']:.4f}" in row
+
+
 def test_optimize_scheduler_needs_robust_and_a_reachable_cluster():
     template = ROOT / "templates" / "xb60-initial.toml"
     run = hdcad("optimize", template, "--scheduler", "tcp://127.0.0.1:9")
