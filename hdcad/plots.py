@@ -249,8 +249,10 @@ def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
     rows = drive.kinematics.tooth_placements(0.0, cams)
     m = drive.gear.module
     pitch = 2 * np.pi * r / z1
+    ra2 = drive.geometry.ra2
+    xlim, ylim = (-2.5 * pitch, 4.5 * pitch), (ra2 - 1.8 * m, ra2 + 2.0 * m)
     # the top row as tall as its true scale needs (no blank band above or below it), the windows square
-    top = 9.0 * (3.8 * m) / (7.0 * pitch)
+    top = 9.0 * (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
     window = 9.0 / len(teeth) - 0.5
     fig = _figure(figsize=(10, top + window + 1.8))[0]
     fig.clf()
@@ -269,9 +271,8 @@ def closeup_figure(drive, teeth=(0, 1, 2, 3), title: str = ""):
         ax.fill(np.r_[pts[:, 0], inner[::-1, 0]], np.r_[pts[:, 1], inner[::-1, 1]], color="C0", alpha=0.25, lw=0)
         ax.plot(pts[:, 0], pts[:, 1], color="C0", lw=1.0)
         ax.annotate(f"{k}", (rows[k % z1][0], rows[k % z1][1] - 0.9 * m), ha="center", fontsize=7, color="C0")
-    ax.set_xlim(-2.5 * pitch, 4.5 * pitch)
-    ra2 = drive.geometry.ra2
-    ax.set_ylim(ra2 - 1.8 * m, ra2 + 2.0 * m)
+    ax.set_xlim(*xlim)
+    ax.set_ylim(*ylim)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")

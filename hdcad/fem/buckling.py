@@ -96,6 +96,13 @@ def tube_mesh(radius: float, thickness: float, length: float, size: float):
     return nodes, hexes, ends, n_t
 
 
+def _add_uniform_load(force: np.ndarray, corners, mids, area: float) -> None:
+    """A uniform load over a quadratic face of area into force: its consistent nodal shares, -1/12 of the area at
+    each corner and 1/3 at each mid-side (per unit of the load's intensity)."""
+    force[corners] += -area / 12.0
+    force[mids] += area / 3.0
+
+
 def end_shear_loads(nodes: np.ndarray, hexes: np.ndarray, torque_nmm: float) -> np.ndarray:
     """Tangential nodal forces (N) on the z = 0 end face of the tube that carry a torque (N mm) as a uniform
     shear: each element's end face (corners 0-3, mid-sides 8-11) gets its area's share, -1/12 at its corners
@@ -109,8 +116,7 @@ def end_shear_loads(nodes: np.ndarray, hexes: np.ndarray, torque_nmm: float) -> 
         xy = nodes[face_corners, :2]
         (ax, ay), (bx, by) = xy[2] - xy[0], xy[3] - xy[1]
         area = 0.5 * abs(ax * by - ay * bx)  # a uniform shear: forces in proportion to area
-        force[face_corners] += -area / 12.0
-        force[face_mids] += area / 3.0
+        _add_uniform_load(force, face_corners, face_mids, area)
     return force * torque_nmm / float(np.sum(force * r))  # the shear that carries exactly the torque
 
 
@@ -234,8 +240,7 @@ def cup_mesh(drive, size: float = CUP_BUCKLING_MESH_SIZE_MM) -> CupMesh:
     bore = np.flatnonzero((np.abs(rh[a] - r_in) < 1e-9) & (zh[c] <= cw + 1e-9))
     force = np.zeros(len(nodes))  # tangential, in proportion to each face's area
     for corners, mids, area in loaded:
-        force[[index[p] for p in corners]] += -area / 12.0
-        force[[index[p] for p in mids]] += area / 3.0
+        _add_uniform_load(force, [index[p] for p in corners], [index[p] for p in mids], area)
     force /= float(np.sum(force * r_rim))  # per N mm of torque
     return CupMesh(nodes, conn, hub, bore, force)
 
