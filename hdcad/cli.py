@@ -70,6 +70,8 @@ def cmd_optimize(args) -> int:
         _output(path, what)
     if args.results is not None and not args.cases:
         raise UsageError(f"--results = {args.results}: needs --cases")
+    if args.output is not None and args.cases:  # five weight cases have five optima: --results holds them
+        raise UsageError(f"-o = {args.output}: one design; --cases writes its optima with --results")
     design = _drive(args.file, min_ratcheting_torque=args.min_ratcheting_torque,
                     min_fatigue_safety=args.min_fatigue_safety).design
     if args.no_root_constraints:

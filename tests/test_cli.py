@@ -216,6 +216,8 @@ def test_bad_design_files(tmp_path, command, old, new, pattern):
         (("optimize", ROOT / "tests" / "benchmarks" / "xb60-feasible.toml", "--robust"),
          r"\[tolerances\]: every interval is \[0, 0\]"),
         (("optimize", TEMPLATE, "--robust", "--pareto", "p.png"), r"--robust: leave out --pareto"),
+        (("optimize", TEMPLATE, "--cases", "-o", "best.toml"), r"-o = best\.toml: one design; --cases writes"),
+        (("optimize", TEMPLATE, "--cases", "--robust", "-o", "best.toml"), r"-o = best\.toml: one design"),
         (("analyze", "missing.toml"), r"missing\.toml: cannot read"),
         (("frobnicate",), r"invalid choice"),
     ],
