@@ -119,6 +119,7 @@ def build_pages(
     planar: Drive | Design | None = None,
     stiffness: dict | None = None,
     datasheets: list[dict] | None = None,
+    check_result=None,
 ) -> tuple[str, str]:
     """The HTML design review of one drive and the Markdown summary of the same numbers.
 
@@ -127,6 +128,7 @@ def build_pages(
     them, and with planar (the design section's optimum) that design judged over the same face beside it. With
     stiffness (the summary.json of hdcad stiffness) the drive's wind-up, its fit and the anchor catalogue's line.
     With datasheets (hdcad datasheet's JSON, one or more designs) their catalogue pages side by side.
+    check_result: the mesh check (hdcad.cad.check) already made on this drive, shown instead of a new one.
     """
     import jinja2
 
@@ -172,20 +174,21 @@ def build_pages(
     figures["closeup"] = _attempt("close view of the tooth pairs", lambda: _png(closeup_figure(drive)), notes)
     figures["ring"] = _attempt("whole-ring view", lambda: _png(ring_figure(drive)), notes)
 
-    check_result = None
     check_limits = None
     if check:
         from .cad.check import AGREEMENT_UM, COMPARE_BELOW_UM
         from .cad.check import check as mesh_check
 
         check_limits = {"agreement_um": AGREEMENT_UM, "below_um": COMPARE_BELOW_UM}
-        check_result = _attempt("mesh interference check", lambda: mesh_check(drive), notes)
+        if check_result is None:
+            check_result = _attempt("mesh interference check", lambda: mesh_check(drive), notes)
         if check_result is not None:
             figures["check"] = _png(
                 check_figure(report, design.criteria, check_result,
                              f"{drive.name}: c and g on the meshes (points) and analytic (lines)")
             )  # fmt: skip
     else:
+        check_result = None
         notes.append("mesh interference check: left out (--no-check)")
     tolerance = None
     if design.tolerances.varying:

@@ -432,6 +432,30 @@ def test_the_service_answers_bad_requests_with_one_line_and_keeps_running(tmp_pa
         assert process.wait(timeout=60) == 0  # stdin closed: the service ends
 
 
+def test_a_report_after_a_check_of_the_same_design_shows_that_check(monkeypatch, tmp_path):
+    """The workbench's Report after its Check on an unchanged drive takes the check made (a minute saved);
+    a drive changed since, or renamed, gets its own."""
+    import hdcad.cad.check
+    import hdcad.report
+    from hdcad.freecad.service import Service
+
+    made, shown = [], []
+    from types import SimpleNamespace
+
+    monkeypatch.setattr(hdcad.cad.check, "check", lambda drive, *a, **k: made.append(SimpleNamespace(overlapping=[]))
+                        or made[-1])  # fmt: skip
+    monkeypatch.setattr(hdcad.cad.check, "summary_text", lambda result, drive: "checked")
+    monkeypatch.setattr(hdcad.report, "build_pages", lambda *a, check_result=None, **k: shown.append(check_result)
+                        or ("<html></html>", ""))  # fmt: skip
+    tables = design_to_dict(load_design(FEASIBLE))
+    service = Service()
+    assert service.handle({"op": "check", "tables": tables, "name": "a"})["ok"]
+    for name, changed in (("a", {}), ("a", {"c": tables["mesh"]["c"] + 0.01}), ("b", {})):
+        request = {"tables": {**tables, "mesh": {**tables["mesh"], **changed}}, "name": name}
+        assert service.handle({"op": "report", **request, "path": str(tmp_path / f"{name}.html")})["ok"]
+    assert len(made) == 1 and shown == [made[0], None, None]
+
+
 def test_the_service_writes_a_design_it_cannot_build(tmp_path):
     """The seed's initial design (its FS roots fused: no solids) loads and writes back as the file it was, as
     `hdcad optimize -o` writes one; building it is refused, and a bad table is refused with nothing written."""

@@ -84,6 +84,11 @@ def _design(request: dict):
     return with_fe_coning(design_from_dict(request["tables"], name=request.get("name") or "drive"))
 
 
+def _key(request: dict) -> str:
+    """What a request's result depends on: its design's tables and name."""
+    return json.dumps([request["tables"], request.get("name")], sort_keys=True)
+
+
 def _drive(request: dict) -> Drive:
     drive = Drive(_design(request))
     drive.require_solids()  # also checks the [cad] sizes
@@ -96,6 +101,7 @@ class Service:
     def __init__(self, out=None):
         self.out = out or sys.stdout
         self._built = None  # (key, {part name: shape})
+        self._checked = None  # (the design's tables, its mesh check): a report after a check shows that check
 
     def send(self, message: dict) -> None:
         self.out.write(json.dumps(message) + "\n")
@@ -170,6 +176,7 @@ class Service:
 
         drive = _drive(request)
         result = check(drive)
+        self._checked = (_key(request), result)
         return {"text": f"hdcad check {drive.name}\n{summary_text(result, drive)}",
                 "overlapping": bool(result.overlapping)}  # fmt: skip
 
@@ -187,7 +194,8 @@ class Service:
         from ..report import build_pages
 
         drive = _drive(request)
-        html, _ = build_pages(drive, None, None, True, True, [], None)
+        checked = self._checked[1] if self._checked is not None and self._checked[0] == _key(request) else None
+        html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked)
         write_text_atomic(request["path"], html)
         return {"path": request["path"]}
 
