@@ -360,20 +360,23 @@ def test_rules_are_arithmetic_only():
 
 def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
     """The population call (designs x common samples) split into tasks on the real workers, gathered in order:
-    the very numbers of one local call; the robust figures built on them agree to rounding."""
+    the very numbers of one local call. Over a face the robust search's model is the first-order one on the
+    cluster too: its figures are one machine's to rounding, and not the whole model's."""
     import numpy as np
     from distributed import Client
 
+    from hdcad.model.optimize import optimize
     from hdcad.model.problem import SearchProblem
     from hdcad.model.robust import RobustProblem
     from hdcad.model.tolerance import evaluate_samples
     from hdcad.sweep.cluster import ClusterEvaluator
 
-    design = load_design(ROOT / "templates" / "xb60-seed-optimum.toml")
-    search = SearchProblem(design)  # the whole face: every sample at every section
+    template = load_design(ROOT / "templates" / "xb60-initial.toml")
+    design = template.with_mesh(optimize(template, progress=False).mesh)  # on the yield's edge: yields in (0, 1)
+    search = SearchProblem(design)  # the whole face
     assert search.face
     deviations = design.tolerances.sample(300, 2)
-    Z = search.free(design.mesh.vector()) + np.random.default_rng(1).normal(0, 0.01, (7, search.n_var))
+    Z = search.free(design.mesh.vector()) + np.random.default_rng(1).normal(0, 1e-3, (7, search.n_var))
     X = search.full(Z)
     with Client(cluster.address, timeout=30) as client:
         evaluator = ClusterEvaluator(client)
@@ -382,35 +385,41 @@ def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
         for field in local._fields:
             np.testing.assert_array_equal(getattr(spread, field), getattr(local, field), err_msg=field)
         assert evaluator.tasks == 4  # two chunks per worker
-        far = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99, evaluator=evaluator).figures(Z)
-        near = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99).figures(Z)
+        far = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99, evaluator=evaluator)
+        near = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99)
+        whole = RobustProblem(search, deviations, 1.0, 1.5, 0.05, 0.99, first_order=False).figures(Z)
+        there, here = far.figures(Z), near.figures(Z)
+        assert far.evaluate.tasks == 4 and far.evaluations == near.evaluations
         for field in ("R", "quantile_deg", "yield_", "margin_um"):  # the same sums in another order: to rounding
-            np.testing.assert_allclose(getattr(far, field), getattr(near, field), rtol=1e-12, atol=1e-12, err_msg=field)
+            np.testing.assert_allclose(getattr(there, field), getattr(here, field), rtol=1e-12, atol=1e-12,
+                                       err_msg=field)  # fmt: skip
+        assert 0 < here.yield_.max() < 1 and np.any(here.yield_ != whole.yield_)  # first order, not the whole
 
 
 @pytest.mark.slow
 def test_optimize_robust_on_the_cluster_writes_the_optimum_of_one_machine(cluster, tmp_path):
     """`hdcad optimize --robust -o` from the command line, on one machine and on the cluster (--scheduler), end to
-    end (make validate: minutes): the same robust optimum, the design file holding it, and the check's yield on
-    its own sample meeting the target. The design section alone: over a face the cluster evaluates every sample
-    on the whole model where one machine takes them to first order, so only a planar search is the same on both."""
-    from conftest import planar
+    end, over the face (make validate: minutes): the same first-order search, so optima as good within the
+    search's smallest gain and at most a first step apart (the model's last digits depend on how many designs
+    share a call, which can turn a tie of the compass search), each design file holding its own, and the check's
+    yield on its own sample meeting the target."""
+    from hdcad.model.robust import MIN_GAIN, START_STEP
 
-    from hdcad.model.design import write_design
-
-    path = tmp_path / "planar.toml"
-    write_design(planar(load_design(ROOT / "templates" / "xb60-initial.toml")), path)
+    path = ROOT / "templates" / "xb60-initial.toml"
     args = ["optimize", path, "--robust", "--population", "16", "--generations", "3", "--local-starts", "1", "--json"]
     here = hdcad(*args, "-o", tmp_path / "here.toml")
     there = hdcad(*args, "-o", tmp_path / "there.toml", "--scheduler", cluster.address)
     assert here.returncode == 0 and there.returncode == 0, here.stderr + there.stderr
     mine, theirs = json.loads(here.stdout), json.loads(there.stdout)
-    assert mine["best"] == pytest.approx(theirs["best"], rel=1e-9)
-    assert mine["check"]["yield_meets_target"] and mine["check"]["yield"] >= mine["settings"]["yield_target"] - 3 * \
-        mine["check"]["yield_se"]  # fmt: skip
-    for name in ("here", "there"):
+    assert theirs["search"]["R"] == pytest.approx(mine["search"]["R"], abs=MIN_GAIN)
+    bounds = load_design(path).optimizer.bounds
+    assert all(abs(mine["best"][k] - theirs["best"][k]) <= START_STEP * (bounds[k][1] - bounds[k][0]) + 1e-12
+               for k in mine["best"])  # fmt: skip
+    for name, run in (("here", mine), ("there", theirs)):
+        check = run["check"]
+        assert check["yield_meets_target"] and check["yield"] >= run["settings"]["yield_target"] - 3 * check["yield_se"]
         written = load_design(tmp_path / f"{name}.toml").mesh
-        assert {k: getattr(written, k) for k in mine["best"]} == pytest.approx(mine["best"], rel=1e-12)
+        assert {k: getattr(written, k) for k in run["best"]} == pytest.approx(run["best"], rel=1e-12)
 
 
 @pytest.mark.slow

@@ -97,6 +97,11 @@ class FirstOrderSamples:
         self.search = search
         self.refiner = Refiner(search, 1.0, 0.0)
 
+    @staticmethod
+    def rows(deviations: np.ndarray) -> int:
+        """A design's cost, in manufactured designs evaluated: with no deviation and with each varying one alone."""
+        return 1 + int(np.count_nonzero(np.ptp(deviations, axis=0) > 0))
+
     def __call__(self, design, X, deviations, theta_step_deg, sections=None) -> SampleEvaluation:
         from .constraints import NAMES
         from .tolerance import perturb
@@ -107,7 +112,6 @@ class FirstOrderSamples:
         varying = np.flatnonzero(np.ptp(D, axis=0) > 0)
         basis = np.zeros((1 + len(varying), m))
         basis[1 + np.arange(len(varying)), varying] = self.STEP_UM
-        self.rows_per_design = len(basis)  # the designs' cost, in manufactured designs evaluated
         rows = np.repeat(X, len(basis), axis=0)
         Xp, rim = perturb(design, rows, np.tile(basis, (k, 1)))
         self.refiner.step = theta_step_deg
@@ -143,12 +147,15 @@ class RobustProblem:
     sections (a sample fails where any section fails) and in its free variables."""
 
     def __init__(self, search: SearchProblem, deviations: np.ndarray, alpha: float, beta: float, quantile: float,
-                 yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG, evaluator=None):  # fmt: skip
-        # evaluator: evaluate_samples, or a drop-in that spreads it (hdcad.sweep.cluster.ClusterEvaluator); over a
-        # face FirstOrderSamples, where the whole sample at every section costs too much for a search
-        if evaluator is None:
-            evaluator = FirstOrderSamples(search) if search.face else evaluate_samples
-        self.evaluate = evaluator
+                 yield_search: float, theta_step_deg: float = OPTIMIZER_STEP_DEG, evaluator=None,
+                 first_order: bool | None = None):  # fmt: skip
+        # first_order (default: over a face): the sample model is FirstOrderSamples, where the whole sample at every
+        # section costs too much for a search, else evaluate_samples; evaluator: None to call it here, or an engine
+        # that spreads its calls (hdcad.sweep.cluster.ClusterEvaluator), so both search alike
+        self.first_order = search.face if first_order is None else first_order
+        model = FirstOrderSamples(search) if self.first_order else evaluate_samples
+        self.evaluate = model if evaluator is None else evaluator.of(model)
+        self.rows_per_design = FirstOrderSamples.rows(deviations) if self.first_order else len(deviations)
         self.search = search
         self.design, self.deviations = design, deviations = search.design, deviations
         self.alpha, self.beta, self.quantile, self.yield_search = alpha, beta, quantile, yield_search
@@ -162,7 +169,7 @@ class RobustProblem:
         X = self.search.full(Z)
         n = len(self.deviations)
         ev = self.evaluate(self.design, X, self.deviations, self.step, self.search.sections)
-        self.evaluations += len(X) * getattr(self.evaluate, "rows_per_design", n)
+        self.evaluations += len(X) * self.rows_per_design
         delivered = ev.delivered_deg.reshape(len(X), n)
         g = np.where(np.isneginf(ev.constraints), -1e3, np.nan_to_num(ev.constraints, nan=-1e3)) * self.scale
         worst = g[:, self.mask].min(axis=1).reshape(len(X), n)
@@ -282,8 +289,8 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
         quantile: the delivered Phi_a's quantile maximised; yield_target: the yield required.
         samples: the size of the search's common sample; sample_seed: its seed.
         nominal: the nominal optimum to start from (found here by the default optimizer if None).
-        evaluator: in place of evaluate_samples for the search's population calls (designs x samples), for
-            example hdcad.sweep.cluster.ClusterEvaluator, which spreads them over a Dask cluster.
+        evaluator: the engine of the search's population calls (designs x samples): None for this process, or
+            hdcad.sweep.cluster.ClusterEvaluator, which spreads them over a Dask cluster, the same model either way.
         optimizer_settings: for that nominal run (seed, population, generations, ...).
     """
     from .design import DesignError
@@ -313,9 +320,10 @@ def robust_optimum(design: Design, alpha: float | None = None, beta: float | Non
         x, *_, spent = local_optimum(space, x[None], alpha, beta, margins=problem.drops(x), fine=False)
         evaluations += spent
     x = robust_search(problem, x, low, high)
-    if isinstance(problem.evaluate, FirstOrderSamples):  # the last push of x1 on the whole model, the same sample
+    if problem.first_order:  # the last push of x1 on the whole model, the same sample
         evaluations += problem.evaluations
-        problem = RobustProblem(space, problem.deviations, alpha, beta, quantile, y_search, evaluator=evaluate_samples)
+        problem = RobustProblem(space, problem.deviations, alpha, beta, quantile, y_search, evaluator=evaluator,
+                                first_order=False)  # fmt: skip
         x1, _, _ = fit_push(problem, x[None, 1:], x[:1], low[0], high[0])
         x = np.concatenate([x1, x[1:]])
     found = problem.figures(x)

@@ -1,10 +1,10 @@
 """The robust search's population calls spread over a Dask cluster.
 
-`hdcad optimize --robust --scheduler ADDRESS` hands the search a ClusterEvaluator
-in place of evaluate_samples: each call (designs x common samples) is split by
-designs into chunks, one task each, and gathered back in order, so the search
-sees the same numbers as on one machine. The design and the sample are sent to
-the workers once.
+`hdcad optimize --robust --scheduler ADDRESS` hands the search a ClusterEvaluator:
+each call of its sample model (evaluate_samples, or FirstOrderSamples over a face)
+on designs x common samples is split by designs into chunks, one task each, and
+gathered back in order, so the search sees the same numbers as on one machine.
+The design, the sample and the model are sent to the workers once.
 """
 
 from __future__ import annotations
@@ -18,13 +18,23 @@ from .run import RETRIES
 CHUNKS_PER_WORKER = 2
 
 
-class ClusterEvaluator:
-    """evaluate_samples(design, X, deviations, step, sections) on the cluster of a Dask client."""
+def _evaluate(model, design, X, deviations, theta_step_deg, sections):
+    return model(design, X, deviations, theta_step_deg, sections)
 
-    def __init__(self, client):
+
+class ClusterEvaluator:
+    """A sample model, model(design, X, deviations, step, sections) -> SampleEvaluation, on the cluster of a Dask
+    client."""
+
+    def __init__(self, client, model=evaluate_samples, sent: dict | None = None):
         self.client = client
-        self._sent = {}  # id of a design or sample -> (the object, its future on the workers)
+        self.model = model
+        self._sent = {} if sent is None else sent  # id of an object sent -> (the object, its future on the workers)
         self.tasks = 0
+
+    def of(self, model) -> ClusterEvaluator:
+        """The same cluster evaluating another sample model; what was sent stays on the workers."""
+        return ClusterEvaluator(self.client, model, self._sent)
 
     def _on_workers(self, value):
         key = id(value)
@@ -37,7 +47,8 @@ class ClusterEvaluator:
         workers = max(1, len(self.client.scheduler_info()["workers"]))
         chunks = np.array_split(X, min(len(X), CHUNKS_PER_WORKER * workers))
         design_f, deviations_f = self._on_workers(design), self._on_workers(deviations)
-        futures = [self.client.submit(evaluate_samples, design_f, chunk, deviations_f, theta_step_deg, sections,
+        model = self.model if self.model is evaluate_samples else self._on_workers(self.model)  # a function by name
+        futures = [self.client.submit(_evaluate, model, design_f, chunk, deviations_f, theta_step_deg, sections,
                                       pure=False, retries=RETRIES) for chunk in chunks]  # fmt: skip
         self.tasks += len(futures)
         parts = self.client.gather(futures)

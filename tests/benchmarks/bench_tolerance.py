@@ -27,6 +27,9 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 from hdcad.model import evaluate, load_design
+from hdcad.model.design import PLANAR
+from hdcad.model.meshing import OPTIMIZER_STEP_DEG
+from hdcad.model.problem import SearchProblem
 from hdcad.model.robust import CHECK_SAMPLES, RobustProblem, fit_push, robust_optimum
 from hdcad.model.tolerance import ANGULAR_SAMPLES, analyze_tolerances, evaluate_samples
 
@@ -69,9 +72,10 @@ def main() -> None:
     print("\n".join(robust.lines()), flush=True)
 
     st = robust.settings
-    problem = RobustProblem(design, design.tolerances.sample(st["search_samples"], st["seed"]), st["alpha"], st["beta"],
+    space = SearchProblem(design, None, PLANAR)  # the robust search's: a section's six variables over the face
+    problem = RobustProblem(space, design.tolerances.sample(st["search_samples"], st["seed"]), st["alpha"], st["beta"],
                             st["quantile"], st["yield_search"])  # fmt: skip
-    low, high = design.optimizer.bounds_arrays()
+    low, high = space.low, space.high
     guess = robust.design.mesh.x1
     start = time.perf_counter()
 
@@ -94,7 +98,7 @@ def main() -> None:
     x1, R, _ = fit_push(problem, de.x[None], np.array([guess]), low[0], high[0])
     x = np.concatenate([x1, de.x])
     fresh = design.tolerances.sample(CHECK_SAMPLES, st["seed"] + 1_000_003)
-    check = evaluate_samples(design, x, fresh)
+    check = evaluate_samples(design, space.full(x[None]), fresh, OPTIMIZER_STEP_DEG, space.sections)
     q_ref = float(np.quantile(check.delivered_deg, st["quantile"]))
     print(f"reference: differential evolution ({problem.evaluations:,} evaluations, {time.perf_counter() - start:.0f} s)"
           f" R = {float(R[0]):.4f} on the common sample at x = {np.round(x, 4).tolist()}; independent check: yield"
