@@ -73,9 +73,10 @@ run: $(STAMP) system
 	@echo "results in $(OUT)/: summary.md, and the design review report.html"
 
 # The tests marked slow (long studies beside a faster test of the same feature) run in `make validate`. The
-# slowest twenty are listed at the end: where the half hour goes.
+# modules run on the machine's two cores, a module to a worker, the longest first (tests/conftest.py); the
+# slowest twenty tests are listed at the end: where the half hour goes.
 test: $(STAMP) system
-	$(BIN)/python -m pytest -q -m "not slow" --durations=20
+	$(BIN)/python -m pytest -q -m "not slow" -n 2 --dist loadfile --durations=20
 
 # Longer studies on the optimum of `make run` (made first if missing), into exports/xb60/validate/, and the
 # tests marked slow.

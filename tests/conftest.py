@@ -91,6 +91,36 @@ def templates():
     return ROOT / "templates"
 
 
+#: The modules that take minutes, slowest first. make test runs the modules on two workers (pytest-xdist,
+#: a module to a worker), taking them in collection order: the long ones first, so that both end together.
+SLOWEST_MODULES = ["test_freecad", "test_report", "test_sweep", "test_fem_torque", "test_angular", "test_reference",
+                   "test_fem_cup", "test_face_solids", "test_check", "test_cli", "test_face"]  # fmt: skip
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(SLOWEST_MODULES)}
+    items.sort(key=lambda item: rank.get(item.path.stem, len(rank)))  # stable: a module's own order stays
+
+
+def shared_folder(tmp_path_factory, name: str, make) -> Path:
+    """A folder that make(folder) fills once per test session, whichever of the xdist workers asks first (the
+    others wait on its lock): an expensive result two modules need is computed once."""
+    import fcntl
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the session's folder, above each worker's own
+    folder, done = base / name, base / f"{name}.done"
+    with open(base / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            make(folder)
+            done.touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def torque_run(tmp_path_factory):
     """One loaded solve (hdcad fem --torque, coarse) of a feasible XB60 design through the command line:
@@ -102,15 +132,19 @@ def torque_run(tmp_path_factory):
     from hdcad.model import Mesh, load_design
     from hdcad.model.design import write_design
 
-    tmp = tmp_path_factory.mktemp("torque")
-    design = load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799))
-    path = tmp / "feasible.toml"
-    write_design(design, path)
-    out = subprocess.run([sys.executable, "-m", "hdcad.cli", "fem", str(path), "--torque", str(TORQUE_NM), "--mesh-size",
-                          "0.2", "--json", "-o", str(tmp / "fem")], capture_output=True, text=True)  # fmt: skip
-    assert out.returncode == 0, out.stderr
+    def solve(tmp):
+        design = load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(
+            Mesh(2.4272, 2.44, 2.2, 1.6597, 0.9858, 0.799))  # fmt: skip
+        write_design(design, tmp / "feasible.toml")
+        out = subprocess.run([sys.executable, "-m", "hdcad.cli", "fem", str(tmp / "feasible.toml"), "--torque",
+                              str(TORQUE_NM), "--mesh-size", "0.2", "--json", "-o", str(tmp / "fem")],
+                             capture_output=True, text=True)  # fmt: skip
+        assert out.returncode == 0, out.stderr
+        (tmp / "line.json").write_text(out.stdout)
+
+    tmp = shared_folder(tmp_path_factory, "torque", solve)
     summary = json.loads((tmp / "fem" / "summary.json").read_text())
-    return design, json.loads(out.stdout), summary["torque"], tmp / "fem"
+    return load_design(tmp / "feasible.toml"), json.loads((tmp / "line.json").read_text()), summary["torque"], tmp / "fem"
 
 
 #: Output torque of the coarse loaded solve (N m).

@@ -102,14 +102,17 @@ def _designs(design, folder):
 
 @pytest.fixture(scope="module")
 def cylinder_study(design, tmp_path_factory):
-    """`hdcad fem --cup --free-cylinder --convergence` at the coarse size on the seed's design; the summary and
-    the files of the seed's w0 and of 1.25 times it."""
+    """`hdcad fem --cup --free-cylinder` at the coarse size on the seed's design; the summary and the files of the
+    seed's w0 and of 1.25 times it."""
+    return _cylinder_run(design, tmp_path_factory.mktemp("cylinder"))
+
+
+def _cylinder_run(design, tmp, *options):
     tool("ccx")
-    tmp = tmp_path_factory.mktemp("cylinder")
     w, w125 = _designs(design, tmp)
-    out = _hdcad("fem", w, "--cup", "--free-cylinder", "--mesh-size", COARSE, "--convergence", "-o", tmp / "w")
+    out = _hdcad("fem", w, "--cup", "--free-cylinder", "--mesh-size", COARSE, *options, "-o", tmp / "w")
     assert out.returncode == 0, out.stderr
-    assert "free cylinder" in out.stdout and str(tmp / "w") in out.stdout and "mesh convergence" in out.stdout
+    assert "free cylinder" in out.stdout and str(tmp / "w") in out.stdout
     summary = json.loads((tmp / "w" / "summary.json").read_text())
     assert summary["cup"]["free_cylinder"] is True and summary["cup"]["mesh_size_mm"] == COARSE
     return summary, w125
@@ -123,12 +126,13 @@ def cylinders(cylinder_study, tmp_path_factory):
     return [_figures(summary["cup"]), study.run_staged(tmp_path_factory.mktemp("w125") / "fem")]
 
 
+@pytest.mark.slow
 @needs_ccx
-def test_the_free_cylinders_convergence_closes_on_ring_theory(cylinder_study):
-    """--convergence under --cup: the cylinder at twice and half the size, coarse first, the middle one the run
-    itself; the open end's hoop stress closes on ring theory as the elements shrink, to within 0.5 % at the run's
-    size."""
-    summary, _ = cylinder_study
+def test_the_free_cylinders_convergence_closes_on_ring_theory(design, tmp_path):
+    """--convergence under --cup (make validate: the half size takes most of a minute): the cylinder at twice and
+    half the size, coarse first, the middle one the run itself; the open end's hoop stress closes on ring theory
+    as the elements shrink, to within 0.5 % at the run's size."""
+    summary, _ = _cylinder_run(design, tmp_path, "--convergence")
     rows = [_figures(c) for c in summary["convergence"]]
     assert [r.mesh_size_mm for r in rows] == [2 * COARSE, COARSE, COARSE / 2]
     assert rows[1].max_von_mises_mpa == summary["cup"]["max_von_mises_mpa"]
