@@ -433,27 +433,34 @@ def test_the_service_answers_bad_requests_with_one_line_and_keeps_running(tmp_pa
 
 
 def test_a_report_after_a_check_of_the_same_design_shows_that_check(monkeypatch, tmp_path):
-    """The workbench's Report after its Check on an unchanged drive takes the check made (a minute saved);
-    a drive changed since, or renamed, gets its own."""
+    """The workbench's Report after its Check on an unchanged drive takes the check made and the drive's solids
+    built for it (a minute saved); a drive changed since, or renamed, gets its own."""
+    from types import SimpleNamespace
+
     import hdcad.cad.check
     import hdcad.report
     from hdcad.freecad.service import Service
 
-    made, shown = [], []
-    from types import SimpleNamespace
+    made, checked, shown = [], [], []
 
-    monkeypatch.setattr(hdcad.cad.check, "check", lambda drive, *a, **k: made.append(SimpleNamespace(overlapping=[]))
-                        or made[-1])  # fmt: skip
+    def check(drive, *args, **kwargs):
+        checked.append(drive)
+        made.append(SimpleNamespace(overlapping=[]))
+        return made[-1]
+
+    monkeypatch.setattr(hdcad.cad.check, "check", check)
     monkeypatch.setattr(hdcad.cad.check, "summary_text", lambda result, drive: "checked")
-    monkeypatch.setattr(hdcad.report, "build_pages", lambda *a, check_result=None, **k: shown.append(check_result)
-                        or ("<html></html>", ""))  # fmt: skip
+    monkeypatch.setattr(hdcad.report, "build_pages", lambda drive, *a, check_result=None, **k:
+                        shown.append((drive, check_result)) or ("<html></html>", ""))  # fmt: skip
     tables = design_to_dict(load_design(FEASIBLE))
     service = Service()
     assert service.handle({"op": "check", "tables": tables, "name": "a"})["ok"]
     for name, changed in (("a", {}), ("a", {"c": tables["mesh"]["c"] + 0.01}), ("b", {})):
         request = {"tables": {**tables, "mesh": {**tables["mesh"], **changed}}, "name": name}
         assert service.handle({"op": "report", **request, "path": str(tmp_path / f"{name}.html")})["ok"]
-    assert len(made) == 1 and shown == [made[0], None, None]
+    assert len(made) == 1 and [result for _, result in shown] == [made[0], None, None]
+    assert shown[0][0] is checked[0] and len({id(drive) for drive, _ in shown}) == 3
+    assert shown[1][0].design.mesh.c == pytest.approx(tables["mesh"]["c"] + 0.01) and shown[2][0].name == "b"
 
 
 def test_the_service_writes_a_design_it_cannot_build(tmp_path):
