@@ -3,7 +3,8 @@
 `hdcad optimize --robust --scheduler ADDRESS` hands the search a ClusterEvaluator:
 each call of its sample model (evaluate_samples, or FirstOrderSamples over a face)
 on designs x common samples is split by designs into chunks, one task each, and
-gathered back in order, so the search sees the same numbers as on one machine.
+gathered back in order, so the search sees one machine's numbers (to their last
+digits, which depend on how many designs share a call: hdcad/MODEL.md 9).
 The design, the sample and the model are sent to the workers once.
 """
 
