@@ -101,15 +101,9 @@ class Service:
     def __init__(self, out=None):
         self.out = out or sys.stdout
         self._built = None  # (key, {part name: shape})
-        self._checked = None  # (the request's design, its mesh check): a report after a check shows that check
-        self._drive = None  # (the request's design, its Drive with its solids): the check's, for the report after it
-
-    def _solid_drive(self, request: dict) -> Drive:
-        """The request's drive with its solids, kept for the next request of the same design."""
-        key = _key(request)
-        if self._drive is None or self._drive[0] != key:
-            self._drive = (key, _drive(request))
-        return self._drive[1]
+        # the last check's request: [its design, its Drive with its solids, its mesh check], which a report of the
+        # same design takes
+        self._checked = None
 
     def send(self, message: dict) -> None:
         self.out.write(json.dumps(message) + "\n")
@@ -182,9 +176,9 @@ class Service:
     def op_check(self, request):
         from ..cad.check import check, summary_text
 
-        drive = self._solid_drive(request)
+        drive = _drive(request)
         result = check(drive)
-        self._checked = (_key(request), result)
+        self._checked = (_key(request), drive, result)
         return {"text": f"hdcad check {drive.name}\n{summary_text(result, drive)}",
                 "overlapping": bool(result.overlapping)}  # fmt: skip
 
@@ -201,8 +195,10 @@ class Service:
         from ..model.design import write_text_atomic
         from ..report import build_pages
 
-        drive = self._solid_drive(request)
-        checked = self._checked[1] if self._checked is not None and self._checked[0] == _key(request) else None
+        if self._checked is not None and self._checked[0] == _key(request):
+            _, drive, checked = self._checked
+        else:
+            drive, checked = _drive(request), None
         html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked)
         write_text_atomic(request["path"], html)
         return {"path": request["path"]}

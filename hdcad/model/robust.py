@@ -98,9 +98,14 @@ class FirstOrderSamples:
         self.refiner = Refiner(search, 1.0, 0.0)
 
     @staticmethod
-    def rows(deviations: np.ndarray) -> int:
+    def varying(deviations: np.ndarray) -> np.ndarray:
+        """The deviations' columns that vary over the sample."""
+        return np.flatnonzero(np.ptp(deviations, axis=0) > 0)
+
+    @classmethod
+    def rows(cls, deviations: np.ndarray) -> int:
         """A design's cost, in manufactured designs evaluated: with no deviation and with each varying one alone."""
-        return 1 + int(np.count_nonzero(np.ptp(deviations, axis=0) > 0))
+        return 1 + len(cls.varying(deviations))
 
     def __call__(self, design, X, deviations, theta_step_deg, sections=None) -> SampleEvaluation:
         from .constraints import NAMES
@@ -109,7 +114,7 @@ class FirstOrderSamples:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         D = np.asarray(deviations, dtype=float)
         k, n, m = len(X), len(D), D.shape[1]
-        varying = np.flatnonzero(np.ptp(D, axis=0) > 0)
+        varying = self.varying(D)
         basis = np.zeros((1 + len(varying), m))
         basis[1 + np.arange(len(varying)), varying] = self.STEP_UM
         rows = np.repeat(X, len(basis), axis=0)

@@ -48,8 +48,7 @@ class ClusterEvaluator:
         workers = max(1, len(self.client.scheduler_info()["workers"]))
         chunks = np.array_split(X, min(len(X), CHUNKS_PER_WORKER * workers))
         design_f, deviations_f = self._on_workers(design), self._on_workers(deviations)
-        model = self.model if self.model is evaluate_samples else self._on_workers(self.model)  # a function by name
-        futures = [self.client.submit(_evaluate, model, design_f, chunk, deviations_f, theta_step_deg, sections,
+        futures = [self.client.submit(_evaluate, self._on_workers(self.model), design_f, chunk, deviations_f, theta_step_deg, sections,
                                       pure=False, retries=RETRIES) for chunk in chunks]  # fmt: skip
         self.tasks += len(futures)
         parts = self.client.gather(futures)
