@@ -197,7 +197,7 @@ def modified_teeth_figure(drive, exaggeration: float = 20.0, title: str = ""):
 
 
 def check_figure(report, criteria, result, title: str = ""):
-    """Analytic c(theta) and g(theta) with c and g measured on the meshes as points, and (where the check
+    """Analytic c(theta) and g(theta) with c and g measured on the solids as points, and (where the check
     measured it) the angular backlash of the model and of the solids over the wave-generator angle.
 
     Args:
@@ -206,10 +206,10 @@ def check_figure(report, criteria, result, title: str = ""):
     """
     fig = backlash_figure([("analytic", report)], criteria, title or "Mesh check against the analytic clearance")
     ax = fig.axes[0]
-    ax.plot(result.theta_deg, result.mesh_um, "o", ms=4, mfc="none", color="C1", label="g measured on the meshes (fcl)")
+    ax.plot(result.theta_deg, result.mesh_um, "o", ms=4, mfc="none", color="C1", label="g measured on the solids")
     if result.backlash_mesh_um is not None:
         ax.plot(result.theta_deg, result.backlash_mesh_um, "s", ms=4, mfc="none", color="C0",
-                label="c by ray casting on the meshes")  # fmt: skip
+                label="c by ray casting on the solids")  # fmt: skip
     ax.legend(fontsize=8, loc="upper left")
     if result.angular is not None:
         a = result.angular

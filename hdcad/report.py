@@ -120,6 +120,7 @@ def build_pages(
     stiffness: dict | None = None,
     datasheets: list[dict] | None = None,
     check_result=None,
+    parts: dict | None = None,
 ) -> tuple[str, str]:
     """The HTML design review of one drive and the Markdown summary of the same numbers.
 
@@ -129,6 +130,8 @@ def build_pages(
     stiffness (the summary.json of hdcad stiffness) the drive's wind-up, its fit and the anchor catalogue's line.
     With datasheets (hdcad datasheet's JSON, one or more designs) their catalogue pages side by side.
     check_result: the mesh check (hdcad.cad.check) already made on this drive, shown instead of a new one.
+    parts: this drive's parts already built (hdcad.cad.parts, by name: flexspline, circular_spline,
+    wave_generator), viewed instead of new ones.
     """
     import jinja2
 
@@ -185,7 +188,7 @@ def build_pages(
         if check_result is not None:
             figures["check"] = _png(
                 check_figure(report, design.criteria, check_result,
-                             f"{drive.name}: c and g on the meshes (points) and analytic (lines)")
+                             f"{drive.name}: c and g on the solids (points) and analytic (lines)")
             )  # fmt: skip
     else:
         check_result = None
@@ -212,7 +215,7 @@ def build_pages(
     sheets = datasheet_rows(datasheets) if datasheets else None
     views = []
     if solids:
-        views = _attempt("views of the solids", lambda: _solid_views(drive), notes) or []
+        views = _attempt("views of the solids", lambda: _solid_views(drive, parts), notes) or []
     else:
         notes.append("views of the solids: left out (--no-solids)")
 
@@ -247,16 +250,17 @@ def build_pages(
     return env.get_template(TEMPLATE).render(**context), env.get_template(SUMMARY).render(**context)
 
 
-def _solid_views(drive: Drive) -> list[dict]:
+def _solid_views(drive: Drive, parts: dict | None = None) -> list[dict]:
     from markupsafe import Markup
 
     from .cad.parts import CircularSpline, Flexspline, WaveGenerator
     from .cad.views import svg_view
 
     views = []
-    for label, part_type in (("Flexspline cup", Flexspline), ("Circular spline", CircularSpline),
-                             ("Wave-generator cam", WaveGenerator)):  # fmt: skip
-        part = part_type(drive)
+    for label, name, part_type in (("Flexspline cup", "flexspline", Flexspline),
+                                   ("Circular spline", "circular_spline", CircularSpline),
+                                   ("Wave-generator cam", "wave_generator", WaveGenerator)):  # fmt: skip
+        part = parts[name] if parts else part_type(drive)
         views.append({"label": label, "svg": Markup(svg_view(part)), "volume_mm3": part.volume})
     return views
 

@@ -139,8 +139,9 @@ def test_check_command_json_plot_and_exit_status(base, tmp_path):
     out = hdcad("check", design_file, "--thetas", "10,57.5", "--json", "--plot", png)
     assert out.returncode == 1, out.stderr  # the whole-ring check finds overlapping solids
     data = json.loads(out.stdout)
-    assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio", "backlash_points",
-                         "backlash_max_abs_diff_um", "backlash_passed", "angular_backlash", "sections"}  # fmt: skip
+    assert set(data) == {"points", "max_abs_diff_um", "passed", "teeth_in_contact", "contact_ratio", "deflection_um",
+                         "discretisation", "backlash_points", "backlash_max_abs_diff_um", "backlash_passed",
+                         "angular_backlash", "sections"}  # fmt: skip
     assert data["sections"] == []  # the design section alone
     # the teeth overlap at rest: no angular backlash, on the model or the solids
     assert data["angular_backlash"]["model_largest_arcsec"] is None and not data["angular_backlash"]["passed"]
@@ -196,5 +197,4 @@ def test_the_check_at_another_wave_generator_angle_without_the_angular_check(fea
     assert np.min(np.abs(thetas[:, None] - at_zero[None, :]), axis=1).min() > 0.1
     _, g = curves(drive.gear, feasible.mesh.planar(), np.radians(thetas))
     assert [p["analytic_um"] for p in data["points"]] == pytest.approx(g[0] * 1e3, abs=1e-6)
-    text = hdcad("check", path, "--wg-angle", 1.2, "--no-angular", "--deflection", 0.12).stdout
-    assert "linear deflection 0.12 um" in text and "angular backlash" not in text.lower()
+    assert data["deflection_um"] == pytest.approx(0.12) and "linear deflection 0.12 um" in data["discretisation"]

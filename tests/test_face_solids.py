@@ -120,8 +120,31 @@ def test_freecad_opens_the_modified_flexspline_as_a_valid_solid(built, freecadcm
     assert float(volume) == pytest.approx(built[0].parts["flexspline"]["volume_mm3"], rel=1e-6)
 
 
+@pytest.mark.parametrize("deflection_mm", [1e-4, 2e-5])
+def test_the_checks_cuts_lie_within_the_deflection_of_each_sections_exact_outline(drive, deflection_mm):
+    """The check's plane sections of the lofted tooth (the clearance's 0.1 um, the angular backlash's 0.02 um), at
+    a model section and between two: each chord's vertices on the section's exact outline (MODEL.md 2 with x1(u))
+    within 0.05 um, and no point of a chord further from it than the deflection; at the other end of the face the
+    same cut is microns off, so the measure can fail."""
+    from hdcad.cad.check import ToothPair
+
+    pair = ToothPair(drive, deflection_mm)
+    rf1 = drive.geometry.rf1
+    along = np.linspace(0.0, 1.0, 11)[:, None]
+    for u in (0.25, 0.6):
+        cut = pair.section(u).tooth_outline
+        on_teeth = (np.hypot(*cut.a.T) > rf1 - 1e-4) & (np.hypot(*cut.b.T) > rf1 - 1e-4)
+        a, b = cut.a[on_teeth], cut.b[on_teeth]
+        assert len(a) > 100
+        exact = drive.flexspline_section_outline(u)
+        assert exact.distance(np.vstack([a, b])).max() < 5e-5
+        chords = (a[:, None] * (1 - along) + b[:, None] * along).reshape(-1, 2)
+        assert exact.distance(chords).max() < deflection_mm
+        assert drive.flexspline_section_outline(1.0 - u).distance(np.vstack([a, b])).max() > 1e-3
+
+
 def test_the_mesh_check_agrees_with_every_sections_model(drive):
-    """At each section the cut meshes, the FS placed by that section's kinematics, give the section's g and c
+    """At each section the cut solids, the FS placed by that section's kinematics, give the section's g and c
     within 0.5 um; the whole ring clears at four wave-generator angles at every section."""
     from hdcad.cad.check import AGREEMENT_UM, check
 

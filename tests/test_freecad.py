@@ -24,6 +24,9 @@ CHANGE = {"z1": 100, "z2": 102, "module": 0.6}
 #: Values hdcad cannot use: a gear key, a tooth that comes to a point, a [cad] size.
 #: A design file of other meshing parameters, imported into the optimized drive.
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
+#: The headless session's design: straight teeth, so that its dozen rebuilds are prisms'. The GUI session builds the
+#: optimum's teeth, modified along the face, in FreeCAD (and test_face_solids opens its STEP there).
+SESSION = FEASIBLE
 IMPOSSIBLE = {"negative_module": ["module", -1.0], "pointed_tooth": ["x1", 0.5], "long_face": ["face_width", 60.0]}
 
 
@@ -57,13 +60,13 @@ def _mod(home):
 
 
 @pytest.fixture(scope="module")
-def session(home, optimum_file, tmp_path_factory):
+def session(home, tmp_path_factory):
     folder = tmp_path_factory.mktemp("session")
     scratch = folder / "tmp"
     scratch.mkdir()
     settings = {
-        "design": str(optimum_file), "change": CHANGE, "impossible": IMPOSSIBLE, "face_width": 12.0,
-        "exported": str(folder / "exported.toml"), "fcstd": str(folder / "drive.FCStd"), "reopened_module": 0.605,
+        "design": str(SESSION), "change": CHANGE, "impossible": IMPOSSIBLE, "face_width": 12.0,
+        "exported": str(folder / "exported.toml"), "fcstd": str(folder / "drive.FCStd"), "reopened_module": 0.598,
         "out": str(folder / "seen.json"),
     }  # fmt: skip
     env = {**home[1], "HDCAD_FREECAD_TEST": json.dumps(settings), "TMPDIR": str(scratch)}
@@ -74,13 +77,23 @@ def session(home, optimum_file, tmp_path_factory):
     return seen, settings, scratch
 
 
-@pytest.fixture(scope="module")
-def built(optimum_file, tmp_path_factory):
-    out = subprocess.run(HDCAD + ["build", str(optimum_file), "--format", "step", "--json",
-                                  "-o", str(tmp_path_factory.mktemp("build"))],
+def _build(design_file, folder):
+    out = subprocess.run(HDCAD + ["build", str(design_file), "--format", "step", "--json", "-o", str(folder)],
                          capture_output=True, text=True, timeout=600)  # fmt: skip
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)["parts"]
+
+
+@pytest.fixture(scope="module")
+def built(optimum_file, tmp_path_factory):
+    """hdcad build's parts of the optimum."""
+    return _build(optimum_file, tmp_path_factory.mktemp("build"))
+
+
+@pytest.fixture(scope="module")
+def session_built(tmp_path_factory):
+    """hdcad build's parts of the headless session's design."""
+    return _build(SESSION, tmp_path_factory.mktemp("session-build"))
 
 
 def _changed(design_file, **changes):
@@ -92,7 +105,7 @@ def _changed(design_file, **changes):
     return tables
 
 
-def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, built):
+def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, session_built):
     seen = session[0]
     assert seen["type"] == ["Part::FeaturePython", "hdcad::HarmonicDrive", ["hdcad::Part"] * 3]
     assert seen["made"]["state"] == UP_TO_DATE
@@ -100,7 +113,7 @@ def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, built):
     assert list(made) == ["flexspline", "circular_spline", "wave_generator"]
     for name, part in made.items():
         assert part["valid"] and part["solids"] == 1, name
-        assert part["volume"] == pytest.approx(built[name]["volume_mm3"], rel=1e-6), name
+        assert part["volume"] == pytest.approx(session_built[name]["volume_mm3"], rel=1e-6), name
     assert len({tuple(round(c, 3) for c in p["color"]) for p in made.values()}) == 3  # hdcad's three colours
     assert seen["compound_volume"] == pytest.approx(sum(p["volume"] for p in made.values()), rel=1e-9)
     # a recompute with nothing changed rebuilds nothing, and leaves every object up to date
@@ -112,9 +125,9 @@ def test_the_solids_are_valid_and_have_hdcad_builds_volumes(session, built):
     assert seen["changed_rebuilt"]
 
 
-def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session, optimum_file):
+def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session):
     seen = session[0]
-    tables = design_to_dict(load_design(optimum_file))
+    tables = design_to_dict(load_design(SESSION))
     properties = seen["made"]["properties"]
     for section in ("gear", "mesh", "criteria", "material"):
         for key, value in tables[section].items():
@@ -126,7 +139,7 @@ def test_the_properties_are_the_design_files_keys_grouped_as_in_the_file(session
         assert properties[f"bounds_{key}"] == ["optimizer.bounds", pair]
     from hdcad.model.sizes import CadSizes
 
-    sizes = Drive.from_file(optimum_file).sizes
+    sizes = Drive.from_file(SESSION).sizes
     for key in CadSizes.KEYS:
         assert properties[key] == ["cad", getattr(sizes, key)], key
     assert properties["tolerances_seed"][0] == "tolerances"
@@ -173,11 +186,11 @@ def test_every_property_says_what_it_is_and_its_unit(session, templates):
     assert with_unit >= 40
 
 
-def test_a_new_gear_size_rebuilds_with_its_tip_radius(session, optimum_file):
+def test_a_new_gear_size_rebuilds_with_its_tip_radius(session):
     seen = session[0]
     changed = seen["changed"]
     assert changed["state"] == UP_TO_DATE, changed["status"]
-    drive = Drive(design_from_dict(_changed(optimum_file, **CHANGE)))
+    drive = Drive(design_from_dict(_changed(SESSION, **CHANGE)))
     parts = changed["parts"]
     assert parts["flexspline"]["r_max"] == pytest.approx(drive.geometry.ra1, abs=1e-6)
     assert changed["ra1"] == pytest.approx(drive.geometry.ra1, abs=1e-9)
@@ -189,13 +202,13 @@ def test_a_new_gear_size_rebuilds_with_its_tip_radius(session, optimum_file):
 
 
 @pytest.mark.parametrize("case", list(IMPOSSIBLE))
-def test_an_impossible_value_is_hdcads_error_and_the_last_shape_stays(session, optimum_file, case):
+def test_an_impossible_value_is_hdcads_error_and_the_last_shape_stays(session, case):
     seen = session[0]
     name, value = IMPOSSIBLE[case]
     broken = seen[case]
     assert "Invalid" in broken["state"]
     with pytest.raises(DesignError) as hdcad_says:
-        Drive(design_from_dict(_changed(optimum_file, **{**CHANGE, name: value}))).require_solids()
+        Drive(design_from_dict(_changed(SESSION, **{**CHANGE, name: value}))).require_solids()
     assert broken["status"] == str(hdcad_says.value)
     for part, shape in broken["parts"].items():
         assert shape["volume"] == seen["changed"]["parts"][part]["volume"], part
@@ -215,15 +228,15 @@ def test_a_cad_size_set_is_kept_and_the_sizes_that_follow_it_move(session):
         assert shape["volume"] == pytest.approx(after["parts"][part]["volume"], rel=1e-12), part
 
 
-def test_the_drive_shows_every_radius_and_semi_axis_of_the_model(session, optimum_file):
+def test_the_drive_shows_every_radius_and_semi_axis_of_the_model(session):
     """The read-only results of the drive object are the model's (hdcad/MODEL.md 2 and 3), to the digit."""
     made = session[0]["made"]["results"]
-    geometry = Drive(load_design(optimum_file)).geometry
+    geometry = Drive(load_design(SESSION)).geometry
     for key in ("ra1", "rf1", "ra2", "rf2", "a", "b", "w0"):
         assert made[key] == pytest.approx(float(getattr(geometry, key)), rel=1e-12, abs=1e-12), key
 
 
-def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
+def test_a_saved_document_reopens_and_rebuilds(session):
     seen, settings, scratch = session
     assert seen["reopened_group"] == ["Flexspline", "CircularSpline", "WaveGenerator"]
     before, after = seen["face_width"]["properties"], seen["reopened"]["properties"]
@@ -236,7 +249,7 @@ def test_a_saved_document_reopens_and_rebuilds(session, optimum_file):
             assert after[name][1] == value, name
     rebuilt = seen["reopened_rebuilt"]
     assert rebuilt["state"] == UP_TO_DATE
-    drive = Drive(design_from_dict(_changed(optimum_file, **{**CHANGE, "module": settings["reopened_module"]},
+    drive = Drive(design_from_dict(_changed(SESSION, **{**CHANGE, "module": settings["reopened_module"]},
                                             face_width=settings["face_width"])))  # fmt: skip
     assert rebuilt["parts"]["flexspline"]["r_max"] == pytest.approx(drive.geometry.ra1, abs=1e-6)
     assert not [p for p in scratch.iterdir() if p.name.startswith("hdcad-")]  # no BREP folder left behind
@@ -276,7 +289,7 @@ def test_bad_mod_folders_are_one_line_errors_and_change_nothing(home, tmp_path):
         assert (foreign / "hdcad" / "Init.py").read_text() == "# somebody else's\n"
 
 
-def test_the_readmes_freecad_example_runs(home, optimum_file, tmp_path):
+def test_the_readmes_freecad_example_runs(home, tmp_path):
     import re
 
     blocks = re.findall(r"```python freecad\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
@@ -284,7 +297,7 @@ def test_the_readmes_freecad_example_runs(home, optimum_file, tmp_path):
     printed = tmp_path / "printed.txt"
     script = tmp_path / "example.py"
     script.write_text(f"import sys\nsys.stdout = open({str(printed)!r}, 'w')\n"
-                      + blocks[0].replace("exports/xb60/optimum.toml", str(optimum_file)))  # fmt: skip
+                      + blocks[0].replace("exports/xb60/optimum.toml", str(SESSION)))  # fmt: skip
     out = _run([tool("freecadcmd"), str(script)], home[1], cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
     assert printed.read_text().split() == ["150", "['Up-to-date']", "True", "12.0"]
@@ -433,8 +446,8 @@ def test_the_service_answers_bad_requests_with_one_line_and_keeps_running(tmp_pa
 
 
 def test_a_report_after_a_check_of_the_same_design_shows_that_check(monkeypatch, tmp_path):
-    """The workbench's Report after its Check on an unchanged drive takes the check made and the drive's solids
-    built for it (a minute saved); a drive changed since, or renamed, gets its own."""
+    """The workbench's Report after its Check on an unchanged drive takes the check made, and views the parts last
+    built for the tree where they are the design's solids; a drive changed since, or renamed, gets its own check."""
     from types import SimpleNamespace
 
     import hdcad.cad.check
@@ -450,17 +463,26 @@ def test_a_report_after_a_check_of_the_same_design_shows_that_check(monkeypatch,
 
     monkeypatch.setattr(hdcad.cad.check, "check", check)
     monkeypatch.setattr(hdcad.cad.check, "summary_text", lambda result, drive: "checked")
-    monkeypatch.setattr(hdcad.report, "build_pages", lambda drive, *a, check_result=None, **k:
-                        shown.append((drive, check_result)) or ("<html></html>", ""))  # fmt: skip
+    monkeypatch.setattr(hdcad.report, "build_pages", lambda drive, *a, check_result=None, parts=None, **k:
+                        shown.append((drive, check_result, parts)) or ("<html></html>", ""))  # fmt: skip
     tables = design_to_dict(load_design(FEASIBLE))
     service = Service()
+    assert service.handle({"op": "build", "tables": tables, "name": "a", "folder": str(tmp_path)})["ok"]
     assert service.handle({"op": "check", "tables": tables, "name": "a"})["ok"]
     for name, changed in (("a", {}), ("a", {"c": tables["mesh"]["c"] + 0.01}), ("b", {})):
         request = {"tables": {**tables, "mesh": {**tables["mesh"], **changed}}, "name": name}
         assert service.handle({"op": "report", **request, "path": str(tmp_path / f"{name}.html")})["ok"]
-    assert len(made) == 1 and [result for _, result in shown] == [made[0], None, None]
-    assert shown[0][0] is checked[0] and len({id(drive) for drive, _ in shown}) == 3
+    assert len(made) == 1 and [result for _, result, _ in shown] == [made[0], None, None]
+    assert shown[0][0] is checked[0] and len({id(drive) for drive, _, _ in shown}) == 3
     assert shown[1][0].design.mesh.c == pytest.approx(tables["mesh"]["c"] + 0.01) and shown[2][0].name == "b"
+    # the parts built for the tree are viewed where they are the design's solids (a name is not in them)
+    from build123d import import_brep
+
+    built = shown[0][2]
+    assert list(built) == ["flexspline", "circular_spline", "wave_generator"]
+    for name, part in built.items():  # the very parts whose BREP the build wrote
+        assert part.volume == pytest.approx(import_brep(str(tmp_path / f"{name}.brep")).volume, rel=1e-9), name
+    assert shown[1][2] is None and shown[2][2] is built
 
 
 def test_the_service_writes_a_design_it_cannot_build(tmp_path):

@@ -27,6 +27,14 @@ FEASIBLE = Mesh(2.0116, 2.0736, 2.0446, 1.56, 1.035, 0.9, -0.3133, -0.0762)
 PLANAR = Mesh(2.59, 2.5178, 1.9, 1.5030, 0.8924, 0.9)
 
 
+def quick(design):
+    """The design with a Monte Carlo sample of 1,000 for its tolerance analysis (the template's 10,000 take a quarter
+    of a minute over the face): the report's tolerance section is the same code on fewer samples."""
+    from dataclasses import replace
+
+    return replace(design, tolerances=replace(design.tolerances, samples=1000))
+
+
 def hdcad(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "hdcad.cli", *map(str, args)], capture_output=True, text=True,
                           cwd=cwd)  # fmt: skip
@@ -36,8 +44,8 @@ def hdcad(*args, cwd=None):
 def files(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     feasible = out / "feasible.toml"
-    write_design(load_design(INITIAL).with_mesh(FEASIBLE), feasible)
-    write_design(load_design(INITIAL).with_mesh(PLANAR), out / "planar.toml")
+    write_design(quick(load_design(INITIAL).with_mesh(FEASIBLE)), feasible)
+    write_design(quick(load_design(INITIAL).with_mesh(PLANAR)), out / "planar.toml")
     cases = out / "cases.json"
     run = hdcad("optimize", INITIAL, "--cases", "--population", "24", "--generations", "4", "--local-starts", "2",
                 "--results", cases, "--json", "--pareto", out / "front.png")  # fmt: skip
@@ -135,7 +143,7 @@ def test_optimize_cases_prints_its_results_as_json_and_plots_their_front(files):
 
 
 def test_infeasible_report_shows_failed_constraints_first(tmp_path):
-    design = load_design(INITIAL)
+    design = quick(load_design(INITIAL))
     html = build_report(design, check=True, solids=True)
     assert 'id="verdict">infeasible' in html
     report = analyze(design)
@@ -152,8 +160,9 @@ def test_infeasible_report_shows_failed_constraints_first(tmp_path):
     # delivered)
     assert html.count("<img ") == 3 and "<svg" not in html
     assert 'id="tolerance"' in html and "0.00 %" in html
-    path = tmp_path / "initial.html"
-    run = hdcad("report", INITIAL, "-o", path)
+    path, initial = tmp_path / "initial.html", tmp_path / "xb60-initial.toml"
+    write_design(design, initial)
+    run = hdcad("report", initial, "-o", path)
     assert run.returncode == 0, run.stderr
     assert path.exists() and "Design review: xb60-initial" in path.read_text()
 
@@ -192,7 +201,7 @@ def test_report_command_sets_the_robust_design_beside_and_leaves_out_what_it_is_
 
     feasible = files[1]
     robust = tmp_path / "robust.toml"
-    write_design(load_design(INITIAL).with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 - 0.01)), robust)
+    write_design(quick(load_design(INITIAL).with_mesh(replace(FEASIBLE, x1=FEASIBLE.x1 - 0.01))), robust)
     page, summary = tmp_path / "r.html", tmp_path / "r.md"
     run = hdcad("report", feasible, "--robust", robust, "--no-check", "--no-solids", "-o", page, "--summary", summary)
     assert run.returncode == 0, run.stderr

@@ -27,17 +27,20 @@ and measures, on the meshes:
 Straight teeth are prisms, so at mid face width these are the distances of
 the 2D outlines; the mesh value differs from the analytic g only by the flank
 B-splines' deviation (under 0.05 um) and the tessellation's chords (under the
-deflection). Where the face has several sections (MODEL.md 10), the same meshes
-are cut at each section's axial position and measured in the plane, the FS cut
-placed by that section's kinematics (hdcad.cad.sections); teeth modified along
-the face are measured so at the design section too, angular backlash included.
+deflection). Where the face has several sections (MODEL.md 10), the solids are
+cut at each section's axial position (OCCT's exact plane section, its edges
+divided into chords within the same deflection) and measured in the plane, the FS
+cut placed by that section's kinematics (hdcad.cad.sections); teeth modified along
+the face are measured so at the design section too, angular backlash included,
+and their solids are never tessellated.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 import trimesh
@@ -102,15 +105,20 @@ def _outline_points(mesh: trimesh.Trimesh, z: float) -> np.ndarray:
 
 @dataclass
 class ToothPair:
-    """Meshes of one FS tooth (local frame) and a CS sector around the space on +Y."""
+    """One FS tooth (local frame) and a CS sector around the space on +Y: the solids, and their meshes made on
+    first use (a section of the face cuts the solids instead, hdcad.cad.sections)."""
 
     drive: Drive
     deflection_mm: float = MESH_DEFLECTION_MM
-    tooth: trimesh.Trimesh = field(init=False)
-    sector: trimesh.Trimesh = field(init=False)
+    solids: InitVar[tuple | None] = None  # (tooth, sector) already built
+    tooth_solid: Solid = field(init=False, repr=False)
+    sector_solid: Solid = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self, solids):
         self.drive = Drive.of(self.drive)
+        if solids is not None:
+            self.tooth_solid, self.sector_solid = solids
+            return
         sizes = self.drive.sizes
         z2 = self.drive.gear.z2
         half = SECTOR_PITCHES * 2 * math.pi / z2
@@ -126,24 +134,61 @@ class ToothPair:
         sector = sector[0] if isinstance(sector, list) else sector
         if not isinstance(sector, Solid):
             sector = sector.solids()[0]
-        self.tooth = _to_trimesh(tooth_solid(self.drive), self.deflection_mm)
-        self.sector = _to_trimesh(sector, self.deflection_mm)
-        mid = 0.5 * sizes.face_width
-        self._tooth_points = _outline_points(self.tooth, mid)
-        self._sector_points = _outline_points(self.sector, mid)
-        self._manager = trimesh.collision.CollisionManager()
-        self._manager.add_object("circular_spline", self.sector)
-        self._tooth_radius = float(np.max(np.linalg.norm(self._tooth_points[:, :2], axis=1)))
-        self._rays = trimesh.ray.ray_triangle.RayMeshIntersector(self.sector)
-        self._tooth_manager = None
+        self.tooth_solid, self.sector_solid = tooth_solid(self.drive), sector
+
+    def finer(self, deflection_mm: float) -> "ToothPair":
+        """The same solids, measured at another deflection."""
+        return replace(self, deflection_mm=deflection_mm, solids=(self.tooth_solid, self.sector_solid))
+
+    @cached_property
+    def tooth(self) -> trimesh.Trimesh:
+        return _to_trimesh(self.tooth_solid, self.deflection_mm)
+
+    @cached_property
+    def sector(self) -> trimesh.Trimesh:
+        return _to_trimesh(self.sector_solid, self.deflection_mm)
+
+    @cached_property
+    def _tooth_points(self) -> np.ndarray:
+        return _outline_points(self.tooth, 0.5 * self.drive.sizes.face_width)
+
+    @cached_property
+    def _sector_points(self) -> np.ndarray:
+        return _outline_points(self.sector, 0.5 * self.drive.sizes.face_width)
+
+    @cached_property
+    def _tooth_radius(self) -> float:
+        return float(np.max(np.linalg.norm(self._tooth_points[:, :2], axis=1)))
+
+    @cached_property
+    def _manager(self) -> trimesh.collision.CollisionManager:
+        manager = trimesh.collision.CollisionManager()
+        manager.add_object("circular_spline", self.sector)
+        return manager
+
+    @cached_property
+    def _tooth_manager(self) -> trimesh.collision.CollisionManager:
+        manager = trimesh.collision.CollisionManager()
+        manager.add_object("tooth", self.tooth)
+        return manager
+
+    @cached_property
+    def _rays(self):
+        return trimesh.ray.ray_triangle.RayMeshIntersector(self.sector)
 
     @property
     def triangles(self) -> int:
         return len(self.tooth.faces) + len(self.sector.faces)
 
+    @property
+    def discretisation(self) -> str:
+        """How the solids are measured, for the check's report."""
+        return (f"tessellation: linear deflection {self.deflection_mm * 1e3:.2f} um, angular {ANGULAR_DEFLECTION} rad,"
+                f" {self.triangles} triangles (tooth + CS sector)")
+
     def section(self, u: float) -> SectionPair:
-        """These meshes cut at section u of the face, the FS placed by that section's kinematics (MODEL.md 10)."""
-        return SectionPair(self.drive, u, self.tooth, self.sector, self.deflection_mm)
+        """These solids cut at section u of the face, the FS placed by that section's kinematics (MODEL.md 10)."""
+        return SectionPair(self.drive, u, self.tooth_solid, self.sector_solid, self.deflection_mm, ANGULAR_DEFLECTION)
 
     def clearance(self, M: np.ndarray) -> tuple[float, bool]:
         """Signed clearance (mm) of the tooth placed by M against the sector, and whether they overlap."""
@@ -162,9 +207,6 @@ class ToothPair:
 
     def touches(self, M: np.ndarray) -> bool:
         """Whether the tooth placed by M touches or overlaps the sector (fcl, the tooth's BVH built once)."""
-        if self._tooth_manager is None:
-            self._tooth_manager = trimesh.collision.CollisionManager()
-            self._tooth_manager.add_object("tooth", self.tooth)
         self._tooth_manager.set_transform("tooth", M)
         return bool(self._manager.in_collision_other(self._tooth_manager))
 
@@ -224,7 +266,7 @@ class CheckResult:
     contact_ratio: float
     rings: tuple  # RingCheck at each wave-generator angle, the requested one first
     deflection_mm: float
-    triangles: int
+    discretisation: str  # how the solids were measured: tessellated, or cut at the design section
     seconds: float
     backlash_analytic_um: np.ndarray = None  # c at theta_deg, analytic and by the ray cast on the meshes
     backlash_mesh_um: np.ndarray = None
@@ -256,6 +298,8 @@ class CheckResult:
             "passed": self.passed,
             "teeth_in_contact": self.teeth_in_contact,
             "contact_ratio": self.contact_ratio,
+            "deflection_um": self.deflection_mm * 1e3,
+            "discretisation": self.discretisation,
             "backlash_points": [
                 {"theta_deg": float(t), "analytic_um": _finite(a), "mesh_um": _finite(m)}
                 for t, a, m in zip(self.theta_deg, self.backlash_analytic_um, self.backlash_mesh_um)
@@ -364,11 +408,13 @@ def _ring_touches(pair: ToothPair, wg: float, turn: float, spaces: np.ndarray, r
 
 
 def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection_mm: float = BACKLASH_DEFLECTION_MM,
-                           resolution_arcsec: float = 0.1, section: bool | None = None) -> SolidBacklash:  # fmt: skip
+                           resolution_arcsec: float = 0.1, section: bool | None = None,
+                           solids: ToothPair | None = None) -> SolidBacklash:  # fmt: skip
     """The turns of the placed FS ring (meshes) that first touch the CS, in each direction, by bisection.
 
     section: measure on the cut at the design section (None: where the teeth are modified along
-    the face, no prisms). At each wave-generator angle (default: the model's, over one pitch of the tooth
+    the face, no prisms). solids: a ToothPair of this drive whose solids are measured (else they are
+    built). At each wave-generator angle (default: the model's, over one pitch of the tooth
     pattern) the ring at rest must be apart; each direction is bracketed from the
     model's turn and bisected on fcl's collision test until the bracket is under
     resolution_arcsec. The tessellation is finer than the clearance check's: a chord
@@ -376,7 +422,7 @@ def solid_angular_backlash(drive: Drive | Design, wg_angles_deg=None, deflection
     """
     start = time.perf_counter()
     drive = Drive.of(drive)
-    pair = ToothPair(drive, deflection_mm)
+    pair = ToothPair(drive, deflection_mm) if solids is None else solids.finer(deflection_mm)
     if drive.mesh.modified if section is None else section:  # modified teeth are no prisms: their cut, in the plane
         pair = pair.section(drive.face.design_section)
     model = angular_backlash(drive.design, wg_angles_deg, drive._geometry)
@@ -507,9 +553,10 @@ def check(
     checked = []
     if sections and face.count > 1:
         for u in face.u:
-            at = _measure(pair.section(float(u)), None, ring_angles_deg)
+            cut = pair.section(float(u))
+            at = _measure(cut, None, ring_angles_deg)
             at.pop("compared")
-            checked.append(SectionCheck(float(u), pair.section(float(u)).z, **at))
+            checked.append(SectionCheck(float(u), cut.z, **at))
     return CheckResult(
         theta_deg=main["theta_deg"],
         analytic_um=main["analytic_um"],
@@ -520,12 +567,12 @@ def check(
         contact_ratio=in_contact / gear.z1,
         rings=main["rings"],
         deflection_mm=deflection_mm,
-        triangles=pair.triangles,
+        discretisation=main_pair.discretisation,
         seconds=time.perf_counter() - start,
         backlash_analytic_um=main["backlash_analytic_um"],
         backlash_mesh_um=main["backlash_mesh_um"],
         backlash_max_abs_diff_um=main["backlash_max_abs_diff_um"],
-        angular=solid_angular_backlash(drive, wg_angles_deg=angular_wg_deg) if angular else None,
+        angular=solid_angular_backlash(drive, wg_angles_deg=angular_wg_deg, solids=pair) if angular else None,
         sections=tuple(checked),
     )
 
@@ -542,8 +589,7 @@ def _largest_difference(analytic_um: np.ndarray, mesh_um: np.ndarray) -> float:
 def summary_text(result: CheckResult, drive: Drive | Design) -> str:
     """Human-readable check report."""
     lines = [
-        f"tessellation: linear deflection {result.deflection_mm * 1e3:.2f} um, angular {ANGULAR_DEFLECTION} rad,"
-        f" {result.triangles} triangles (tooth + CS sector)",
+        result.discretisation,
         f"{'theta deg':>10} {'analytic um':>12} {'mesh um':>10} {'diff um':>9}",
     ]
     for t, a, m in zip(result.theta_deg, result.analytic_um, result.mesh_um):
@@ -578,7 +624,7 @@ def summary_text(result: CheckResult, drive: Drive | Design) -> str:
     if result.angular is not None:
         lines += angular_lines(result.angular)
     if result.sections:
-        lines.append(f"the face's sections (hdcad/MODEL.md 10): the meshes cut at each, the FS placed by the section's"
+        lines.append(f"the face's sections (hdcad/MODEL.md 10): the solids cut at each, the FS placed by the section's"
                      f" kinematics, against the section's model (limit {AGREEMENT_UM} um):")  # fmt: skip
         for sec in result.sections:
             smallest = min(ring.clearance_um.min() for ring in sec.rings)
@@ -596,7 +642,7 @@ def angular_lines(result: SolidBacklash) -> list[str]:
     """The angular backlash, model against solids, as text lines."""
     model = result.model
     lines = [
-        f"angular backlash at the output (arcsec), model against the solids turned until fcl reports contact"
+        f"angular backlash at the output (arcsec), model against the solids turned until they touch"
         f" (deflection {result.deflection_mm * 1e3:.2f} um, bisection to 0.1 arcsec):",
         f"{'wg deg':>8} {'model +':>8} {'solid +':>8} {'model -':>8} {'solid -':>8} {'model':>8} {'solid':>8}",
     ]

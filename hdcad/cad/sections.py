@@ -1,11 +1,12 @@
-"""The mesh check at a section of the face (hdcad/MODEL.md 10): the tessellated solids cut at its axial position.
+"""The mesh check at a section of the face (hdcad/MODEL.md 10): the solids cut at its axial position.
 
 The flexspline tooth solid (lofted where its teeth are modified along the face) and the circular-spline sector
-are tessellated once; a section u cuts both meshes with the plane z = u face_width (trimesh's mesh-plane
-intersection: chords of the tessellation, so within its deflection of the solids). The FS cut is placed by that
-section's own kinematics (its equivalent design: the cam deforming the rim by w0 s(u)) and measured against the
-CS cut in 2D, as MODEL.md 4 defines g: the smallest distance between the outlines where apart, minus the largest
-one-sided penetration depth where they overlap; c is the tip-normal ray against the CS right space flank.
+are cut by the plane z = u face_width: OCCT's exact section of their B-rep faces, each edge of the cut divided
+into chords that sag from it by less than the check's deflection (as a tessellation's chords do, without
+tessellating the solids). The FS cut is placed by that section's own kinematics (its equivalent design: the cam
+deforming the rim by w0 s(u)) and measured against the CS cut in 2D, as MODEL.md 4 defines g: the smallest
+distance between the outlines where apart, minus the largest one-sided penetration depth where they overlap; c
+is the tip-normal ray against the CS right space flank.
 
 A SectionPair answers the same questions as check.ToothPair (clearance, touches, tip_backlash, placement), so
 the lobe's teeth, the whole ring and the angular backlash are measured by the same code at any section.
@@ -17,7 +18,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import trimesh
 from scipy.spatial import cKDTree
 
 from ..drive import Drive
@@ -30,12 +30,38 @@ NEIGHBOURS = 6
 REACH_MM = 0.2
 
 
-def cut(mesh: trimesh.Trimesh, z: float) -> np.ndarray:
-    """The segments (n, 2, 2) where the plane at height z cuts a mesh."""
-    lines = trimesh.intersections.mesh_plane(mesh, [0.0, 0.0, 1.0], [0.0, 0.0, z])
-    if not len(lines):
-        raise RuntimeError(f"the plane z = {z:.6f} mm does not cut the mesh")
-    return np.asarray(lines, dtype=float)[:, :, :2]
+#: GCPnts_TangentialDeflection estimates a chord's sag on the curve's parameter, which can exceed the asked
+#: deflection by a fraction of a percent: asked for this share of it, every chord sags by less.
+SAG_SHARE = 0.95
+
+
+def cut(solid, z: float, deflection_mm: float, angular_rad: float) -> np.ndarray:
+    """The segments (n, 2, 2) where the plane at height z cuts a solid: its B-rep faces cut exactly
+    (BRepAlgoAPI_Section), each edge of the cut divided into chords within deflection_mm of it."""
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
+    from OCP.GCPnts import GCPnts_TangentialDeflection
+    from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
+    from OCP.TopAbs import TopAbs_EDGE
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopoDS import TopoDS
+
+    section = BRepAlgoAPI_Section(solid.wrapped, gp_Pln(gp_Pnt(0.0, 0.0, z), gp_Dir(0.0, 0.0, 1.0)), False)
+    section.Approximation(True)
+    section.Build()
+    if not section.IsDone():
+        raise RuntimeError(f"the plane z = {z:.6f} mm could not be cut through the solid")
+    segments = []
+    edges = TopExp_Explorer(section.Shape(), TopAbs_EDGE)
+    while edges.More():
+        chords = GCPnts_TangentialDeflection(BRepAdaptor_Curve(TopoDS.Edge_s(edges.Current())), angular_rad,
+                                             SAG_SHARE * deflection_mm, 2)  # fmt: skip
+        points = np.array([[chords.Value(i).X(), chords.Value(i).Y()] for i in range(1, chords.NbPoints() + 1)])
+        segments.append(np.stack([points[:-1], points[1:]], axis=1))
+        edges.Next()
+    if not segments:
+        raise RuntimeError(f"the plane z = {z:.6f} mm does not cut the solid")
+    return np.concatenate(segments)
 
 
 class Outline2D:
@@ -117,25 +143,33 @@ class SectionPair:
     """The FS tooth and the CS sector cut at section u, the FS placed by the section's kinematics.
 
     Args:
-        drive: the drive whose solids were tessellated.
+        solid_drive: the drive whose solids are cut.
         u: the section (0 at the open end).
-        tooth, sector: their meshes (check.ToothPair's).
+        tooth, sector: the solids (check.ToothPair's).
+        deflection_mm, angular_rad: the chords' largest sag from the cut (mm) and turn (rad).
     """
 
     solid_drive: Drive
     u: float
-    tooth: trimesh.Trimesh = field(repr=False)
-    sector: trimesh.Trimesh = field(repr=False)
-    deflection_mm: float = 0.0
+    tooth: object = field(repr=False)
+    sector: object = field(repr=False)
+    deflection_mm: float
+    angular_rad: float
 
     def __post_init__(self):
         F = self.solid_drive.sizes.face_width
         self.z = min(max(self.u * F, 1e-6 * F), F * (1 - 1e-6))  # a cap face is not a section
         # the section's planar model: its kinematics, radii and tip ray (MODEL.md 10)
         self.drive = Drive(equivalent_design(self.solid_drive.design, self.u))
-        self.tooth_outline = Outline2D(cut(self.tooth, self.z))
-        self.sector_outline = Outline2D(cut(self.sector, self.z))
-        self.triangles = len(self.tooth.faces) + len(self.sector.faces)
+        self.tooth_outline = Outline2D(cut(self.tooth, self.z, self.deflection_mm, self.angular_rad))
+        self.sector_outline = Outline2D(cut(self.sector, self.z, self.deflection_mm, self.angular_rad))
+
+    @property
+    def discretisation(self) -> str:
+        """How the solids are measured, for the check's report."""
+        count = len(self.tooth_outline.a) + len(self.sector_outline.a)
+        return (f"the solids cut at z = {self.z:.3f} mm (u = {self.u:.3f}), chords within"
+                f" {self.deflection_mm * 1e3:.2f} um of the cut: {count} segments (tooth + CS sector)")
 
     def clearance(self, M: np.ndarray) -> tuple[float, bool]:
         """Signed clearance (mm) of the tooth's cut placed by M against the sector's cut, and whether they overlap."""

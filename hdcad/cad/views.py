@@ -17,7 +17,7 @@ def svg_view(part, direction=VIEW_DIRECTION) -> str:
 
     Returns the <svg> element only, sized by its viewBox so it scales with the page.
     """
-    size = max(part.bounding_box().size)
+    size = max(part.bounding_box(optimal=False).size)  # sizes the view only: the quick box will do
     origin = tuple(3 * size * d for d in direction)
     visible, hidden = part.project_to_viewport(origin, viewport_up=(0, 0, 1), look_at=part.center())
     exporter = ExportSVG(margin=2, line_weight=0.12 * size / 60)

@@ -89,6 +89,11 @@ def _key(request: dict) -> str:
     return json.dumps([request["tables"], request.get("name")], sort_keys=True)
 
 
+def _solids_key(tables: dict) -> str:
+    """What a drive's solids depend on: its gear data, meshing parameters and [cad] sizes."""
+    return json.dumps([tables["gear"], tables["mesh"], tables["cad"]], sort_keys=True)
+
+
 def _drive(request: dict) -> Drive:
     drive = Drive(_design(request))
     drive.require_solids()  # also checks the [cad] sizes
@@ -102,7 +107,7 @@ class Service:
         self.out = out or sys.stdout
         self._built = None  # (key, {part name: shape})
         # the last check's request: [its design, its Drive with its solids, its mesh check], which a report of the
-        # same design takes
+        # same design takes, as it takes the parts last built where they are this design's
         self._checked = None
 
     def send(self, message: dict) -> None:
@@ -137,9 +142,8 @@ class Service:
         from ..cad.parts import CircularSpline, Flexspline, WaveGenerator
 
         drive = _drive(request)
-        # the solids depend on the gear data, the meshing parameters and the [cad] sizes only
         tables = _tables(drive)
-        key = json.dumps([tables["gear"], tables["mesh"], tables["cad"]], sort_keys=True)
+        key = _solids_key(tables)
         solids = hashlib.sha256(key.encode()).hexdigest()[:16]
         described = {**_described(drive, tables), "solids": solids}
         if request.get("solids") == solids:
@@ -199,7 +203,8 @@ class Service:
             _, drive, checked = self._checked
         else:
             drive, checked = _drive(request), None
-        html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked)
+        built = self._built[1] if self._built is not None and self._built[0] == _solids_key(_tables(drive)) else None
+        html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked, parts=built)
         write_text_atomic(request["path"], html)
         return {"path": request["path"]}
 

@@ -33,7 +33,12 @@ def median_time(fn, runs=3):
 def main() -> None:
     path = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
     design = load_design(path)
-    setup, pair = median_time(lambda: ToothPair(design))
+    def tessellated():
+        pair = ToothPair(design)
+        pair.triangles  # the meshes are made on first use
+        return pair
+
+    setup, pair = median_time(tessellated)
     ring, result = median_time(lambda: ring_check(pair, 0.0))
     whole, full = median_time(lambda: check(design), runs=1)
     print(f"{design.name}: tooth and CS sector built and tessellated in {setup:.2f} s ({pair.triangles} triangles)")
