@@ -93,8 +93,9 @@ def templates():
 
 #: The modules that take minutes, slowest first. make test runs the modules on two workers (pytest-xdist,
 #: a module to a worker), taking them in collection order: the long ones first, so that both end together.
-SLOWEST_MODULES = ["test_freecad", "test_report", "test_sweep", "test_fem_torque", "test_angular", "test_reference",
-                   "test_fem_cup", "test_face_solids", "test_check", "test_cli", "test_face"]  # fmt: skip
+SLOWEST_MODULES = ["test_sweep", "test_cli", "test_report", "test_freecad", "test_fem_cup", "test_reference",
+                   "test_face", "test_cad", "test_check", "test_strength", "test_angular", "test_face_solids",
+                   "test_faults", "test_optimizer"]  # fmt: skip
 
 
 def pytest_collection_modifyitems(items):
@@ -145,6 +146,22 @@ def torque_run(tmp_path_factory):
     tmp = shared_folder(tmp_path_factory, "torque", solve)
     summary = json.loads((tmp / "fem" / "summary.json").read_text())
     return load_design(tmp / "feasible.toml"), json.loads((tmp / "line.json").read_text()), summary["torque"], tmp / "fem"
+
+
+@pytest.fixture(scope="session")
+def template_optimum(tmp_path_factory) -> Path:
+    """The template's optimum as `hdcad optimize` writes it by default (make run's exports/xb60/optimum.toml),
+    searched once per test session: the design file."""
+
+    def search(folder):
+        from hdcad.model import load_design
+        from hdcad.model.design import write_design
+        from hdcad.model.optimize import optimize
+
+        template = load_design(ROOT / "templates" / "xb60-initial.toml")
+        write_design(template.with_mesh(optimize(template, progress=False).mesh), folder / "xb60-optimum.toml")
+
+    return shared_folder(tmp_path_factory, "template-optimum", search) / "xb60-optimum.toml"
 
 
 #: Output torque of the coarse loaded solve (N m).

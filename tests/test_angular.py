@@ -20,11 +20,8 @@ RATIO50 = Mesh(2.6654, 2.5770, 1.9, 1.2, 0.8768, 0.9)
 
 
 @pytest.fixture(scope="module")
-def optimum():
-    from hdcad.model.optimize import optimize
-
-    template = load_design(ROOT / "templates" / "xb60-initial.toml")
-    return template.with_mesh(optimize(template, progress=False).mesh)
+def optimum(template_optimum):
+    return load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(load_design(template_optimum).mesh)
 
 
 @pytest.fixture(scope="module")

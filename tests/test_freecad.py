@@ -16,7 +16,7 @@ import pytest
 from conftest import ROOT, tool
 
 from hdcad import Drive
-from hdcad.model.design import DesignError, design_from_dict, design_to_dict, load_design, write_design
+from hdcad.model.design import DesignError, design_from_dict, design_to_dict, load_design
 
 HDCAD = [sys.executable, "-m", "hdcad.cli"]
 UP_TO_DATE = ["Up-to-date"]  # a FreeCAD object's State when recomputed without error
@@ -35,13 +35,8 @@ def _run(args, env, **kwargs):
 
 
 @pytest.fixture(scope="module")
-def optimum_file(tmp_path_factory):
-    from hdcad.model.optimize import optimize
-
-    template = load_design(ROOT / "templates" / "xb60-initial.toml")
-    path = tmp_path_factory.mktemp("design") / "xb60-optimum.toml"
-    write_design(template.with_mesh(optimize(template, progress=False).mesh), path)
-    return path
+def optimum_file(template_optimum):
+    return template_optimum
 
 
 @pytest.fixture(scope="module")

@@ -358,21 +358,20 @@ def test_rules_are_arithmetic_only():
         assert str(err.value).count("r.x") == 1 and "beyond 1e12" in str(err.value)
 
 
-def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster):
+def test_the_robust_search_evaluates_on_the_cluster_as_on_one_machine(cluster, template_optimum):
     """The population call (designs x common samples) split into tasks on the real workers, gathered in order:
     the very numbers of one local call. Over a face the robust search's model is the first-order one on the
     cluster too: its figures are one machine's to rounding, and not the whole model's."""
     import numpy as np
     from distributed import Client
 
-    from hdcad.model.optimize import optimize
     from hdcad.model.problem import SearchProblem
     from hdcad.model.robust import RobustProblem
     from hdcad.model.tolerance import evaluate_samples
     from hdcad.sweep.cluster import ClusterEvaluator
 
     template = load_design(ROOT / "templates" / "xb60-initial.toml")
-    design = template.with_mesh(optimize(template, progress=False).mesh)  # on the yield's edge: yields in (0, 1)
+    design = template.with_mesh(load_design(template_optimum).mesh)  # on the yield's edge: yields in (0, 1)
     search = SearchProblem(design)  # the whole face
     assert search.face
     deviations = design.tolerances.sample(300, 2)
