@@ -553,8 +553,11 @@ def check(
     checked = []
     if sections and face.count > 1:
         for u in face.u:
-            cut = pair.section(float(u))
-            at = _measure(cut, None, ring_angles_deg)
+            if main_pair is not pair and thetas_deg is None and float(u) == face.design_section:
+                cut, at = main_pair, dict(main)  # the design section's cut, measured above
+            else:
+                cut = pair.section(float(u))
+                at = _measure(cut, None, ring_angles_deg)
             at.pop("compared")
             checked.append(SectionCheck(float(u), cut.z, **at))
     return CheckResult(

@@ -110,6 +110,10 @@ class Service:
         # same design takes, as it takes the parts last built where they are this design's
         self._checked = None
 
+    def _parts(self, key: str) -> dict | None:
+        """The parts last built, where their solids' key is this one."""
+        return self._built[1] if self._built is not None and self._built[0] == key else None
+
     def send(self, message: dict) -> None:
         self.out.write(json.dumps(message) + "\n")
         self.out.flush()
@@ -148,7 +152,7 @@ class Service:
         described = {**_described(drive, tables), "solids": solids}
         if request.get("solids") == solids:
             return {**described, "parts": {}}
-        if self._built is None or self._built[0] != key:
+        if self._parts(key) is None:
             self._built = (key, {name: kind(drive) for name, kind in
                                  zip(PARTS, (Flexspline, CircularSpline, WaveGenerator))})  # fmt: skip
         folder = Path(request["folder"])
@@ -203,8 +207,8 @@ class Service:
             _, drive, checked = self._checked
         else:
             drive, checked = _drive(request), None
-        built = self._built[1] if self._built is not None and self._built[0] == _solids_key(_tables(drive)) else None
-        html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked, parts=built)
+        html, _ = build_pages(drive, None, None, True, True, [], None, check_result=checked,
+                              parts=self._parts(_solids_key(_tables(drive))))  # fmt: skip
         write_text_atomic(request["path"], html)
         return {"path": request["path"]}
 
