@@ -109,6 +109,17 @@ def test_circular_spline_reacts_output_and_cam_torques(loaded):
     assert abs(summary["reaction_torque_nm"]) == pytest.approx(TORQUE * (1 + 1 / ratio), rel=2e-3)
 
 
+def test_the_flanks_normal_forces_carry_the_torque(loaded):
+    """Frictionless, the flanks' normal forces are all that turns the circular spline: their moment, summed from
+    the deck's penalty law on the deformed meshes (flank_forces), is the circular spline's reaction (the output's
+    torque and the cam's). The largest tooth carries more than the teeth's mean and less than its lobe's share."""
+    design, _, summary, _ = loaded
+    drive = Drive(design)
+    assert summary["flank_torque_nm"] == pytest.approx(abs(summary["reaction_torque_nm"]), rel=0.03)
+    mean_normal = TORQUE * 1e3 / (drive.geometry.rb1 * summary["teeth_in_contact"])  # N, along the line of action
+    assert mean_normal < summary["max_tooth_force_n"] < TORQUE * 1e3 / (2 * drive.geometry.rb1)
+
+
 def test_contact_on_the_closing_flanks_of_both_lobes(loaded):
     design, _, summary, _ = loaded
     z1 = design.gear.z1

@@ -284,6 +284,16 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     up = branches(path)["loading"]
     counts = [data["curve"][i]["teeth_in_contact"] for i in up]
     assert counts == sorted(counts) and counts[-1] > counts[1] > 0  # the teeth in contact never decrease
+    from hdcad.drive import Drive
+    from hdcad.model.design import load_design
+
+    rb1 = Drive(load_design(tmp / "optimum.toml")).geometry.rb1
+    for i in up:  # the flanks' normal forces carry the torque, friction's tangential forces a share of it
+        point = data["curve"][i]
+        if point["torque_nm"] >= data["rated_torque_nm"] / 2:
+            assert 0.8 < point["flank_torque_nm"] / point["torque_nm"] < 1.03, point
+            mean = point["torque_nm"] * 1e3 / (point["teeth_in_contact"] * rb1)  # N, along the line of action
+            assert mean < point["max_tooth_force_n"] < 3 * mean, point
     assert data["secant_stiffness_rated"] < data["cup"]["fe_nm_per_rad"]  # the cup twists in series
     for i in up[1:]:
         share = data["curve"][i]["compliance_share"]

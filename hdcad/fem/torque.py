@@ -87,6 +87,8 @@ class TorqueResult:
     location_xy: tuple
     ring_theory_mpa: float
     reaction_torque_nm: float  # on the circular spline's outer circle, about the axis
+    max_tooth_force_n: float  # the largest flank normal force on one tooth (flank_forces)
+    flank_torque_nm: float  # the flanks' normal forces' moment: the torque the teeth carry, read off the meshes
     clearance_teeth: tuple = field(repr=False)  # the windowed teeth
     clearance_fe_um: tuple = field(repr=False)  # meshes' no-load clearance of each
     clearance_model_um: tuple = field(repr=False)  # MODEL.md 4's g of each
@@ -115,6 +117,8 @@ class TorqueResult:
             "contact_teeth": list(self.contact_teeth),
             "max_contact_pressure_mpa": self.max_contact_pressure_mpa,
             "reaction_torque_nm": self.reaction_torque_nm,
+            "max_tooth_force_n": self.max_tooth_force_n,
+            "flank_torque_nm": self.flank_torque_nm,
             "no_load_clearance_error_um": self.clearance_error_um,
             "no_load_clearance": [
                 {"tooth": k, "meshes_um": fe, "model_um": model}
@@ -553,6 +557,70 @@ def _moment(xy, force) -> float:
     return float(np.sum(xy[:, 1] * force[:, 0] - xy[:, 0] * force[:, 1]))
 
 
+#: Gauss points on each flexspline contact face where flank_forces applies the penalty law, and the chords each
+#: circular-spline face is divided into for the distances (a chord of a 0.3 mm face with a 1 mm radius of
+#: curvature sags under 1e-4 um).
+FLANK_GAUSS_POINTS = 12
+FLANK_CHORDS = 40
+
+
+@dataclass(frozen=True)
+class FlankForces:
+    """The flanks' normal contact forces on the deformed meshes."""
+
+    per_tooth: np.ndarray  # (z1,) N: the normal force on each flexspline tooth, summed over its flanks
+    torque_nm: float  # their moment on the circular spline about the axis, in the beta sense (N m)
+
+
+def _quadratic_edges(xy: np.ndarray, tri: np.ndarray, faces: np.ndarray, s: np.ndarray):
+    """Points (faces, len(s), 2) of quadratic edges at parameters s in [0, 1], and their derivatives along s."""
+    e, k = faces[:, 0], faces[:, 1]
+    a, b, m = (xy[tri[e, k]][:, None], xy[tri[e, (k + 1) % 3]][:, None], xy[tri[e, 3 + k]][:, None])
+    t = s[None, :, None]
+    points = (1 - t) * (1 - 2 * t) * a + 4 * t * (1 - t) * m + t * (2 * t - 1) * b
+    tangent = (4 * t - 3) * a + (4 - 8 * t) * m + (4 * t - 1) * b
+    return points, tangent
+
+
+def flank_forces(model: _Model, fs_moved: np.ndarray, cs_moved: np.ndarray, penalty: float, face_width: float,
+                 z1: int) -> FlankForces:  # fmt: skip
+    """The normal contact force on each flexspline tooth from the deformed meshes, by the deck's own contact law:
+    pressure = penalty x overclosure (MPa, penalty in MPa/mm) at Gauss points along the flexspline's contact
+    faces, against the circular spline's faces, times the face width.
+
+    CalculiX writes the contact stress of a face-to-face pair once a face (its nodes share one value), which
+    overstates the force where contact covers part of a face, and keeps contact elements of an earlier increment
+    where contact opens; the force on the flanks is therefore taken from the displacements. Friction's
+    tangential force is left out: it is at most the friction coefficient times the normal force."""
+    from scipy.spatial import cKDTree
+
+    gauss, weights = np.polynomial.legendre.leggauss(FLANK_GAUSS_POINTS)
+    fs_points, fs_tangent = _quadratic_edges(fs_moved, model.fs_tri, model.fs_faces, (gauss + 1) / 2)
+    ds = np.hypot(fs_tangent[..., 0], fs_tangent[..., 1]) * (weights / 2)[None]
+    tooth = np.repeat(_nearest(model.fs_nodes[model.fs_tri[model.fs_faces[:, 0], 3 + model.fs_faces[:, 1]]], z1),
+                      FLANK_GAUSS_POINTS)  # fmt: skip
+    points, ds = fs_points.reshape(-1, 2), ds.reshape(-1)
+    cs_points, _ = _quadratic_edges(cs_moved, model.cs_tri, model.cs_faces, np.linspace(0.0, 1.0, FLANK_CHORDS + 1))
+    starts, ends = cs_points[:, :-1].reshape(-1, 2), cs_points[:, 1:].reshape(-1, 2)
+    chord = ends - starts
+    outward = np.column_stack([chord[:, 1], -chord[:, 0]])  # the face's element lies on its left
+    outward /= np.hypot(*outward.T)[:, None]
+    _, near = cKDTree(0.5 * (starts + ends)).query(points, k=8)
+    rel = points[:, None, :] - starts[near]
+    d = chord[near]
+    t = np.clip(np.einsum("nki,nki->nk", rel, d) / np.einsum("nki,nki->nk", d, d), 0.0, 1.0)
+    gap = rel - t[..., None] * d
+    dist = np.hypot(gap[..., 0], gap[..., 1])
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(points))
+    normal = outward[near[rows, best]]
+    signed = np.where(np.einsum("ni,ni->n", gap[rows, best], normal) < 0, -1.0, 1.0) * dist[rows, best]
+    force = (penalty * np.maximum(-signed, 0.0) * ds * face_width)[:, None] * normal  # on the flexspline, N
+    per_tooth = np.zeros(z1)
+    np.add.at(per_tooth, tooth, np.hypot(*force.T))
+    return FlankForces(per_tooth, _moment(points, -force) / 1e3)
+
+
 @dataclass(frozen=True)
 class _Solved:
     model: _Model
@@ -627,6 +695,9 @@ class TorqueStudy(Study):
         reaction = _moment(model.cs_nodes[model.outer] + u[cs_outer], rf[cs_outer]) / 1e3
         r_half, r_full = float(solved.rotations[3.0][0]), float(solved.rotations[4.0][0])
         contact_full = steps[4.0]["CONTACT"][:n_fs, 3]
+        E = drive.design.material.E_gpa * 1e3
+        flanks = flank_forces(model, model.fs_nodes + u[:n_fs], model.cs_nodes + u[n_fs:], PENALTY_E_PER_MM * E,
+                              drive.sizes.face_width, z1)  # fmt: skip
         return TorqueResult(
             torque_nm=self.torque_nm,
             rotation_rad=r_full,
@@ -641,6 +712,8 @@ class TorqueStudy(Study):
             location_xy=(float(model.fs_nodes[worst, 0]), float(model.fs_nodes[worst, 1])),
             ring_theory_mpa=ring_theory_mpa(drive),
             reaction_torque_nm=reaction,
+            max_tooth_force_n=float(flanks.per_tooth.max()),
+            flank_torque_nm=flanks.torque_nm,
             clearance_teeth=tuple(int(k) for k in model.teeth),
             clearance_fe_um=tuple(float(c) * 1e3 for c in clear),
             clearance_model_um=tuple(float(c) * 1e3 for c in solved.g_model),
@@ -666,6 +739,8 @@ class TorqueStudy(Study):
             " upper half of the load; rim, teeth and circular spline, without the cup's twist)",
             f"  tooth pairs in contact: {r.teeth_in_contact} of {gear.z1} ({100 * r.teeth_in_contact / gear.z1:.1f} %;"
             f" {r.teeth_in_contact_half} at half the torque): teeth {teeth} (0 on the major axis)",
+            f"  largest flank force on one tooth {r.max_tooth_force_n:.0f} N; the flanks' normal forces carry"
+            f" {r.flank_torque_nm:.2f} N m of the {r.torque_nm:g} (penalty x overclosure on the deformed meshes)",
             f"  max contact pressure {r.max_contact_pressure_mpa:.0f} MPa; max von Mises in the flexspline"
             f" {r.max_von_mises_mpa:.1f} MPa ({r.location} at ({x:.3f}, {y:.3f}) mm, {from_major_axis(x, y):.2f} deg"
             f" from the major axis); ring theory {r.ring_theory_mpa:.1f} MPa",

@@ -33,14 +33,14 @@ from .torque import (
     CONTACT_WINDOW_MM,
     TORQUE_MESH_SIZE_MM,
     _build,
+    CONTACT_SHARE,
+    PENALTY_E_PER_MM,
     _runs,
-    _teeth_in_contact,
     _touch_rotation,
     HOLD_SPRING,
-    _nearest,
     _window,
     bearing_contact,
-    edge_weights,
+    flank_forces,
     write_deck,
 )
 from .twist import cup_twist
@@ -152,6 +152,7 @@ class WindupPoint:
     compliance_share: dict  # part -> share of the wind-up (loading branch), else None
     applied_nm: float  # the step's applied torque: what the teeth carry and the hold spring's
     bearing_lobe_load_n: float | None = None  # the larger lobe's radial load on the balls (elastic bearing), N
+    flank_torque_nm: float | None = None  # the flanks' normal forces' moment on the circular spline (flank_forces)
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,8 @@ class Windup:
             "curve": [{"torque_nm": p.torque_nm, "rotation_rad": p.rotation_rad, "ring_rad": p.ring_rad,
                        "cup_rad": p.cup_rad, "teeth_in_contact": p.teeth_in_contact, "contact_share": p.contact_share,
                        "max_tooth_force_n": p.max_tooth_force_n, "compliance_share": p.compliance_share,
-                       "applied_nm": p.applied_nm, "bearing_lobe_load_n": p.bearing_lobe_load_n}
+                       "applied_nm": p.applied_nm, "bearing_lobe_load_n": p.bearing_lobe_load_n,
+                       "flank_torque_nm": p.flank_torque_nm}
                       for p in self.points],
             "T1_nm": f.T1, "T2_nm": f.T2, "K1": f.K1, "K2": f.K2, "K3": f.K3,
             "secant_stiffness_rated": self.secant_stiffness_rated,
@@ -198,17 +200,15 @@ class Windup:
         }  # fmt: skip
 
 
-def _tooth_forces(model, steps_contact: np.ndarray, z1: int, face_width: float) -> np.ndarray:
-    """Normal contact force (N) on each flexspline tooth: the contact pressure over the contact surface's edges
-    (Simpson's weights on each quadratic edge), times the face width."""
-    tri, nodes = model.fs_tri, model.fs_nodes
-    e, k = model.fs_faces[:, 0], model.fs_faces[:, 1]
-    weight = edge_weights(nodes, tri[e, k], tri[e, (k + 1) % 3], tri[e, 3 + k])
-    pressure = np.nan_to_num(steps_contact[: len(nodes), 3])
-    force = np.zeros(z1)
-    touched = np.flatnonzero(weight > 0)
-    np.add.at(force, _nearest(nodes[touched], z1), pressure[touched] * weight[touched] * face_width)
-    return force
+def _flanks(drive: Drive, model, disp: np.ndarray):
+    """The flank forces (torque.flank_forces) of one load step's displacements, and the teeth in contact: those
+    carrying more than CONTACT_SHARE of the most loaded tooth's force."""
+    n_fs = len(model.fs_nodes)
+    flanks = flank_forces(model, model.fs_nodes + disp[:n_fs, :2], model.cs_nodes + disp[n_fs:, :2],
+                          PENALTY_E_PER_MM * drive.design.material.E_gpa * 1e3, drive.sizes.face_width, drive.gear.z1)
+    largest = flanks.per_tooth.max()
+    teeth = np.flatnonzero(flanks.per_tooth > CONTACT_SHARE * largest).tolist() if largest > 0 else []
+    return flanks, teeth
 
 
 def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: float, friction: float,
@@ -226,18 +226,16 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
         steps = read_frd_steps(run_ccx(folder, job), n_nodes)
         rotations = read_dat_node_values(folder / f"{job}.dat", rot)
         times = [3.0 + i for i in range(len(path))]
-        missing = [t for t in times if t not in rotations or "CONTACT" not in steps.get(t, {})]
+        missing = [t for t in times if t not in rotations or "DISP" not in steps.get(t, {})]
         if missing:
             raise RuntimeError(f"CalculiX left out the results of load step {int(missing[0]) - 2} in {folder / job}.frd")
-        contact = [steps[t]["CONTACT"] for t in times]
-        in_contact = [_teeth_in_contact(model, c[: len(model.fs_nodes), 3], z1) for c in contact]
+        flanks, in_contact = zip(*(_flanks(drive, model, steps[t]["DISP"]) for t in times))
         runs = _runs(model.teeth, z1)
         edge = {k for run in runs for k in (run[0], run[-1])}
         at_peaks = [in_contact[int(np.argmax(path))], in_contact[int(np.argmin(path))]]
         if not any(k in edge for teeth_now in at_peaks for k in teeth_now) or len(model.teeth) == z1:
             rotation = np.array([rotations[t][0] for t in times])
             carried = path - HOLD_SPRING * rotation / 1e3  # N m: the hold spring's share taken off
-            forces = [_tooth_forces(model, c, z1, drive.sizes.face_width) for c in contact]
             lobes = None
             if foundation is not None:  # each lobe's radial load on the bearing, from the layer's compression
                 layer = bearing_contact(drive, model)
@@ -245,7 +243,7 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
                 shown = read_dat_nodes(folder / f"{job}.dat", np.concatenate([layer.bore_ids, layer.held_ids]),
                                        "displacements")  # fmt: skip
                 lobes = [layer.lobe_loads(shown[t][:k], shown[t][k:], foundation, drive.sizes.face_width) for t in times]
-            return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "forces": forces, "window": window,
+            return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "flanks": flanks, "window": window,
                     "nodes": n_nodes, "model": model, "lobe_loads": lobes}  # fmt: skip
         window *= 2
 
@@ -291,8 +289,8 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
                      "cup": float(cup_rad[i] / total[i])}  # fmt: skip
         n = len(elastic["in_contact"][i])
         points.append(WindupPoint(float(t), float(total[i]), float(ring[i]), float(cup_rad[i]), n, n / z1,
-                                  float(elastic["forces"][i].max()), share, float(path[i]),
-                                  float(elastic["lobe_loads"][i].max())))  # fmt: skip
+                                  float(elastic["flanks"][i].per_tooth.max()), share, float(path[i]),
+                                  float(elastic["lobe_loads"][i].max()), elastic["flanks"][i].torque_nm))  # fmt: skip
     fit = fit_three_segments(carried[up], total[up])
     at_rated = _at(carried, total, up, rated)
     checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
@@ -354,11 +352,15 @@ def lines(w: Windup, name: str) -> list[str]:
         _lobe_line(w.checks["bearing_lobe_load"], w.rated_torque_nm),
         f"  cup in torsion: FE {cup.fe_nm_per_rad:.4g} N m/rad, closed form {cup.closed_form_nm_per_rad:.4g} (wall"
         f" {cup.wall_nm_per_rad:.4g}, diaphragm {cup.diaphragm_nm_per_rad:.4g}): {100 * cup.agreement:+.2f} %",
-        "  torque N m | rotation mrad | teeth in contact | largest tooth force N | share: ring, bearing, cup",
+        "  tooth forces and the flanks' torque: penalty x overclosure on the deformed meshes; what they leave of the",
+        "  torque carried is friction's, or, where the meshes show no contact, contact CalculiX kept from an earlier"
+        " increment",
+        "  torque N m | rotation mrad | teeth in contact | largest tooth force N | flanks' torque N m | share: ring,"
+        " bearing, cup",
     ]  # fmt: skip
     for p in w.points:
         share = p.compliance_share
         split = "" if share is None else f"{share['ring']:.2f}, {share['bearing']:.2f}, {share['cup']:.2f}"
         out.append(f"  {p.torque_nm:10.1f} | {p.rotation_rad * 1e3:13.4f} | {p.teeth_in_contact:4d} ({100 * p.contact_share:4.1f} %)"
-                   f"    | {p.max_tooth_force_n:21.0f} | {split}")  # fmt: skip
+                   f"    | {p.max_tooth_force_n:21.0f} | {p.flank_torque_nm:18.1f} | {split}")  # fmt: skip
     return out
