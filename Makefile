@@ -33,7 +33,7 @@ install: $(STAMP)
 
 # The XB60 drive: the seed's designs analysed, the face optimum (and the design section's, judged over
 # the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
-# check, one solve of each FE model at its default mesh, a coarse wind-up curve, the datasheets (the
+# check, one solve of each FE model at its default mesh, the wind-up curve on a coarse mesh, the datasheets (the
 # optimum, the optimum that keeps every section's ratcheting torque above the one where the optimum
 # is weakest (its inner end), the seed's two designs), the report and summary.md.
 STRENGTH := --min-ratcheting-torque 1950
@@ -54,7 +54,7 @@ run: $(STAMP) system
 	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt
 	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt
 	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
-	$(HD) stiffness $(OUT)/optimum.toml --levels 2 --mesh-size 0.4 -o $(OUT)/stiffness --plot $(OUT)/stiffness.png \
+	$(HD) stiffness $(OUT)/optimum.toml --mesh-size 0.4 -o $(OUT)/stiffness --plot $(OUT)/stiffness.png \
 		> $(OUT)/stiffness.txt
 	$(HD) datasheet $(OUT)/optimum.toml --stiffness $(OUT)/stiffness/summary.json -o $(OUT)/datasheet > $(OUT)/datasheet.txt
 	$(HD) optimize $(INITIAL) $(STRENGTH) -o $(OUT)/strength.toml > $(OUT)/strength.txt

@@ -278,7 +278,14 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
                 "compliance_share"} <= point.keys()
         assert point["bearing_lobe_load_n"] > 0  # the balls carry the ring at every level
     assert abs(data["checks"]["bearing_lobe_load"]["rise_agreement"]) < 0.2
-    assert data["friction"] == 0.1 and data["hysteresis_arcmin"] > 0.01  # friction opens the loop
+    applied = [p["applied_nm"] for p in data["curve"]]
+    rated = data["rated_torque_nm"]
+    up_rated, down_rated = (i for i, t in enumerate(applied) if t == rated)
+    loop = (data["curve"][down_rated]["rotation_rad"] - data["curve"][up_rated]["rotation_rad"]) * ARCMIN
+    assert data["friction"] == 0.1 and loop > 0.01  # friction opens the loop: on the way down it turns further
+    if all(p["teeth_in_contact"] == 0 for p in data["curve"] if p["applied_nm"] == 0):
+        # no tooth touches at zero torque: the ring floats in its backlash, and the loop closes to within it
+        assert 0 <= data["hysteresis_arcmin"] < data["lost_motion_arcmin"] / 4
     assert data["checks"]["cup_twist_passed"]
     path = np.array([p["applied_nm"] for p in data["curve"]])
     up = branches(path)["loading"]
@@ -294,6 +301,14 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
             assert 0.8 < point["flank_torque_nm"] / point["torque_nm"] < 1.03, point
             mean = point["torque_nm"] * 1e3 / (point["teeth_in_contact"] * rb1)  # N, along the line of action
             assert mean < point["max_tooth_force_n"] < 3 * mean, point
+    easing = [i for i in range(1, len(path)) if abs(path[i]) < abs(path[i - 1])]
+    for i in easing:  # the torque falls, friction resists the teeth's return: the flanks carry a little more
+        point = data["curve"][i]
+        if abs(point["torque_nm"]) >= data["rated_torque_nm"] / 2:
+            assert 0.97 < point["flank_torque_nm"] / point["torque_nm"] < 1.15, point
+    for point in data["curve"]:  # no contact, no torque: nothing holds the ring but the flanks
+        if point["teeth_in_contact"] == 0:
+            assert abs(point["torque_nm"]) < 2e-3 * data["peak_torque_nm"], point
     assert data["secant_stiffness_rated"] < data["cup"]["fe_nm_per_rad"]  # the cup twists in series
     for i in up[1:]:
         share = data["curve"][i]["compliance_share"]

@@ -368,10 +368,11 @@ def mean_hold_lines(xy: np.ndarray, ids: np.ndarray) -> list[str]:
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
                foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
                free_ring: bool = False, turn_to: float | None = None, race: bool = False,
-               turn_increment: float = 0.05) -> tuple[int, int]:  # fmt: skip
+               turn_increment: float = 0.05, increments=None) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
-    levels: the output torques (N m) of the load steps after the touch, one step each; friction: the flanks'
+    levels: the output torques (N m) of the load steps after the touch, one step each (increments: the
+    equal increments of each, one where None); friction: the flanks'
     Coulomb coefficient; foundation: the elastic bearing's stiffness (N/mm^3, pressure per radial approach)
     under the bore, or None for the rigid cam's hold; hold: the output's spring HOLD_SPRING (for a load path
     through zero torque); free_ring: the circular spline's ring free to ovalize, its outer circle held only
@@ -480,13 +481,18 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         (["*MODEL CHANGE, TYPE=CONTACT PAIR, REMOVE", "FS_TEETH, CS_TEETH"], ["*BOUNDARY"] + held + [f"{rot}, 1, 1, 0.0"] + follow(0.0), ["*NODE FILE", "U"]),
         (["*MODEL CHANGE, TYPE=CONTACT PAIR, ADD", "FS_TEETH, CS_TEETH"] + slip, ["*BOUNDARY"] + held + [f"{rot}, 1, 1, {touch:.9g}"] + follow(touch), []),
     ]  # fmt: skip
-    steady = ("*STEP, NLGEOM, INC=200", "1.0, 1.0, 1e-4, 1.0")
+
+    def static(n: int) -> str:  # n equal increments, fixed
+        return f"{1 / n!r}, 1.0, 1e-4, {1 / n!r}"
+
+    steady = "*STEP, NLGEOM, INC=200"
+    parts = [1] * len(levels) if increments is None else [int(n) for n in increments]
+    lines_of = [(change, loads, printed + outputs, steady, static(1)) for change, loads, outputs in steps]
     for i, torque in enumerate([] if turn_to is not None else levels):
         last = final_outputs and i == len(levels) - 1
         loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
         outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
-        steps.append((grip if i == 1 else [], loads, outputs))
-    lines_of = [(change, loads, printed + outputs, *steady) for change, loads, outputs in steps]
+        lines_of.append((grip if i == 1 else [], loads, printed + outputs, steady, static(parts[i])))
     if turn_to is not None:
         # small increments: the turn passes the torque's peak, where the teeth start to ride over
         turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {turn_to:.9g}"]

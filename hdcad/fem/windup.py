@@ -49,6 +49,13 @@ from .twist import cup_twist
 LEVELS, MIN_LEVELS = 8, 2
 #: Lost motion is read at plus and minus this share of the rated torque (the catalogues' 3 to 5 %).
 LOST_MOTION_SHARE = 0.04
+#: The largest change of torque in one increment, as a share of the peak: a load step of more is split into equal
+#: increments. Friction makes the result depend on the path, and CalculiX pairs the contact points with the other
+#: part's faces once an increment: within one increment a flank that leaves its mate stays held by the contact
+#: elements of the previous one, which carry torque across a gap the meshes show. One increment for each of the
+#: two load steps of 80 N m up to the XB60's 160 N m turns the ring 18 % further at 80 N m than four do, and on
+#: the way down leaves it 0.28 mrad off its free position at zero torque.
+INCREMENT_SHARE = 1.0 / LEVELS
 #: Radians to arcmin.
 ARCMIN = 180.0 * 60.0 / math.pi
 
@@ -60,6 +67,13 @@ def load_path(peak: float, levels: int, rated: float) -> np.ndarray:
                                    [LOST_MOTION_SHARE * rated, min(rated, peak)]]))  # fmt: skip
     down = up[::-1][1:]
     return np.concatenate([[0.0], up, down, [0.0], -up, -down, [0.0]])
+
+
+def increments(path: np.ndarray) -> np.ndarray:
+    """The equal increments of each load step: none carries more than INCREMENT_SHARE of the peak torque."""
+    step = np.abs(np.diff(np.concatenate([[0.0], path])))
+    largest = INCREMENT_SHARE * np.abs(path).max()
+    return np.maximum(1, np.ceil(step / largest - 1e-9)).astype(int)
 
 
 def branches(path: np.ndarray) -> dict:
@@ -222,7 +236,7 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
         model = _build(drive, size, teeth, spaces)
         touch = _touch_rotation(drive, g_model)
         rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, list(path), touch, friction, foundation,
-                                  final_outputs=False, hold=True)  # fmt: skip
+                                  final_outputs=False, hold=True, increments=increments(path))  # fmt: skip
         steps = read_frd_steps(run_ccx(folder, job), n_nodes)
         rotations = read_dat_node_values(folder / f"{job}.dat", rot)
         times = [3.0 + i for i in range(len(path))]
@@ -295,7 +309,7 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     at_rated = _at(carried, total, up, rated)
     checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
               "bearing_ring_force_n": ring_force,
-              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated)}  # fmt: skip
+              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated, friction)}  # fmt: skip
     return Windup(
         points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
         lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
@@ -309,14 +323,15 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
 def _lobe_line(c: dict, rated: float) -> str:
     return (f"  each lobe's load on the balls (FE): {c['fe_at_zero_n']:,.0f} N at zero torque (the bare rim's ring force"
             f" {c['bare_rim_ring_force_n']:,.1f} N: the teeth stiffen the ring), rising by {c['fe_rise_to_rated_n']:,.0f} N"
-            f" to the rated {rated:g} N m (closed form {c['closed_form_rise_to_rated_n']:,.0f} N,"
+            f" to the rated {rated:g} N m (closed form, friction resisting: {c['closed_form_rise_to_rated_n']:,.0f} N,"
             f" {100 * c['rise_agreement']:+.1f} %)")
 
 
-def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: float) -> dict:
+def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: float, friction: float = 0.0) -> dict:
     """The FE's lobe loads on the bearing beside MODEL.md 12.3's closed forms: their rise from zero to the rated
-    torque against half the teeth's tangential force times tan(alpha) (the FE's spreads over the teeth in
-    contact, each at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its
+    torque against half the teeth's tangential force times tan(alpha - rho), rho = atan(friction) (as the torque
+    rises the flanks wedge the parts apart and friction resists it, as in 12.1; the FE's spreads over the teeth
+    in contact, each at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its
     teeth, which stiffen it in bending: the FE's figure is the larger)."""
     from ..strength.life import lobe_load
     from .bearing import rim_force
@@ -327,7 +342,7 @@ def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: flo
     largest = np.array([lobe_loads[i].max() for i in up])
     at_zero = float(largest[0])
     at_rated = float(np.interp(rated, path[up], largest))
-    rise = float(lobe_load(rated, drive.geometry.r, math.radians(gear.alpha_deg)))
+    rise = float(lobe_load(rated, drive.geometry.r, math.radians(gear.alpha_deg) - math.atan(friction)))
     return {"fe_at_zero_n": at_zero, "bare_rim_ring_force_n": float(rim), "fe_rise_to_rated_n": at_rated - at_zero,
             "closed_form_rise_to_rated_n": rise, "rise_agreement": rise / (at_rated - at_zero) - 1.0}  # fmt: skip
 
@@ -352,9 +367,8 @@ def lines(w: Windup, name: str) -> list[str]:
         _lobe_line(w.checks["bearing_lobe_load"], w.rated_torque_nm),
         f"  cup in torsion: FE {cup.fe_nm_per_rad:.4g} N m/rad, closed form {cup.closed_form_nm_per_rad:.4g} (wall"
         f" {cup.wall_nm_per_rad:.4g}, diaphragm {cup.diaphragm_nm_per_rad:.4g}): {100 * cup.agreement:+.2f} %",
-        "  tooth forces and the flanks' torque: penalty x overclosure on the deformed meshes; what they leave of the",
-        "  torque carried is friction's, or, where the meshes show no contact, contact CalculiX kept from an earlier"
-        " increment",
+        "  tooth forces and the flanks' torque: penalty x overclosure on the deformed meshes; what they leave of the"
+        " torque carried is friction's (it helps while the torque rises, holds against the flanks while it falls)",
         "  torque N m | rotation mrad | teeth in contact | largest tooth force N | flanks' torque N m | share: ring,"
         " bearing, cup",
     ]  # fmt: skip
