@@ -17,6 +17,7 @@ from hdcad.fem.windup import (
     ThreeSegments,
     branches,
     fit_three_segments,
+    increments,
     hysteresis,
     load_path,
     lost_motion,
@@ -84,6 +85,17 @@ def test_the_load_path_runs_up_down_through_zero_and_back():
     assert np.all(np.diff(path[b["reloading"]]) > 0)
     up = path[b["loading"]]
     assert {3.2, 80.0} <= set(np.round(up, 9)) and len(up) >= 9  # 8 levels, the lost motion's and the rated's
+
+
+@pytest.mark.parametrize("levels", [2, 3, 8])
+def test_no_increment_changes_the_torque_by_more_than_an_eighth_of_the_peak(levels):
+    """However few the levels, the path is followed in the same small increments: friction makes it matter."""
+    path = load_path(160.0, levels, 80.0)
+    parts = increments(path)
+    step = np.abs(np.diff(np.concatenate([[0.0], path])))
+    assert np.all(step / parts <= 20.0 + 1e-9) and np.all(parts >= 1)
+    split = parts > 1
+    assert np.all(step[split] / (parts[split] - 1) > 20.0 - 1e-9)  # and no more increments than that takes
 
 
 def test_lost_motion_and_hysteresis_of_a_known_loop():

@@ -52,9 +52,9 @@ LOST_MOTION_SHARE = 0.04
 #: The largest change of torque in one increment, as a share of the peak: a load step of more is split into equal
 #: increments. Friction makes the result depend on the path, and CalculiX pairs the contact points with the other
 #: part's faces once an increment: within one increment a flank that leaves its mate stays held by the contact
-#: elements of the previous one, which carry torque across a gap the meshes show. One increment for each of the
-#: two load steps of 80 N m up to the XB60's 160 N m turns the ring 18 % further at 80 N m than four do, and on
-#: the way down leaves it 0.28 mrad off its free position at zero torque.
+#: elements of the previous one, which carry torque across a gap the meshes show. Longer increments leave the
+#: loading branch softer than the path they split, and hold the way down off the ring's free position at zero
+#: torque; the positive and negative branches then no longer mirror each other.
 INCREMENT_SHARE = 1.0 / LEVELS
 #: Radians to arcmin.
 ARCMIN = 180.0 * 60.0 / math.pi
