@@ -156,6 +156,11 @@ class _Model:
     spaces: np.ndarray  # the circular-spline spaces facing them, and their neighbours
 
 
+def contact_penalty(drive: Drive) -> float:
+    """The flanks' penalty slope (MPa/mm): the deck's contact law, and flank_forces' reading of it."""
+    return PENALTY_E_PER_MM * drive.material.E_gpa * 1e3
+
+
 def _window(drive: Drive, window: float):
     """Flexspline teeth whose analytic no-load clearance g is under the window, their g (mm), and the
     circular-spline spaces they face at wave-generator angle 0 with one neighbour on each side."""
@@ -456,7 +461,7 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
                   "*MATERIAL, NAME=BALLS", "*ELASTIC, TYPE=ORTHO",
                   f"{radial:.6g}, 0, {soft:.6g}, 0, 0, {soft:.6g}, {TIE_SHEAR * E / (2 * (1 + mat.nu)):.6g}, {soft:.6g},", f"{soft:.6g}",
                   "*SOLID SECTION, ELSET=BEARING, MATERIAL=BALLS, ORIENTATION=RADIAL", f"{face_width:.6g}"]  # fmt: skip
-    penalty = PENALTY_E_PER_MM * E
+    penalty = contact_penalty(drive)
     lines += ["*SURFACE INTERACTION, NAME=FLANKS", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR", f"{penalty:.6g}"]
     slip = ["*CHANGE FRICTION, INTERACTION=FLANKS", "*FRICTION", f"{SLIPPERY:.6g}, {STICK_SLOPE * penalty:.6g}"]
     grip = ["*CHANGE FRICTION, INTERACTION=FLANKS", "*FRICTION", f"{friction:.6g}, {STICK_SLOPE * penalty:.6g}"]
@@ -701,8 +706,7 @@ class TorqueStudy(Study):
         reaction = _moment(model.cs_nodes[model.outer] + u[cs_outer], rf[cs_outer]) / 1e3
         r_half, r_full = float(solved.rotations[3.0][0]), float(solved.rotations[4.0][0])
         contact_full = steps[4.0]["CONTACT"][:n_fs, 3]
-        E = drive.design.material.E_gpa * 1e3
-        flanks = flank_forces(model, model.fs_nodes + u[:n_fs], model.cs_nodes + u[n_fs:], PENALTY_E_PER_MM * E,
+        flanks = flank_forces(model, model.fs_nodes + u[:n_fs], model.cs_nodes + u[n_fs:], contact_penalty(drive),
                               drive.sizes.face_width, z1)  # fmt: skip
         return TorqueResult(
             torque_nm=self.torque_nm,

@@ -34,12 +34,12 @@ from .torque import (
     TORQUE_MESH_SIZE_MM,
     _build,
     CONTACT_SHARE,
-    PENALTY_E_PER_MM,
     _runs,
     _touch_rotation,
     HOLD_SPRING,
     _window,
     bearing_contact,
+    contact_penalty,
     flank_forces,
     write_deck,
 )
@@ -219,7 +219,7 @@ def _flanks(drive: Drive, model, disp: np.ndarray):
     carrying more than CONTACT_SHARE of the most loaded tooth's force."""
     n_fs = len(model.fs_nodes)
     flanks = flank_forces(model, model.fs_nodes + disp[:n_fs, :2], model.cs_nodes + disp[n_fs:, :2],
-                          PENALTY_E_PER_MM * drive.design.material.E_gpa * 1e3, drive.sizes.face_width, drive.gear.z1)
+                          contact_penalty(drive), drive.sizes.face_width, drive.gear.z1)
     largest = flanks.per_tooth.max()
     teeth = np.flatnonzero(flanks.per_tooth > CONTACT_SHARE * largest).tolist() if largest > 0 else []
     return flanks, teeth
