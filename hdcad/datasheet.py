@@ -205,7 +205,7 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "root_sigma_major_mpa": float(roots.sigma_major), "root_sigma_minor_mpa": float(roots.sigma_minor),
             "tooth_root_mpa_per_nm": float(roots.lewis_per_nm), "rim_shear_mpa_per_nm": roots.shear_per_nm,
             "fatigue_torque_nm": fatigue_torque, "bearing_torque_nm": bearing_torque, "yield_torque_nm": yielding,
-            "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c,
+            "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c, "working_depth_mm": float(geo.h0) * m,
             "ride_over_lobe_load_n": float(ride_over_load(support, float(geo.h0) * m, geo.rf2)),
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
             "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
@@ -291,6 +291,14 @@ def lines(sheet: dict) -> list[str]:
                    f" {r['teeth_in_contact']} teeth in contact, the flanks' normal forces carry"
                    f" {r['flank_torque_nm']:,.0f} N m of it); closed form {d['ratcheting_closed_form_nm']:,.0f} N m"
                    f" ({100 * r['agreement']:+.1f} %)")  # fmt: skip
+        s = r.get("peak_shape")
+        if s is not None:
+            out.append(f"  at the FE's peak, on the major axis: the circular spline opens {s['cs_opening_mm'] * 1e3:.0f} um,"
+                       f" the bore gives {s['bore_give_mm'] * 1e3:.0f} um (of the working depth's"
+                       f" {d['working_depth_mm'] * 1e3:.0f} um); a lobe's flanks push {s['radial_n']:,.0f} N out and"
+                       f" {s['tangential_n']:,.0f} N round, from {s['first_deg']:+.0f} to {s['last_deg']:+.0f} deg"
+                       f" (centre {s['centre_deg']:+.1f} deg); depth left at the most loaded tooth"
+                       f" {s['tip_overlap_mm'] * 1e3:.0f} um, at the least {s['least_overlap_mm'] * 1e3:.0f} um")  # fmt: skip
     return out
 
 

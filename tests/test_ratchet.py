@@ -112,6 +112,73 @@ def ring():
     return drive, _build(drive, 0.6, teeth, spaces), g
 
 
+def test_the_peaks_shape_reads_the_rings_openings_the_lobes_forces_and_the_depth_left(ring):
+    """A made-up peak: the circular spline opened by 0.1 mm everywhere, the flexspline 0.05 mm inside the cam's
+    no-load shape, and two teeth's flank forces of known radial and tangential parts. The rings' openings are
+    read back, the lobes' forces and their centre, and the depth left at the axis tooth: h0 m less both
+    openings."""
+    from hdcad.fem.cam import bore_displacement
+    from hdcad.fem.ratchet import peak_shape
+    from hdcad.fem.torque import FlankForces
+
+    drive, model, _ = ring
+    z1, r_bore = drive.gear.z1, drive.gear.bore_diameter / 2
+
+    def outwards(xy):
+        return xy / np.hypot(*xy.T)[:, None]
+
+    fs_dir, cs_dir = outwards(model.fs_nodes), outwards(model.cs_nodes)
+    disp = np.vstack([bore_displacement(drive, r_bore * fs_dir) - 0.05 * fs_dir, 0.1 * cs_dir])
+    fs_moved = model.fs_nodes + disp[: len(model.fs_nodes)]
+    tips = np.flatnonzero(np.hypot(*model.fs_nodes.T) > np.hypot(*model.fs_nodes.T).max() - 1e-4)
+    right = tips[(model.fs_nodes[tips, 0] > 0) & (model.fs_nodes[tips, 1] > 0)]
+    corner = right[np.argmin(model.fs_nodes[right, 0])]
+    # tooth 0 pushes with its tip corner on +x, by the upper lobe's axis; tooth z1/2 + 6 acts 6 pitches past the
+    # lower lobe's
+    teeth = [0, z1 // 2 + 6]
+    acting_at = np.full((z1, 2), np.nan)
+    acting_at[teeth[0]] = fs_moved[corner]
+    acting_at[teeth[1]] = 31.5 * np.array([math.sin(math.pi + 6 * 2 * math.pi / z1), math.cos(math.pi + 6 * 2 * math.pi / z1)])
+    phi = np.arctan2(acting_at[teeth, 0], acting_at[teeth, 1])
+    radial, tangential = np.array([900.0, 300.0]), np.array([2000.0, 1000.0])
+    on_cs = np.zeros((z1, 2))
+    on_cs[teeth] = (radial[:, None] * np.column_stack([np.sin(phi), np.cos(phi)])
+                    + tangential[:, None] * np.column_stack([np.cos(phi), -np.sin(phi)]))  # fmt: skip
+    per_tooth = np.zeros(z1)
+    per_tooth[teeth] = np.hypot(radial, tangential)
+    flanks = FlankForces(per_tooth, 0.0, on_cs, acting_at)
+    shape = peak_shape(drive, model, disp, flanks, teeth, 0.0)
+    assert shape.cs_opening_mm == pytest.approx(0.1, abs=1e-9)
+    assert shape.bore_give_mm == pytest.approx(0.05, abs=1e-6)
+    assert shape.separation_mm == pytest.approx(0.15, abs=1e-6)
+    assert shape.radial_n == pytest.approx(radial.sum() / 2, rel=1e-9)
+    assert shape.tangential_n == pytest.approx(tangential.sum() / 2, rel=1e-9)
+    first, six = math.degrees(phi[0]), 6 * 360 / z1
+    assert shape.centre_deg == pytest.approx((first * 2000 + six * 1000) / 3000, rel=1e-6)
+    assert (shape.first_deg, shape.last_deg) == pytest.approx((first, six), abs=1e-6)
+    depth = float(drive.geometry.h0) * drive.gear.module
+    assert shape.tip_overlap_mm == pytest.approx(depth - 0.15, abs=1e-3)
+
+
+def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
+    from hdcad import datasheet
+    from hdcad.fem.ratchet import FeRatchet, PeakShape
+
+    drive = Drive(_design(0.0))
+    sheet = datasheet.build(drive, None)
+    shape = PeakShape(0.270, 0.089, 9350.0, 19000.0, -9.5, -42.0, 10.0, 0.041, 0.012)
+    run = FeRatchet(1520.9, 0.01317, True, sheet["ratcheting_torque_nm"], ((0.0, 0.0), (0.01317, 1520.9)), 46, 0.1,
+                    1136.0, 1000, 0.6, 60.0, 1209.0, shape)  # fmt: skip
+    sheet["details"]["ratcheting_fe"] = run.to_json()
+    printed = [line for line in datasheet.lines(sheet) if "at the FE's peak" in line]
+    assert len(printed) == 1
+    depth = round(float(drive.geometry.h0) * drive.gear.module * 1e3)
+    for part in ("opens 270 um", "gives 89 um", f"working depth's {depth} um", "9,350 N out", "19,000 N round",
+                 "from -42 to +10 deg", "centre -9.5 deg", "most loaded tooth 41 um", "at the least 12 um"):
+        assert part in printed[0], (part, printed[0])
+    assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
+
+
 def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
     from hdcad.fem.torque import LAYER_MM, RACE_ELEMENTS, bearing_layer
 

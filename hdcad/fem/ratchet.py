@@ -28,9 +28,9 @@ import numpy as np
 from ..drive import Drive
 from ..model.design import DesignError
 from ..strength.ratcheting import ratcheting_torque, support_of
-from .bearing import drive_foundation
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
-from .torque import DRIVE_SPRING, _build, _touch_rotation, _window, flanks_in_contact, write_deck
+from .cam import bore_position
+from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_rotation, _window, flanks_in_contact, write_deck
 
 #: Element size at the teeth (mm) of the ratcheting run: its torque is set by the rim, the bearing and the
 #: circular spline's ring bending, not by the contact's detail.
@@ -44,6 +44,79 @@ PEAK_DROP = 0.02
 #: tips as the parts separate; a longer increment keeps contact on faces the flanks have left (see above),
 #: stiffening the curve towards its peak and raising the peak.
 TURN_INCREMENT = 0.01
+
+
+#: Half-width (deg) of the sectors about the major axis over which the peak's openings are read.
+AXIS_SECTOR_DEG = 2.0
+
+
+@dataclass(frozen=True)
+class PeakShape:
+    """How the parts stand at the ratcheting torque's peak, each figure the mean of the two lobes: the terms of
+    the closed form's separation (hdcad/MODEL.md 12.1) as the FE has them."""
+
+    cs_opening_mm: float  # the circular spline's outer circle, outwards on the major axis
+    bore_give_mm: float  # the flexspline's bore, inwards of where the cam puts it at no load, on the major axis
+    radial_n: float  # a lobe's flank forces on the circular spline: outwards
+    tangential_n: float  # and in the output's sense
+    centre_deg: float  # the teeth's polar angles from the lobe's axis, weighted by their tangential forces
+    first_deg: float  # the lobe's teeth in contact: from
+    last_deg: float  # to
+    tip_overlap_mm: float  # the most loaded tooth's tip corner radially past the tip of the tooth it pushes
+    least_overlap_mm: float  # the smallest of those over the teeth in contact: the depth left before one rides over
+
+    @property
+    def separation_mm(self) -> float:
+        """The two rings' separation on the major axis: the circular spline's opening and the bore's give."""
+        return self.cs_opening_mm + self.bore_give_mm
+
+    def to_json(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"separation_mm": self.separation_mm}
+
+
+def _lobe_angle(phi) -> np.ndarray:
+    """Polar angles (rad) from the nearer lobe's axis (0 or pi), in (-pi/2, pi/2]."""
+    return (np.asarray(phi) + math.pi / 2) % math.pi - math.pi / 2
+
+
+def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForces, in_contact: list[int],
+               rotation: float) -> PeakShape:  # fmt: skip
+    """The peak's PeakShape from its displacements (deck numbering), flank forces and output rotation (rad)."""
+    n_fs = len(model.fs_nodes)
+    fs_moved, cs_moved = model.fs_nodes + disp[:n_fs, :2], model.cs_nodes + disp[n_fs:, :2]
+    sector = math.radians(AXIS_SECTOR_DEG)
+
+    def on_axis(xy):
+        return np.abs(_lobe_angle(_polar(xy))) < sector
+
+    outer = model.outer[on_axis(model.cs_nodes[model.outer])]
+    radial_dir = model.cs_nodes[outer] / np.hypot(*model.cs_nodes[outer].T)[:, None]
+    cs_opening = float(np.mean(np.einsum("ni,ni->n", disp[n_fs + outer, :2], radial_dir)))
+    bore = model.bore[on_axis(model.fs_nodes[model.bore])]
+    at_rest = np.hypot(*bore_position(drive, model.fs_nodes[bore], rotation).T)
+    bore_give = float(np.mean(at_rest - np.hypot(*fs_moved[bore].T)))
+
+    teeth = np.asarray(in_contact, dtype=int)
+    where, force = flanks.acting_at[teeth], flanks.on_cs[teeth]
+    phi = _polar(where)
+    radial = np.sin(phi) * force[:, 0] + np.cos(phi) * force[:, 1]
+    tangential = np.cos(phi) * force[:, 0] - np.sin(phi) * force[:, 1]
+    from_axis = np.degrees(_lobe_angle(phi))
+
+    fs_r, cs_r = np.hypot(*model.fs_nodes.T), np.hypot(*model.cs_nodes.T)
+    fs_tips = np.flatnonzero(fs_r > fs_r.max() - 1e-4)
+    cs_tips = np.flatnonzero(cs_r < cs_r.min() + 1e-4)
+
+    def overlap(point):  # the tip corners nearest the tooth's contact: the flexspline's and the one it pushes
+        fs = fs_tips[np.argmin(np.hypot(*(fs_moved[fs_tips] - point).T))]
+        cs = cs_tips[np.argmin(np.hypot(*(cs_moved[cs_tips] - point).T))]
+        return float(np.hypot(*fs_moved[fs]) - np.hypot(*cs_moved[cs]))
+
+    overlaps = [overlap(point) for point in where]
+    most = int(np.argmax(flanks.per_tooth[teeth]))
+    return PeakShape(cs_opening, bore_give, float(radial.sum() / 2), float(tangential.sum() / 2),
+                     float(np.sum(from_axis * tangential) / np.sum(tangential)), float(from_axis.min()),
+                     float(from_axis.max()), overlaps[most], min(overlaps))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -60,6 +133,7 @@ class FeRatchet:
     mesh_size_mm: float
     seconds: float
     flank_torque_nm: float = math.nan  # the flanks' normal forces' moment at the peak (torque.flank_forces)
+    shape: PeakShape | None = None  # how the parts stand at the peak
     directory: Path = field(default=Path("."), repr=False)
 
     @property
@@ -79,7 +153,8 @@ class FeRatchet:
                 "teeth_in_contact": self.teeth_in_contact, "friction": self.friction,
                 "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3, "nodes": self.nodes,
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds, "flank_torque_nm": self.flank_torque_nm,
-                "flank_share": self.flank_share}  # fmt: skip
+                "flank_share": self.flank_share,
+                "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
@@ -153,7 +228,8 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     if disp is None:
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
     flanks, in_contact = flanks_in_contact(drive, model, disp)
+    shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]))
     analytic = float(ratcheting_torque(support, drive.geometry, design.gear.module))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
-                     mesh_size, time.perf_counter() - start, flanks.torque_nm, folder)  # fmt: skip
+                     mesh_size, time.perf_counter() - start, flanks.torque_nm, shape, folder)  # fmt: skip

@@ -630,6 +630,8 @@ class FlankForces:
 
     per_tooth: np.ndarray  # (z1,) N: the normal force on each flexspline tooth, summed over its flanks
     torque_nm: float  # their moment on the circular spline about the axis, in the beta sense (N m)
+    on_cs: np.ndarray  # (z1, 2) N: the resultant each flexspline tooth's flanks put on the circular spline
+    acting_at: np.ndarray  # (z1, 2) mm: where it acts, its points weighted by their forces (NaN: no contact)
 
 
 def _quadratic_edges(xy: np.ndarray, tri: np.ndarray, faces: np.ndarray, s: np.ndarray):
@@ -676,9 +678,14 @@ def flank_forces(model: _Model, fs_moved: np.ndarray, cs_moved: np.ndarray, pena
     normal = outward[near[rows, best]]
     signed = np.where(np.einsum("ni,ni->n", gap[rows, best], normal) < 0, -1.0, 1.0) * dist[rows, best]
     force = (penalty * np.maximum(-signed, 0.0) * ds * face_width)[:, None] * normal  # on the flexspline, N
-    per_tooth = np.zeros(z1)
-    np.add.at(per_tooth, tooth, np.hypot(*force.T))
-    return FlankForces(per_tooth, _moment(points, -force) / 1e3)
+    magnitude = np.hypot(*force.T)
+    per_tooth, on_cs, weighted = np.zeros(z1), np.zeros((z1, 2)), np.zeros((z1, 2))
+    np.add.at(per_tooth, tooth, magnitude)
+    np.add.at(on_cs, tooth, -force)
+    np.add.at(weighted, tooth, points * magnitude[:, None])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        acting_at = np.where(per_tooth[:, None] > 0, weighted / per_tooth[:, None], np.nan)
+    return FlankForces(per_tooth, _moment(points, -force) / 1e3, on_cs, acting_at)
 
 
 def flanks_in_contact(drive: Drive, model: _Model, disp: np.ndarray) -> tuple[FlankForces, list[int]]:
