@@ -206,3 +206,38 @@ def test_convergence_under_torque_closes_on_the_stiffness(loaded, tmp_path):
     assert abs(k[2] / k[1] - 1) < abs(k[1] / k[0] - 1), k
     errors = [r["no_load_clearance_error_um"] for r in rows]
     assert errors[2] <= errors[0], errors
+
+
+def _one_triangle(corners):
+    """Nodes and CPE6 connectivity of one straight-sided triangle (counter-clockwise corners)."""
+    corners = np.asarray(corners, dtype=float)
+    nodes = np.vstack([corners, [(corners[k] + corners[(k + 1) % 3]) / 2 for k in range(3)]])
+    return nodes, np.array([[0, 1, 2, 3, 4, 5]])
+
+
+@pytest.mark.parametrize("where", ["beyond a sharp corner", "pressed into a face"])
+def test_flank_forces_read_only_what_is_pressed_in(where):
+    """flank_forces on a made-up pair: a circular-spline triangle with a 27 deg corner at the origin and a
+    flexspline face. Beyond the corner, where its nearest point is the corner both faces share and one face's
+    own normal points back towards the point, the face is in open space: no force. Pressed 1 um into the
+    triangle's lower face over 0.6 mm, it carries penalty x 1 um x 0.6 mm x the face width, normal to that face."""
+    from hdcad.fem.torque import _Model, flank_forces
+
+    cs_nodes, cs_tri = _one_triangle([(0.0, 0.0), (1.0, 0.0), (1.0, 0.5)])
+    if where == "beyond a sharp corner":
+        fs_nodes, fs_tri = _one_triangle([(-0.05, 0.02), (-0.3, 0.005), (-0.05, -0.01)])
+        fs_face = [0, 2]  # (-0.05, -0.01) to (-0.05, 0.02): every point's nearest is the corner
+    else:
+        fs_nodes, fs_tri = _one_triangle([(0.2, 0.001), (0.8, 0.001), (0.5, -0.3)])
+        fs_face = [0, 0]  # along y = 0.001, from x 0.2 to 0.8
+    model = _Model(fs_nodes, fs_tri, cs_nodes, cs_tri, bore=np.zeros(0, int), outer=np.zeros(0, int),
+                   fs_faces=np.array([fs_face]), cs_faces=np.array([[0, 0], [0, 1], [0, 2]]), teeth=np.array([0]),
+                   spaces=np.array([0]))  # fmt: skip
+    penalty, width = 1e6, 10.0
+    flanks = flank_forces(model, fs_nodes, cs_nodes, penalty, width, 1)
+    if where == "beyond a sharp corner":
+        assert flanks.per_tooth[0] == 0.0 and np.all(flanks.on_cs == 0.0)
+    else:
+        assert flanks.per_tooth[0] == pytest.approx(penalty * 1e-3 * 0.6 * width, rel=1e-9)
+        np.testing.assert_allclose(flanks.on_cs[0], [0.0, penalty * 1e-3 * 0.6 * width], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(flanks.acting_at[0], [0.5, 0.001], atol=1e-9)

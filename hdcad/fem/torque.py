@@ -676,7 +676,13 @@ def flank_forces(model: _Model, fs_moved: np.ndarray, cs_moved: np.ndarray, pena
     best = np.argmin(dist, axis=1)
     rows = np.arange(len(points))
     normal = outward[near[rows, best]]
-    signed = np.where(np.einsum("ni,ni->n", gap[rows, best], normal) < 0, -1.0, 1.0) * dist[rows, best]
+    # the side a point is on: where its nearest point is a corner the chords share, by their mean normal (the
+    # pseudo-normal; one chord's own can point either way there, which outside a convex corner would read a
+    # point of open space as pressed in by its distance to the corner)
+    nearest = dist[rows, best]
+    tied = dist <= nearest[:, None] + 1e-9 * np.maximum(nearest[:, None], 1.0)
+    pseudo = np.einsum("nk,nki->ni", tied.astype(float), outward[near])
+    signed = np.where(np.einsum("ni,ni->n", gap[rows, best], pseudo) < 0, -1.0, 1.0) * nearest
     force = (penalty * np.maximum(-signed, 0.0) * ds * face_width)[:, None] * normal  # on the flexspline, N
     magnitude = np.hypot(*force.T)
     per_tooth, on_cs, weighted = np.zeros(z1), np.zeros((z1, 2)), np.zeros((z1, 2))
