@@ -19,8 +19,8 @@ from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
                                     notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
 from hdcad.strength.life import dynamic_rating, l10_hours, load_for_life
-from hdcad.strength.ratcheting import (ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
-                                       support_of)  # fmt: skip
+from hdcad.strength.ratcheting import (ball_load, contact_angle, design_ratcheting_torque, ratcheting_torque,
+                                       ride_over_load, separation, support_of)  # fmt: skip
 
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
 
@@ -102,7 +102,9 @@ def test_the_ride_over_load_separates_the_parts_by_the_working_depth():
 
 
 def test_a_stiffer_circular_spline_leaves_the_balls_hertz_law():
-    """As the CS ring grows stiff, with the load on one ball, delta -> c P^(2/3): P -> (depth / c)^(3/2) from below."""
+    """As the CS ring grows stiff, with the load on one ball, delta -> c P^(2/3): P -> (depth / c)^(3/2) from below,
+    the ring's share of the separation falling to a few per cent (its hoop's stretch, P R / (pi E b t), keeps
+    some: R / t stays about a half as the outside grows)."""
     drive = Drive.from_file(FEASIBLE)
     base = support_of(drive.design, drive.sizes)
     c = base.bearing.approach(1.0)
@@ -113,7 +115,8 @@ def test_a_stiffer_circular_spline_leaves_the_balls_hertz_law():
         assert float(ball_load(support, P)) == P  # the load lands on one ball
         loads.append(P)
     assert loads[0] < loads[1] < loads[2] < (0.4 / c) ** 1.5
-    assert loads[2] == pytest.approx((0.4 / c) ** 1.5, rel=0.03)
+    ring_share = [1.0 - c * P ** (2 / 3) / 0.4 for P in loads]
+    assert ring_share[0] > ring_share[1] > ring_share[2] and ring_share[2] < 0.03
 
 
 def test_a_load_spread_over_balls_solves_hetenyis_beam():
@@ -126,6 +129,102 @@ def test_a_load_spread_over_balls_solves_hetenyis_beam():
     Q = float(ball_load(support, P))
     beta = (Q ** (1 / 3) / (c * s) / (4 * EI)) ** 0.25
     assert Q < P and Q == pytest.approx(P * beta * s / 2, rel=1e-9)
+
+
+def _free_ring(folder, R: float, t: float, b: float, loads, n: int = 360):
+    """A free thin ring (two rows of CPS8 plane-stress quadrilaterals through t about radius R, face width b) held in
+    the mean only (torque.mean_hold_lines on its middle circle), under point loads on its middle circle: loads is
+    [(angle from x, radial N outwards, tangential N anticlockwise)]. Returns the middle circle's angles and radial
+    displacements."""
+    from hdcad.fem.calculix import node_lines, read_dat_nodes, run_ccx, set_lines
+    from hdcad.fem.torque import mean_hold_lines
+
+    theta = np.arange(2 * n) * np.pi / n
+    radii = [R - t / 2, R, R + t / 2]
+    corner = {(k, i): k * 2 * n + i + 1 for k in range(3) for i in range(2 * n)}
+    first_mid = 3 * 2 * n + 1
+    middle = {(k, i): first_mid + k * n + i // 2 for k in range(2) for i in range(0, 2 * n, 2)}
+    xy = [(r * np.cos(a), r * np.sin(a)) for r in radii for a in theta]
+    xy += [(r * np.cos(a), r * np.sin(a)) for r in (R - t / 4, R + t / 4) for a in theta[::2]]
+    rows = [f"{k * n + e + 1}, {corner[k, 2 * e]}, {corner[k + 1, 2 * e]}, {corner[k + 1, (2 * e + 2) % (2 * n)]}, "
+            f"{corner[k, (2 * e + 2) % (2 * n)]}, {middle[k, 2 * e]}, {corner[k + 1, 2 * e + 1]}, "
+            f"{middle[k, (2 * e + 2) % (2 * n)]}, {corner[k, 2 * e + 1]}" for k in range(2) for e in range(n)]  # fmt: skip
+    mid = np.array([corner[1, i] for i in range(2 * n)])
+    lines = ["*NODE, NSET=NALL"] + node_lines(np.array(xy)) + ["*ELEMENT, TYPE=CPS8, ELSET=RING"] + rows
+    lines += set_lines("*NSET, NSET=MIDDLE", mid) + mean_hold_lines(np.array(xy)[mid - 1], mid)
+    lines += ["*MATERIAL, NAME=STEEL", "*ELASTIC", "206000, 0.3", "*SOLID SECTION, ELSET=RING, MATERIAL=STEEL", f"{b:g}"]
+    lines += ["*STEP", "*STATIC", "*CLOAD"]
+    for angle, radial, tangential in loads:
+        node = mid[int(np.argmin(np.abs((theta - angle + np.pi) % (2 * np.pi) - np.pi)))]
+        fx = radial * np.cos(angle) - tangential * np.sin(angle)
+        fy = radial * np.sin(angle) + tangential * np.cos(angle)
+        lines += [f"{node}, 1, {fx:.9g}", f"{node}, 2, {fy:.9g}"]
+    lines += ["*NODE PRINT, NSET=MIDDLE", "U", "*END STEP", ""]
+    (folder / "ring.inp").write_text("\n".join(lines))
+    run_ccx(folder, "ring")
+    u = next(iter(read_dat_nodes(folder / "ring.dat", mid, "displacements").values()))[:, :2]
+    return theta, u[:, 0] * np.cos(theta) + u[:, 1] * np.sin(theta)
+
+
+def _ring_series(psi) -> tuple[np.ndarray, np.ndarray]:
+    """A free thin inextensional ring's opening (outwards, in R^3 / (E I)) at psi from a pair of opposite unit loads,
+    radial outwards and tangential in the sense of growing psi, by its Fourier series (even harmonics to 200: a
+    radial harmonic opens it by 1 / (n^2 - 1)^2 of its load, a tangential one by 1 / n of that)."""
+    psi = np.asarray(psi, dtype=float)[..., None]
+    n = np.arange(2, 202, 2)
+    weight = 2.0 / math.pi / (n**2 - 1.0) ** 2
+    return np.sum(weight * np.cos(n * psi), axis=-1), np.sum(weight / n * np.sin(n * psi), axis=-1)
+
+
+@pytest.mark.parametrize("load", ["radial", "tangential"])
+def test_the_circular_splines_ring_meets_roark_and_the_thin_rings_series_by_fe(tmp_path, ccx, load):
+    """The closed form's circular spline (Roark's ring under two opposite loads, and its hoop's stretch) against
+    CalculiX's free ring: under two opposite radial loads it opens at them by 1 / k_cs, and all round as the thin
+    ring's series, within 1 % of its largest opening. Under two opposite tangential loads, as the FE's flanks put
+    on it, it opens ahead of them and closes behind, by the series' tangential part (MODEL.md 12.1: why the lobe's
+    end teeth ride over first). The ring is narrow (b = t / 10) so that its plane-stress elements are in plane
+    stress: a ring as wide as the circular spline's bends as a plate does, by E / (1 - nu^2)."""
+    from hdcad.strength.ratcheting import Support, cs_ring_stiffness
+
+    R, t, b, E = 36.0, 1.5, 0.15, 206000.0
+    F_r, F_t = (0.1, 0.0) if load == "radial" else (0.0, 0.1)
+    at = np.pi / 2
+    theta, radial = _free_ring(tmp_path, R, t, b, [(at, F_r, F_t), (at + np.pi, F_r, F_t)])
+    unit = R**3 / (E * b * t**3 / 12.0)
+    series_r, series_t = _ring_series(theta - at)
+    closed = unit * (F_r * series_r + F_t * series_t) + F_r * R / (np.pi * E * b * t)
+    assert np.max(np.abs(radial - closed)) < 0.01 * np.max(np.abs(closed))
+    if load == "radial":
+        ring = Support(None, b, 0.0, 0.0, R + t / 2, E, 0.0)
+        under = radial[np.argmin(np.abs(theta - at))]
+        assert under == pytest.approx(F_r / float(cs_ring_stiffness(ring, R - t / 2)), rel=0.01)
+    else:
+        ahead, behind = np.argmin(np.abs(theta - at - 0.3)), np.argmin(np.abs(theta - at + 0.3))
+        assert radial[ahead] > 0 > radial[behind]
+
+
+def test_the_lobe_ratchets_where_roarks_ring_and_the_balls_take_the_working_depth():
+    """The lobe's load at one point of the axis: its radial part P = F_t tan(alpha_c - rho) separates the
+    parts by the ball's approach, Roark's two opposite loads on the circular spline's ring and the ring's hoop
+    stretch, P R / (pi E b t); the teeth ride over where that is the working depth."""
+    from scipy.optimize import brentq
+
+    from hdcad.strength.ratcheting import RING_COMPLIANCE, contact_radius
+
+    drive = Drive.from_file(FEASIBLE)
+    support, geo, m = support_of(drive.design, drive.sizes), drive.geometry, drive.gear.module
+    t = support.cs_outer_radius - geo.rf2
+    R = 0.5 * (support.cs_outer_radius + geo.rf2)
+    E, b = support.E_mpa, support.face_width
+    ring = RING_COMPLIANCE * R**3 / (E * b * t**3 / 12) + R / (math.pi * E * b * t)
+
+    def separation_at(P):
+        return support.approach_constant * float(ball_load(support, P)) ** (2 / 3) + P * ring
+
+    P = brentq(lambda P: separation_at(P) - geo.h0 * m, 1.0, 1e6, xtol=1e-9)
+    wedge = math.tan(float(contact_angle(geo, m)) - math.atan(support.friction))
+    expected = 2 * P / wedge * float(contact_radius(geo, m)) / 1e3
+    assert float(ratcheting_torque(support, geo, m)) == pytest.approx(expected, rel=1e-7)
 
 
 def test_a_deeper_tooth_ratchets_later_and_friction_holds_the_teeth_in():
@@ -263,8 +362,7 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     assert json.loads((out / "datasheet.json").read_text()) == sheet
     assert "| rated torque |" in (out / "datasheet.md").read_text()
     drive = Drive.from_file(FEASIBLE)
-    support = support_of(drive.design, drive.sizes)
-    assert sheet["ratcheting_torque_nm"] == pytest.approx(float(ratcheting_torque(support, drive.geometry, 0.4)))
+    assert sheet["ratcheting_torque_nm"] == pytest.approx(design_ratcheting_torque(drive))
     assert sheet["sources"]["buckling_torque_nm"] == "analytic" and sheet["sources"]["ratcheting_torque_nm"] == "analytic"
     # the ratings' order and their definitions
     assert sheet["rated_torque_nm"] <= sheet["repeated_peak_nm"] <= sheet["momentary_peak_nm"]
@@ -410,8 +508,12 @@ def test_a_population_carries_each_designs_own_ratcheting_torque():
 
 
 def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
-    """Asked for more ratcheting torque than the unconstrained optimum has, the optimum keeps it: deeper teeth."""
+    """Asked for more ratcheting torque than the unconstrained optimum has, the optimum keeps it: deeper teeth. The
+    torques are the closed form's with the design file's own bearing and circular spline, as g9 takes them for every
+    design of a population."""
     import tomli_w
+
+    from hdcad.model.sizes import cad_sizes
 
     data = design_to_dict(load_design(ROOT / "templates" / "xb60-initial.toml"))
     data["criteria"]["objective"] = "section"
@@ -422,7 +524,8 @@ def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
     free = hdcad("optimize", path, "--json", "-o", tmp_path / "free.toml")
     assert free.returncode == 0, free.stderr
     drive = Drive.from_file(tmp_path / "free.toml")
-    support = support_of(drive.design, drive.sizes)
+    base = load_design(path)
+    support = support_of(base, cad_sizes(base))
     before = float(ratcheting_torque(support, drive.geometry, 0.4))
     asked = 1.2 * before
     kept = hdcad("optimize", path, "--json", "--min-ratcheting-torque", asked, "-o", tmp_path / "kept.toml")

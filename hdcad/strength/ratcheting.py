@@ -19,9 +19,14 @@ angle there, and the separation under P
   (k_w / (4 E I))^(1/4) with k_w = Q^(1/3) / (c s) the balls' secant foundation, which solves to
   Q = [(P s / 2) (4 c s E I)^(-1/4)]^(12/11) (at most P); c Q^(2/3) is the Hertz approach of its
   two contacts (hdcad.strength.hertz);
-- the circular spline: a free ring under two opposite loads, k_cs = E I / ((pi/8 - 1/pi) R^3)
-  (Roark, table 9.2 case 1), its section from the root circle to [cad] cs_outer_diameter over the
-  face width.
+- the circular spline: a free ring under two opposite loads, bending by (pi/8 - 1/pi) P R^3 / (E I)
+  (Roark, table 9.2 case 1) and stretching its hoop by P R / (pi E A) under their mean, its section
+  from the root circle to [cad] cs_outer_diameter over the face width.
+
+The lobe's load acts at one point of the axis, as it does when the lobe gives way: the teeth of the
+meshing interval past the axis stand where the cam has lowered them and where the tangential forces
+open the circular spline's ring (ahead of themselves) more than on the axis, so they ride over first
+and shed their load onto the others; the lobe holds until the teeth on the axis carry it all.
 """
 
 from __future__ import annotations
@@ -88,11 +93,13 @@ def contact_angle(geometry, module: float) -> np.ndarray:
 
 
 def cs_ring_stiffness(support: Support, rf2) -> np.ndarray:
-    """k_cs (N/mm): the circular spline's ring from its root circle rf2 to its outside, under two opposite loads."""
+    """k_cs (N/mm): the circular spline's ring from its root circle rf2 to its outside, under two opposite loads:
+    its bending (Roark) and its hoop's stretch under their mean, P / (pi R) a unit length all round, in series."""
     rf2 = np.asarray(rf2, dtype=float)
     t = np.maximum(support.cs_outer_radius - rf2, 1e-6)
     R = 0.5 * (support.cs_outer_radius + rf2)
-    return support.E_mpa * support.face_width * t**3 / 12.0 / (RING_COMPLIANCE * R**3)
+    E, b = support.E_mpa, support.face_width
+    return 1.0 / (RING_COMPLIANCE * R**3 / (E * b * t**3 / 12.0) + R / (math.pi * E * b * t))
 
 
 def ball_load(support: Support, P) -> np.ndarray:
@@ -132,3 +139,8 @@ def ratcheting_torque(support: Support, geometry, module: float) -> np.ndarray:
     with np.errstate(divide="ignore"):
         F_t = np.where(wedge > 0, P / np.tan(np.maximum(wedge, 1e-12)), np.inf)
     return 2.0 * F_t * contact_radius(geometry, module) / 1e3
+
+
+def design_ratcheting_torque(drive) -> float:
+    """The closed form on a drive's design section (the planar design the FE route models)."""
+    return float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.geometry, drive.design.gear.module))
