@@ -179,24 +179,6 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
     assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
 
 
-def test_the_ratchets_flanks_pair_node_to_face_and_the_wind_ups_face_to_face(ring, tmp_path):
-    from hdcad.fem.ratchet import CONTACT
-    from hdcad.fem.torque import _touch_rotation, write_deck
-
-    drive, model, g = ring
-    touch = _touch_rotation(drive, g)
-    decks = {}
-    for name, contact in (("ratchet", CONTACT), ("windup", "surface")):
-        write_deck(tmp_path / f"{name}.inp", drive, model, [], touch, 0.1, 1000.0, free_ring=True,
-                   turn_to=touch + 1e-3, race=True, mean_bore=True, contact=contact)  # fmt: skip
-        decks[name] = (tmp_path / f"{name}.inp").read_text().splitlines()
-    pairs = {name: [line for line in lines if line.startswith("*CONTACT PAIR")] for name, lines in decks.items()}
-    assert pairs == {"ratchet": ["*CONTACT PAIR, INTERACTION=FLANKS, TYPE=NODE TO SURFACE"],
-                     "windup": ["*CONTACT PAIR, INTERACTION=FLANKS, TYPE=SURFACE TO SURFACE"]}  # fmt: skip
-    # the pairing is all that differs
-    assert [a for a, b in zip(*decks.values()) if a != b] == pairs["ratchet"]
-
-
 def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
     from hdcad.fem.torque import LAYER_MM, RACE_ELEMENTS, bearing_layer
 

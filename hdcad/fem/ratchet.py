@@ -38,9 +38,6 @@ RATCHET_MESH_SIZE_MM = 0.6
 #: How far the output is turned, in tooth pitches of the flexspline: past the peak of any design whose teeth
 #: ride over before they have turned by a pitch.
 TURN_PITCHES = 0.75
-#: The flanks' pairing (torque.CONTACT_TYPES): as the parts separate, the load moves onto the tips' corners, which
-#: only node-to-face contact holds out of the other part.
-CONTACT = "node"
 #: The torque has passed its peak when it falls this share below it.
 PEAK_DROP = 0.02
 #: The largest increment of the turn, as a share of it. The teeth slide along each other's flanks and over the
@@ -214,7 +211,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     job = "ratchet"
     rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, [], touch, friction, foundation,
                               final_outputs=False, free_ring=True, turn_to=turn, race=True,
-                              turn_increment=TURN_INCREMENT, mean_bore=True, contact=CONTACT)  # fmt: skip
+                              turn_increment=TURN_INCREMENT, mean_bore=True)  # fmt: skip
     try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
         run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2]))
         stopped = False

@@ -234,12 +234,6 @@ TIE_SHEAR = 100.0
 #: Bore nodes through which a bore held in the mean (write_deck's mean_bore) takes the torque: about one every
 #: 2 deg; the rim, and the race where it is a body, spread each point's force before it reaches the balls.
 MEAN_TURN_POINTS = 180
-#: CalculiX's pairings of the flanks. Face to face integrates the overclosure over the flexspline's faces where
-#: the circular spline's faces project onto them; a tip's corner that has slid past its mate's corner pokes into
-#: the other tooth between those points and is barely held (a tooth at the end of the contact zone reads as
-#: pressed in several micrometres where the torque it carries is nil). Node to face holds every contact node of
-#: the flexspline, its tips' corners among them, out of the circular spline's faces.
-CONTACT_TYPES = {"surface": "SURFACE TO SURFACE", "node": "NODE TO SURFACE"}
 #: Stick slope of the flanks' friction, in units of the normal penalty slope.
 STICK_SLOPE = 0.1
 #: Rotational spring (N mm/rad) on the output that holds the ring where the backlash leaves it free near zero
@@ -429,8 +423,7 @@ def mean_turn_points(drive: Drive, model: _Model) -> tuple[np.ndarray, np.ndarra
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
                foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
                free_ring: bool = False, turn_to: float | None = None, race: bool = False,
-               turn_increment: float = 0.05, increments=None, mean_bore: bool = False,
-               contact: str = "surface") -> tuple[int, int]:  # fmt: skip
+               turn_increment: float = 0.05, increments=None, mean_bore: bool = False) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
     levels: the output torques (N m) of the load steps after the touch, one step each (increments: the
@@ -444,9 +437,7 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     than turn_increment of the turn (so that the torque's peak is found to about that share); race: the bearing's
     outer race a steel ring in the bore, on the foundation (else its bending is left out); mean_bore: on the
     foundation, the bore turned with the output in the mean only (mean_turn_lines) and the layer free in shear,
-    so that the ring gives way on its balls as a ring does, instead of tied to the cam's motion point by point;
-    contact: the flanks' pairing, "surface" (face to face) or "node" (the flexspline's contact nodes against the
-    circular spline's faces, CONTACT_TYPES)."""
+    so that the ring gives way on its balls as a ring does, instead of tied to the cam's motion point by point."""
     m = model
     n_fs, n_cs = len(m.fs_nodes), len(m.cs_nodes)
     face_width = drive.sizes.face_width
@@ -527,7 +518,9 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         lines += grip[1:]
     else:
         slip = grip = []
-    lines += [f"*CONTACT PAIR, INTERACTION=FLANKS, TYPE={CONTACT_TYPES[contact]}", "FS_TEETH, CS_TEETH"]
+    # face to face: a tip's corner that has slid past its mate's is barely held there (MODEL.md 12.1); node to
+    # face would hold it, but CalculiX's increments then collapse within the first few hundred N m
+    lines += ["*CONTACT PAIR, INTERACTION=FLANKS, TYPE=SURFACE TO SURFACE", "FS_TEETH, CS_TEETH"]
     # the rotation node's second dof is unused; its third exists because the spring element is 3D inside ccx
     held = [f"{one}, 1, 1, 1.0", f"{one}, 2, 2, 0.0", f"{rot}, 2, 3, 0.0"]
     if free_ring:
