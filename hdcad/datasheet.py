@@ -27,7 +27,7 @@ from .model.face import evaluate_face
 from .strength.buckling import cup_buckling_torque
 from .strength.fatigue import fatigue_safety, infinite_life_torque, root_load, yield_torque
 from .strength.life import dynamic_rating, l10_hours, load_for_life, lobe_load
-from .strength.ratcheting import contact_angle, contact_radius, design_ratcheting_torque, ride_over_load, support_of
+from .strength.ratcheting import contact_angle, contact_radius, ratcheting_torque, ride_over_load, support_of
 
 #: Goodman's safety of the rated torque (infinite life).
 RATED_SAFETY = 1.5
@@ -97,7 +97,7 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     fatigue_source = "FE + analytic" if concentration is not None else "analytic"
 
     support = support_of(design, s)
-    ratchet_closed = design_ratcheting_torque(drive)
+    ratchet_closed = float(ratcheting_torque(support, geo, m))
     ratchet_run = None
     if folder is not None and ratcheting_fe:
         from .fem.ratchet import fe_ratcheting

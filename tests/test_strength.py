@@ -19,8 +19,8 @@ from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
                                     notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
 from hdcad.strength.life import dynamic_rating, l10_hours, load_for_life
-from hdcad.strength.ratcheting import (ball_load, contact_angle, design_ratcheting_torque, ratcheting_torque,
-                                       ride_over_load, separation, support_of)  # fmt: skip
+from hdcad.strength.ratcheting import (ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
+                                       support_of)  # fmt: skip
 
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
 
@@ -362,7 +362,8 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     assert json.loads((out / "datasheet.json").read_text()) == sheet
     assert "| rated torque |" in (out / "datasheet.md").read_text()
     drive = Drive.from_file(FEASIBLE)
-    assert sheet["ratcheting_torque_nm"] == pytest.approx(design_ratcheting_torque(drive))
+    support = support_of(drive.design, drive.sizes)
+    assert sheet["ratcheting_torque_nm"] == pytest.approx(float(ratcheting_torque(support, drive.geometry, 0.4)))
     assert sheet["sources"]["buckling_torque_nm"] == "analytic" and sheet["sources"]["ratcheting_torque_nm"] == "analytic"
     # the ratings' order and their definitions
     assert sheet["rated_torque_nm"] <= sheet["repeated_peak_nm"] <= sheet["momentary_peak_nm"]

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..strength.ratcheting import design_ratcheting_torque, support_of
+from ..strength.ratcheting import ratcheting_torque, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
 from .cam import bore_position
 from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_rotation, _window, flanks_in_contact, write_deck
@@ -229,7 +229,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
     flanks, in_contact = flanks_in_contact(drive, model, disp)
     shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]))
-    analytic = design_ratcheting_torque(drive)
+    analytic = float(ratcheting_torque(support, drive.geometry, design.gear.module))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape, folder)  # fmt: skip

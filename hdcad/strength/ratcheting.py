@@ -140,7 +140,3 @@ def ratcheting_torque(support: Support, geometry, module: float) -> np.ndarray:
         F_t = np.where(wedge > 0, P / np.tan(np.maximum(wedge, 1e-12)), np.inf)
     return 2.0 * F_t * contact_radius(geometry, module) / 1e3
 
-
-def design_ratcheting_torque(drive) -> float:
-    """The closed form on a drive's design section (the planar design the FE route models)."""
-    return float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.geometry, drive.design.gear.module))
