@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .design import Design, DesignError
 from .geometry import Geometry, derive_one
 from .outline import ROOT_FILLET
@@ -79,6 +81,12 @@ def axial_sizes(design: Design) -> tuple[float, float, float]:
     return face, cup, diaphragm
 
 
+def cs_outer_default(rf2, bore_diameter: float):
+    """The circular spline's outer diameter (mm) where the file leaves it out: its root circle's and 0.3 bore
+    diameters, to 0.1 mm (rf2 a float or an array of designs)."""
+    return np.round(2 * np.asarray(rf2, dtype=float) + 0.3 * bore_diameter, 1)
+
+
 def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
     """The value each [cad] key takes when the file leaves it out, the other keys as the file sets them."""
     gear = design.gear
@@ -88,7 +96,7 @@ def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
     table = cad_table(design)
     axial = _axial_defaults(D)
     face = table.get("face_width", axial["face_width"])
-    cs_outer = table.get("cs_outer_diameter", round(2 * rf2 + 0.3 * D, 1))
+    cs_outer = table.get("cs_outer_diameter", float(cs_outer_default(rf2, D)))
     cam_bore = table.get("cam_bore", round(0.25 * D, 1))
     return dict(
         face_width=axial["face_width"],
@@ -101,7 +109,7 @@ def cad_defaults(design: Design, geometry: Geometry | None = None) -> dict:
         hub_bolt_circle=round(0.33 * D, 1),
         hub_bolt_count=8,
         hub_bolt_diameter=round(0.055 * D, 2),
-        cs_outer_diameter=round(2 * rf2 + 0.3 * D, 1),
+        cs_outer_diameter=float(cs_outer_default(rf2, D)),
         cs_bolt_circle=round((2 * rf2 + cs_outer) / 2, 2),
         cs_bolt_count=12,
         cs_bolt_diameter=round(0.055 * D, 2),
