@@ -489,32 +489,41 @@ def test_g10_needs_the_roots_of_a_rim_model():
     assert "g10" in report["constraints"]
 
 
-def test_a_population_carries_each_designs_own_ratcheting_torque():
-    """g9 in one population call is each design's ratcheting torque less the limit, section by section."""
+@pytest.mark.parametrize("sized", [False, True], ids=["own-ring", "file-ring"])
+def test_a_population_carries_each_designs_own_ratcheting_torque(sized):
+    """g9 in one population call is each design's ratcheting torque less the limit, section by section, with the
+    circular spline's ring as each design's own solids have it: its default outer diameter follows the design's
+    root circle, a file's own stays for all."""
     from hdcad.model.face import evaluate_face
 
     design = load_design(FEASIBLE)
     design = replace(design, criteria=replace(design.criteria, min_ratcheting_torque=1000.0))
+    if sized:
+        design = replace(design, extra={**design.extra, "cad": {**design.extra.get("cad", {}), "cs_outer_diameter": 82.0}})
+    changes = ((0.8, 0.0), (0.6, 0.1), (0.4, 0.2))  # c: the working depth grows; h2: the root circle moves out
     X = np.repeat(design.mesh.vector()[None, :], 3, axis=0)
-    X[:, 5] = (0.8, 0.6, 0.4)  # c: the working depth grows
+    X[:, 5] = [c for c, _ in changes]
+    X[:, 3] += [dh for _, dh in changes]
     fe = evaluate_face(design, X)
     g9 = fe.constraints[:, :, 8]
-    drive = Drive(design)
-    support = support_of(design, drive.sizes)
-    for i, c in enumerate((0.8, 0.6, 0.4)):
-        one = Drive(design.with_mesh(replace(design.mesh, c=c)))
-        k = fe.sections.design_index
-        assert g9[i, k] == pytest.approx(float(ratcheting_torque(support, one.geometry, 0.4)) - 1000.0, rel=1e-9)
+    k = fe.sections.design_index
+    file_ring = support_of(design, Drive(design).sizes)
+    outer = set()
+    for i, (c, dh) in enumerate(changes):
+        one = Drive(design.with_mesh(replace(design.mesh, c=c, h2=design.mesh.h2 + dh)))
+        outer.add(one.sizes.cs_outer_diameter)
+        own = support_of(one.design, one.sizes)
+        assert g9[i, k] == pytest.approx(float(ratcheting_torque(own, one.geometry, 0.4)) - 1000.0, rel=1e-9)
+        if not sized and i:
+            assert g9[i, k] != pytest.approx(float(ratcheting_torque(file_ring, one.geometry, 0.4)) - 1000.0, rel=1e-4)
+    assert len(outer) == (1 if sized else 3)
     assert np.all(np.diff(g9[:, k]) > 0)
 
 
 def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
     """Asked for more ratcheting torque than the unconstrained optimum has, the optimum keeps it: deeper teeth. The
-    torques are the closed form's with the design file's own bearing and circular spline, as g9 takes them for every
-    design of a population."""
+    torques are the closed form's with each design's own bearing and circular spline, as its datasheet has them."""
     import tomli_w
-
-    from hdcad.model.sizes import cad_sizes
 
     data = design_to_dict(load_design(ROOT / "templates" / "xb60-initial.toml"))
     data["criteria"]["objective"] = "section"
@@ -525,16 +534,14 @@ def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
     free = hdcad("optimize", path, "--json", "-o", tmp_path / "free.toml")
     assert free.returncode == 0, free.stderr
     drive = Drive.from_file(tmp_path / "free.toml")
-    base = load_design(path)
-    support = support_of(base, cad_sizes(base))
-    before = float(ratcheting_torque(support, drive.geometry, 0.4))
+    before = float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.geometry, 0.4))
     asked = 1.2 * before
     kept = hdcad("optimize", path, "--json", "--min-ratcheting-torque", asked, "-o", tmp_path / "kept.toml")
     assert kept.returncode == 0, kept.stderr
     after_design = load_design(tmp_path / "kept.toml")
     assert after_design.criteria.min_ratcheting_torque == pytest.approx(asked)
     after = Drive(after_design)
-    assert float(ratcheting_torque(support, after.geometry, 0.4)) >= asked - 1e-6
+    assert float(ratcheting_torque(support_of(after_design, after.sizes), after.geometry, 0.4)) >= asked - 1e-6
     assert json.loads(kept.stdout)["report"]["feasible"] if "report" in json.loads(kept.stdout) else True
     assert after.geometry.h0 > drive.geometry.h0
 
