@@ -291,6 +291,9 @@ def lines(sheet: dict) -> list[str]:
                    f" {r['teeth_in_contact']} teeth in contact, the flanks' normal forces carry"
                    f" {r['flank_torque_nm']:,.0f} N m of it); closed form {d['ratcheting_closed_form_nm']:,.0f} N m"
                    f" ({100 * r['agreement']:+.1f} %)")  # fmt: skip
+        if r.get("beyond_refined"):
+            out.append(f"  ratcheting by FE: {r['beyond_refined']} teeth in contact at the peak lie outside the sectors"
+                       f" whose tooth tops are meshed at {r['tip_size_mm']:g} mm: their corners are held less closely")
         s = r.get("peak_shape")
         if s is not None:
             out.append(f"  at the FE's peak, on the major axis: the circular spline opens {s['cs_opening_mm'] * 1e3:.0f} um,"

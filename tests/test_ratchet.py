@@ -245,6 +245,64 @@ def test_the_turned_spring_reads_the_torque_the_load_controlled_run_applies(ring
     assert loaded[max(loaded)][0] == pytest.approx(rotation[-1], rel=2e-3)
 
 
+def _face_lengths(model, teeth, lo, hi, z1):
+    """Chord lengths of the flexspline's contact faces on the given teeth whose both ends lie between radii lo, hi."""
+    from hdcad.fem.torque import _nearest
+
+    tri, faces = model.fs_tri, model.fs_faces
+    a = model.fs_nodes[tri[faces[:, 0], faces[:, 1]]]
+    b = model.fs_nodes[tri[faces[:, 0], (faces[:, 1] + 1) % 3]]
+    middle = model.fs_nodes[tri[faces[:, 0], 3 + faces[:, 1]]]
+    r = np.hypot(*np.stack([a, b], axis=1).transpose(2, 0, 1))
+    keep = np.isin(_nearest(middle, z1), teeth) & (r.min(axis=1) >= lo) & (r.max(axis=1) <= hi)
+    return np.hypot(*(b - a)[keep].T)
+
+
+def test_the_ratchets_mesh_refines_the_tops_of_the_teeth_near_the_lobes(tmp_path):
+    """The deck's flexspline faces over the working depth of the teeth within TIP_SECTOR_DEG of the axis are of the
+    tip size; the teeth beyond, and the deck without the tip size, keep the teeth's size; the flanks below stay."""
+    from hdcad.fem.ratchet import RATCHET_MESH_SIZE_MM, TIP_SECTOR_DEG, ratchet_deck
+
+    drive = Drive(_design(0.2))
+    z1, g = drive.gear.z1, drive.geometry
+    top = (g.ra1 - float(g.h0) * drive.gear.module, g.ra1 + 1e-6)
+    deck = ratchet_deck(drive, tmp_path / "fine.inp", RATCHET_MESH_SIZE_MM, 0.1, 0.1)
+    plain = ratchet_deck(drive, tmp_path / "plain.inp", RATCHET_MESH_SIZE_MM, 0.1, None)
+    from_axis = np.degrees(np.abs((2 * np.pi * np.arange(z1) / z1 + np.pi / 2) % np.pi - np.pi / 2))
+    near, far = [0, z1 // 2, 20, z1 - 20], [int(k) for k in np.flatnonzero(from_axis > TIP_SECTOR_DEG + 5)[:4]]
+    assert set(near) <= set(deck.refined.tolist()) and not set(far) & set(deck.refined.tolist())
+    fine = _face_lengths(deck.model, near, *top, z1)
+    assert len(fine) >= 4 * 12 and fine.max() < 0.15, (len(fine), fine.max())  # flanks and tips, a dozen a tooth
+    for model, teeth in ((deck.model, far), (plain.model, near)):
+        coarse = _face_lengths(model, teeth, top[0] - 0.3, top[1], z1)
+        assert len(coarse) < len(fine) / 2 and np.median(coarse) > 0.2, (len(coarse), np.median(coarse))
+    assert np.array_equal(deck.model.cs_nodes, plain.model.cs_nodes)
+
+
+@pytest.mark.slow
+def test_the_ratchets_tip_corners_are_held_early_in_the_turn(tmp_path, ccx):
+    """The deep design turned by 3 mrad (to about 350 N m), where its end teeth meet corner to flank: at every
+    increment the flanks' normal forces read off the meshes carry the spring's torque less friction's share, and
+    no tooth carries more than a lobe's share could; at the teeth's size alone the reading runs to several times
+    the spring's (hdcad/MODEL.md 12.1)."""
+    from hdcad.fem.calculix import read_frd_steps, run_ccx
+    from hdcad.fem.ratchet import RATCHET_MESH_SIZE_MM, RATCHET_TIP_SIZE_MM, _torque_curve, ratchet_deck
+    from hdcad.fem.torque import flanks_in_contact
+
+    drive = Drive(_design(0.2))
+    deck = ratchet_deck(drive, tmp_path / "short.inp", RATCHET_MESH_SIZE_MM, drive.design.material.friction,
+                        RATCHET_TIP_SIZE_MM, turn=3e-3, turn_increment=0.1)  # fmt: skip
+    run_ccx(tmp_path, "short")
+    times, _, torque = _torque_curve(tmp_path, "short", deck.rot)
+    assert len(times) >= 8 and torque[-1] > 250.0, torque
+    steps = read_frd_steps(tmp_path / "short.frd", deck.nodes, times)
+    for t, spring in zip(times, torque):
+        flanks, teeth = flanks_in_contact(drive, deck.model, steps[t]["DISP"])
+        assert 0.75 * spring < flanks.torque_nm < 1.05 * spring, (t, spring, flanks.torque_nm)
+        lever = drive.geometry.r * 1e-3 * math.cos(math.radians(drive.gear.alpha_deg))
+        assert flanks.per_tooth.max() < spring / lever / 2, (t, spring, flanks.per_tooth.max())
+
+
 def test_fe_ratcheting_without_fe_is_refused_in_one_line(tmp_path):
     run = subprocess.run([sys.executable, "-m", "hdcad.cli", "datasheet", FEASIBLE, "--no-fe", "--fe-ratcheting", "-o",
                           tmp_path / "sheet"], capture_output=True, text=True)  # fmt: skip

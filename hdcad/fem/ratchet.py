@@ -27,7 +27,7 @@ import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..strength.ratcheting import ratcheting_torque, support_of
+from ..strength.ratcheting import Support, ratcheting_torque, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
 from .cam import bore_position
 from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_rotation, _window, flanks_in_contact, write_deck
@@ -35,6 +35,13 @@ from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_ro
 #: Element size at the teeth (mm) of the ratcheting run: its torque is set by the rim, the bearing and the
 #: circular spline's ring bending, not by the contact's detail.
 RATCHET_MESH_SIZE_MM = 0.6
+#: Element size (mm) over the top of the flexspline's teeth near the lobes (torque._tip_band_field). CalculiX holds
+#: face-to-face contact at the flexspline's integration points, so with faces of RATCHET_MESH_SIZE_MM a tip corner
+#: meeting a flank sinks some 10 um into it unresisted; faces of a tenth of a millimetre hold it.
+RATCHET_TIP_SIZE_MM = 0.1
+#: Half-width (deg) of the sectors about the major axis where the teeth's tops are refined: the loaded teeth at the
+#: peak lie within about 45 deg of the axis on the designs run; a tooth in contact beyond it is flagged.
+TIP_SECTOR_DEG = 60.0
 #: How far the output is turned, in tooth pitches of the flexspline: past the peak of any design whose teeth
 #: ride over before they have turned by a pitch.
 TURN_PITCHES = 0.75
@@ -134,6 +141,8 @@ class FeRatchet:
     seconds: float
     flank_torque_nm: float = math.nan  # the flanks' normal forces' moment at the peak (torque.flank_forces)
     shape: PeakShape | None = None  # how the parts stand at the peak
+    tip_size_mm: float = math.nan  # the element size over the teeth's tops near the lobes (NaN: mesh_size_mm)
+    beyond_refined: int = 0  # teeth in contact at the peak outside the refined sectors (TIP_SECTOR_DEG)
     directory: Path = field(default=Path("."), repr=False)
 
     @property
@@ -153,7 +162,7 @@ class FeRatchet:
                 "teeth_in_contact": self.teeth_in_contact, "friction": self.friction,
                 "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3, "nodes": self.nodes,
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds, "flank_torque_nm": self.flank_torque_nm,
-                "flank_share": self.flank_share,
+                "flank_share": self.flank_share, "tip_size_mm": self.tip_size_mm, "beyond_refined": self.beyond_refined,
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
@@ -190,9 +199,40 @@ def _past_peak(torque: np.ndarray) -> bool:
     return bool(len(torque) > 1 and torque[int(np.argmax(torque)):].min() < (1.0 - PEAK_DROP) * torque.max())
 
 
+@dataclass(frozen=True)
+class RatchetDeck:
+    """A written ratcheting deck: its model, the deck's rotation node and node count, the refined teeth."""
+
+    model: _Model
+    rot: int
+    nodes: int
+    refined: np.ndarray  # the flexspline teeth whose tops are meshed at the tip size
+    support: Support
+    foundation: float
+
+
+def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, tip_size: float | None,
+                 turn: float | None = None, turn_increment: float = TURN_INCREMENT) -> RatchetDeck:  # fmt: skip
+    """Write the ratcheting run's deck to path: the turn beyond the touch (rad; TURN_PITCHES of a pitch if None)
+    in increments of at most turn_increment of it."""
+    depth = float(drive.geometry.h0) * drive.gear.module
+    teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
+    refined = teeth[np.abs(_lobe_angle(2 * math.pi * teeth / drive.gear.z1)) <= math.radians(TIP_SECTOR_DEG)]
+    model = _build(drive, mesh_size, teeth, spaces, None if tip_size is None else (tip_size, refined))
+    touch = _touch_rotation(drive, g_model)
+    support = support_of(drive.design, drive.sizes)
+    foundation, _ = ride_over_foundation(drive, support)
+    turn = TURN_PITCHES * 2.0 * math.pi / drive.gear.z1 if turn is None else turn
+    rot, n_nodes = write_deck(path, drive, model, [], touch, friction, foundation, final_outputs=False, free_ring=True,
+                              turn_to=touch + turn, race=True, turn_increment=turn_increment, mean_bore=True)  # fmt: skip
+    return RatchetDeck(model, rot, n_nodes, refined if tip_size is not None else np.arange(drive.gear.z1), support,
+                       foundation)  # fmt: skip
+
+
 def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
-                  friction: float | None = None) -> FeRatchet:  # fmt: skip
-    """The FE ratcheting torque of a drive's design section, run in folder (CalculiX)."""
+                  friction: float | None = None, tip_size: float | None = RATCHET_TIP_SIZE_MM) -> FeRatchet:  # fmt: skip
+    """The FE ratcheting torque of a drive's design section, run in folder (CalculiX); tip_size None leaves the
+    teeth's tops at mesh_size."""
     start = time.perf_counter()
     design = drive.design
     friction = design.material.friction if friction is None else float(friction)
@@ -201,17 +241,9 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     drive.flexspline_outline  # fused roots: no outline to mesh
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    depth = float(drive.geometry.h0) * design.gear.module
-    teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
-    model = _build(drive, mesh_size, teeth, spaces)
-    touch = _touch_rotation(drive, g_model)
-    support = support_of(design, drive.sizes)
-    foundation, _ = ride_over_foundation(drive, support)
-    turn = touch + TURN_PITCHES * 2.0 * math.pi / drive.gear.z1
     job = "ratchet"
-    rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, [], touch, friction, foundation,
-                              final_outputs=False, free_ring=True, turn_to=turn, race=True,
-                              turn_increment=TURN_INCREMENT, mean_bore=True)  # fmt: skip
+    deck = ratchet_deck(drive, folder / f"{job}.inp", mesh_size, friction, tip_size)
+    model, rot, n_nodes, support, foundation = deck.model, deck.rot, deck.nodes, deck.support, deck.foundation
     try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
         run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2]))
         stopped = False
@@ -223,7 +255,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     peak = int(np.argmax(torque))
     passed = _past_peak(torque)
     if not passed and not stopped:
-        raise RuntimeError(f"the turn to {turn:.4g} rad did not reach the ratcheting torque in {folder / job}.inp")
+        raise RuntimeError(f"the turn of {TURN_PITCHES:g} pitch did not reach the ratcheting torque in {folder / job}.inp")
     disp = read_frd_steps(folder / f"{job}.frd", n_nodes, [times[peak]]).get(times[peak], {}).get("DISP")
     if disp is None:
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
@@ -232,4 +264,5 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     analytic = float(ratcheting_torque(support, drive.geometry, design.gear.module))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
-                     mesh_size, time.perf_counter() - start, flanks.torque_nm, shape, folder)  # fmt: skip
+                     mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
+                     math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())), folder)  # fmt: skip

@@ -175,7 +175,25 @@ def _window(drive: Drive, window: float):
     return teeth, g[0][teeth], spaces
 
 
-def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray) -> _Model:
+def _tip_band_field(drive: Drive, teeth: np.ndarray, fine: float, size: float) -> str:
+    """A gmsh size expression: fine over the top of the windowed flexspline teeth, down from their tip by the
+    working depth (where the circular spline's tips and flanks meet them), growing at 1:1 away from it to size.
+    Face-to-face contact is enforced at the flexspline's integration points only, so a corner that meets a flank
+    is held as closely as the flexspline's faces there are short."""
+    z1 = drive.gear.z1
+    axis = np.abs((2 * math.pi * teeth / z1 + math.pi / 2) % math.pi - math.pi / 2)  # from the nearer lobe
+    reach = float(axis.max()) + 2 * (2 * math.pi / z1) if len(teeth) else 0.0
+    ra, depth = drive.geometry.ra1, float(drive.geometry.h0) * drive.gear.module
+    radius = "Sqrt(x * x + y * y)"
+    below = f"Max(0, {ra - depth - fine} - {radius})"
+    aside = f"Max(0, {math.cos(reach)} - Abs(y) / {radius}) * {ra}"  # about the arc past the sector's edge
+    return f"Min({size}, {fine} + {below} + {aside})"
+
+
+def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray,
+           tips: tuple[float, np.ndarray] | None = None) -> _Model:  # fmt: skip
+    """The two parts' meshes and contact faces; tips = (size, teeth), if given, refines those flexspline teeth's
+    tops (_tip_band_field)."""
     g = drive.geometry
     r_bore = drive.gear.bore_diameter / 2.0
     rf1, rf2 = g.rf1, g.rf2
@@ -198,7 +216,9 @@ def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray) -> 
     wall = min(size, drive.gear.rim_thickness / 2)
     fs_field = f"{size} - {size - wall} * Max(0, Min(1, ({rf1} - {radius}) * 100))"
     cs_field = f"{size} + Max(0, {radius} - {rf2})"
-    fs_nodes, fs_tri = mesh_surface(flexspline, fs_field, size, wall / 4)
+    if tips is not None:
+        fs_field = f"Min({fs_field}, {_tip_band_field(drive, tips[1], tips[0], size)})"
+    fs_nodes, fs_tri = mesh_surface(flexspline, fs_field, size, min(wall, size if tips is None else tips[0]) / 4)
     cs_nodes, cs_tri = mesh_surface(circular_spline, cs_field, max(size, (r_out - rf2) / 3), size / 4)
     fs_r, cs_r = np.hypot(*fs_nodes.T), np.hypot(*cs_nodes.T)
     tol = 1e-7 * r_out
