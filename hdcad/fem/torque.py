@@ -176,10 +176,11 @@ def _window(drive: Drive, window: float):
 
 
 def _tip_band_field(drive: Drive, teeth: np.ndarray, fine: float, size: float) -> str:
-    """A gmsh size expression: fine over the top of the windowed flexspline teeth, down from their tip by the
-    working depth (where the circular spline's tips and flanks meet them), growing at 1:1 away from it to size.
-    Face-to-face contact is enforced at the flexspline's integration points only, so a corner that meets a flank
-    is held as closely as the flexspline's faces there are short."""
+    """A gmsh size expression: fine over the top of the flexspline's teeth in the sectors about both lobes that
+    the given teeth span (and two pitches beyond), down from their tip by the working depth (where the circular
+    spline's tips and flanks meet them), growing at 1:1 away from it to size. Face-to-face contact is enforced at
+    the flexspline's integration points only, so a corner that meets a flank is held as closely as the
+    flexspline's faces there are short."""
     z1 = drive.gear.z1
     axis = np.abs((2 * math.pi * teeth / z1 + math.pi / 2) % math.pi - math.pi / 2)  # from the nearer lobe
     reach = float(axis.max()) + 2 * (2 * math.pi / z1) if len(teeth) else 0.0
