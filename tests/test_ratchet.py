@@ -334,7 +334,8 @@ def test_a_deeper_tooth_ratchets_later_by_fe(three, ccx):
 def test_the_flanks_carry_the_ratcheting_torque_in_the_solved_shape(three, ccx):
     """At the peak, the flanks' normal forces read off the deformed meshes carry the spring's torque: contact that
     CalculiX kept on faces the flanks had slid past would carry torque the meshes do not show. Friction's share
-    (at most mu tan(alpha) of it) and one increment's pairing at 0.6 mm teeth leave a band about 1."""
+    (at most mu tan(alpha) of it) leaves a band about 1. It fails where the peak is held on faces the flexspline's
+    points slid past within the increment, as the contact reaches the tips (hdcad/MODEL.md 12.1)."""
     for name, (_, run) in three.items():
         assert 0.6 < run.flank_share < 1.4, (name, run.torque_nm, run.flank_torque_nm)
         assert run.teeth_in_contact > 2
