@@ -37,10 +37,11 @@ from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_ro
 RATCHET_MESH_SIZE_MM = 0.6
 #: Element size (mm) over the top of the flexspline's teeth near the lobes (torque._tip_band_field). CalculiX holds
 #: face-to-face contact at the flexspline's integration points, so with faces of RATCHET_MESH_SIZE_MM a tip corner
-#: meeting a flank sinks some 10 um into it unresisted; faces of a tenth of a millimetre hold it.
+#: meeting a flank sinks micrometres into it unresisted; faces of a tenth of a millimetre hold it.
 RATCHET_TIP_SIZE_MM = 0.1
 #: Half-width (deg) of the sectors about the major axis where the teeth's tops are refined: the loaded teeth at the
-#: peak lie within about 45 deg of the axis on the designs run; a tooth in contact beyond it is flagged.
+#: peak lie within about 55 deg of the axis on the designs run (the datasheet prints their span); a tooth in contact
+#: beyond it is counted and printed.
 TIP_SECTOR_DEG = 60.0
 #: How far the output is turned, in tooth pitches of the flexspline: past the peak of any design whose teeth
 #: ride over before they have turned by a pitch.
