@@ -354,3 +354,18 @@ def test_the_closed_form_ranks_the_three_as_the_fe_does(three, ccx):
 def test_the_closed_form_meets_the_fe_within_15_percent(three, ccx):
     for name, (_, run) in three.items():
         assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)
+
+
+def test_the_run_ends_on_a_fall_that_holds_not_on_a_wiggle():
+    """The turn is ended once the torque has stayed PEAK_DROP below its peak for PEAK_HELD increments: a single dip
+    of the contact's re-pairing lets it go on; the result still counts one fall as past the peak."""
+    from hdcad.fem.ratchet import PEAK_DROP, PEAK_HELD, _past_peak
+
+    dip = 1.0 - 1.5 * PEAK_DROP
+    wiggle = [100.0, 150.0, 160.0, 160.0 * dip, 165.0, 170.0]
+    assert not _past_peak(wiggle) and not _past_peak(wiggle, PEAK_HELD)  # the dip came before the peak
+    once = [100.0, 150.0, 160.0, 160.0 * dip, 158.0]
+    assert _past_peak(once) and not _past_peak(once, PEAK_HELD)
+    held = once[:-1] + [160.0 * dip] * PEAK_HELD
+    assert _past_peak(held, PEAK_HELD)
+    assert not _past_peak([160.0]) and not _past_peak([])

@@ -48,6 +48,10 @@ TIP_SECTOR_DEG = 60.0
 TURN_PITCHES = 0.75
 #: The torque has passed its peak when it falls this share below it.
 PEAK_DROP = 0.02
+#: The run is ended once the torque has stayed that far below its peak for this many increments: the contact's
+#: re-pairing makes the curve wiggle by about PEAK_DROP, and a wiggle is not a ride-over. (Where CalculiX stops
+#: converging sooner, one increment that far below is taken as past the peak.)
+PEAK_HELD = 2
 #: The largest increment of the turn, as a share of it. The teeth slide along each other's flanks and over the
 #: tips as the parts separate; a longer increment keeps contact on faces the flanks have left (see above),
 #: stiffening the curve towards its peak and raising the peak.
@@ -196,8 +200,18 @@ def _torque_curve(folder: Path, job: str, rot: int):
     return times, rotation, torque
 
 
-def _past_peak(torque: np.ndarray) -> bool:
-    return bool(len(torque) > 1 and torque[int(np.argmax(torque)):].min() < (1.0 - PEAK_DROP) * torque.max())
+def _past_peak(torque: np.ndarray, held: int = 1) -> bool:
+    """After its peak, the torque has fallen PEAK_DROP below it on `held` increments in a row."""
+    torque = np.asarray(torque, dtype=float)
+    if len(torque) < 2:
+        return False
+    below = torque[int(np.argmax(torque)) + 1:] < (1.0 - PEAK_DROP) * torque.max()
+    run = 0
+    for fallen in below:
+        run = run + 1 if fallen else 0
+        if run >= held:
+            return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -246,7 +260,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     deck = ratchet_deck(drive, folder / f"{job}.inp", mesh_size, friction, tip_size)
     model, rot, n_nodes, support, foundation = deck.model, deck.rot, deck.nodes, deck.support, deck.foundation
     try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
-        run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2]))
+        run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2], PEAK_HELD))
         stopped = False
     except RuntimeError:
         stopped = True  # the increments fell below the smallest: what converged before is the result
