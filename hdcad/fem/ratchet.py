@@ -30,7 +30,8 @@ from ..model.design import DesignError
 from ..strength.ratcheting import Support, ratcheting_torque, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
 from .cam import bore_position
-from .torque import DRIVE_SPRING, FlankForces, _build, _Model, _polar, _touch_rotation, _window, flanks_in_contact, write_deck
+from .torque import (DRIVE_SPRING, FlankForces, _build, _lobe_angle, _Model, _polar, _touch_rotation, _window,
+                     flanks_in_contact, write_deck)  # fmt: skip
 
 #: Element size at the teeth (mm) of the ratcheting run: its torque is set by the rim, the bearing and the
 #: circular spline's ring bending, not by the contact's detail.
@@ -84,11 +85,6 @@ class PeakShape:
 
     def to_json(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"separation_mm": self.separation_mm}
-
-
-def _lobe_angle(phi) -> np.ndarray:
-    """Polar angles (rad) from the nearer lobe's axis (0 or pi), in (-pi/2, pi/2]."""
-    return (np.asarray(phi) + math.pi / 2) % math.pi - math.pi / 2
 
 
 def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForces, in_contact: list[int],

@@ -175,6 +175,11 @@ def _window(drive: Drive, window: float):
     return teeth, g[0][teeth], spaces
 
 
+def _lobe_angle(phi) -> np.ndarray:
+    """Polar angles (rad) from the nearer lobe's axis (0 or pi), in (-pi/2, pi/2]."""
+    return (np.asarray(phi) + math.pi / 2) % math.pi - math.pi / 2
+
+
 def _tip_band_field(drive: Drive, teeth: np.ndarray, fine: float, size: float) -> str:
     """A gmsh size expression: fine over the top of the flexspline's teeth in the sectors about both lobes that
     the given teeth span (and two pitches beyond), down from their tip by the working depth (where the circular
@@ -182,7 +187,7 @@ def _tip_band_field(drive: Drive, teeth: np.ndarray, fine: float, size: float) -
     the flexspline's integration points only, so a corner that meets a flank is held as closely as the
     flexspline's faces there are short."""
     z1 = drive.gear.z1
-    axis = np.abs((2 * math.pi * teeth / z1 + math.pi / 2) % math.pi - math.pi / 2)  # from the nearer lobe
+    axis = np.abs(_lobe_angle(2 * math.pi * teeth / z1))
     reach = float(axis.max()) + 2 * (2 * math.pi / z1) if len(teeth) else 0.0
     ra, depth = drive.geometry.ra1, float(drive.geometry.h0) * drive.gear.module
     radius = "Sqrt(x * x + y * y)"
