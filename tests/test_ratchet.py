@@ -291,16 +291,41 @@ def test_the_ratchets_tip_corners_are_held_early_in_the_turn(tmp_path, ccx):
 
     drive = Drive(_design(0.2))
     deck = ratchet_deck(drive, tmp_path / "short.inp", RATCHET_MESH_SIZE_MM, drive.design.material.friction,
-                        RATCHET_TIP_SIZE_MM, turn=3e-3, turn_increment=0.1)  # fmt: skip
+                        RATCHET_TIP_SIZE_MM, turn=3e-3, turn_increment=0.1, fine=(0.6, 0.1))  # fmt: skip
     run_ccx(tmp_path, "short")
-    times, _, torque = _torque_curve(tmp_path, "short", deck.rot)
+    times, rotation, torque = _torque_curve(tmp_path, "short", deck.rot)
     assert len(times) >= 8 and torque[-1] > 250.0, torque
+    # the curve runs on through the turn's second step, where the increments are short
+    assert min(times) < 3.0 < max(times) and np.all(np.diff(rotation) > 0), (times, rotation)
     steps = read_frd_steps(tmp_path / "short.frd", deck.nodes, times)
     for t, spring in zip(times, torque):
         flanks, teeth = flanks_in_contact(drive, deck.model, steps[t]["DISP"])
         assert 0.75 * spring < flanks.torque_nm < 1.05 * spring, (t, spring, flanks.torque_nm)
         lever = drive.geometry.r * 1e-3 * math.cos(math.radians(drive.gear.alpha_deg))
         assert flanks.per_tooth.max() < spring / lever / 2, (t, spring, flanks.per_tooth.max())
+
+
+def test_the_turn_shortens_its_increments_from_its_fine_share_on(tmp_path):
+    """The deck turns the output in two steps: up to FINE_FROM of the turn in increments of at most TURN_INCREMENT
+    of the whole turn, then to its end in increments of at most FINE_INCREMENT of it."""
+    from hdcad.fem.ratchet import FINE_FROM, FINE_INCREMENT, RATCHET_MESH_SIZE_MM, TURN_INCREMENT, TURN_PITCHES, ratchet_deck
+
+    drive = Drive(_design(0.0))
+    deck = ratchet_deck(drive, tmp_path / "turn.inp", RATCHET_MESH_SIZE_MM, 0.1, None)
+    lines = (tmp_path / "turn.inp").read_text().splitlines()
+    turn = TURN_PITCHES * 2 * math.pi / drive.gear.z1
+    starts = [i for i, line in enumerate(lines) if line == "*STEP, NLGEOM, INC=5000"]
+    assert len(starts) == 2
+    ends, largest = [], []
+    for i in starts:
+        body = lines[i: lines.index("*END STEP", i)]
+        largest.append(float(body[body.index("*STATIC") + 1].split(",")[3]))
+        ends.append([float(line.split(",")[3]) for line in body if line.startswith(f"{deck.rot + 2}, 1, 1,")][-1])
+    touch = ends[1] - turn
+    assert ends[0] == pytest.approx(touch + FINE_FROM * turn, rel=1e-7) and ends[0] == pytest.approx(deck.fine_from)
+    assert largest[0] * FINE_FROM * turn == pytest.approx(TURN_INCREMENT * turn)
+    assert largest[1] * (1 - FINE_FROM) * turn == pytest.approx(FINE_INCREMENT * turn)
+    assert FINE_INCREMENT < TURN_INCREMENT
 
 
 def test_fe_ratcheting_without_fe_is_refused_in_one_line(tmp_path):

@@ -57,6 +57,11 @@ PEAK_HELD = 2
 #: tips as the parts separate; a longer increment keeps contact on faces the flanks have left (see above),
 #: stiffening the curve towards its peak and raising the peak.
 TURN_INCREMENT = 0.01
+#: From this share of the turn on, the increments are at most FINE_INCREMENT of it: the peaks of the designs run
+#: lie past half the turn, where the contact has reached the teeth's tops and a corner can slide past its mate's
+#: within an increment. A peak before it is flagged (FeRatchet.peak_before_fine).
+FINE_FROM = 0.4
+FINE_INCREMENT = 0.004
 
 
 #: Half-width (deg) of the sectors about the major axis over which the peak's openings are read.
@@ -144,12 +149,18 @@ class FeRatchet:
     shape: PeakShape | None = None  # how the parts stand at the peak
     tip_size_mm: float = math.nan  # the element size over the teeth's tops near the lobes (NaN: mesh_size_mm)
     beyond_refined: int = 0  # teeth in contact at the peak outside the refined sectors (TIP_SECTOR_DEG)
+    fine_from_rad: float = math.nan  # the turn from which the increments are short (FINE_FROM; the output lags it)
     directory: Path = field(default=Path("."), repr=False)
 
     @property
     def flank_share(self) -> float:
         """The flanks' torque at the peak over the spring's: near 1 where the solved contact is the meshes' own."""
         return self.flank_torque_nm / self.torque_nm
+
+    @property
+    def peak_before_fine(self) -> bool:
+        """The peak came before the turn's short increments: it is found to TURN_INCREMENT only."""
+        return bool(self.rotation_rad < self.fine_from_rad)
 
     @property
     def agreement(self) -> float:
@@ -164,6 +175,7 @@ class FeRatchet:
                 "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3, "nodes": self.nodes,
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds, "flank_torque_nm": self.flank_torque_nm,
                 "flank_share": self.flank_share, "tip_size_mm": self.tip_size_mm, "beyond_refined": self.beyond_refined,
+                "fine_from_rad": self.fine_from_rad, "peak_before_fine": self.peak_before_fine,
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
@@ -220,12 +232,15 @@ class RatchetDeck:
     refined: np.ndarray  # the flexspline teeth whose tops are meshed at the tip size
     support: Support
     foundation: float
+    fine_from: float  # the turned node's rotation (rad) from which the increments are short (inf: none)
 
 
 def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, tip_size: float | None,
-                 turn: float | None = None, turn_increment: float = TURN_INCREMENT) -> RatchetDeck:  # fmt: skip
+                 turn: float | None = None, turn_increment: float = TURN_INCREMENT,
+                 fine: tuple[float, float] | None = (FINE_FROM, FINE_INCREMENT)) -> RatchetDeck:  # fmt: skip
     """Write the ratcheting run's deck to path: the turn beyond the touch (rad; TURN_PITCHES of a pitch if None)
-    in increments of at most turn_increment of it."""
+    in increments of at most turn_increment of it, and from fine's share of it on of at most fine's increment
+    (None: one step)."""
     depth = float(drive.geometry.h0) * drive.gear.module
     teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
     refined = teeth[np.abs(_lobe_angle(2 * math.pi * teeth / drive.gear.z1)) <= math.radians(TIP_SECTOR_DEG)]
@@ -235,9 +250,10 @@ def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, ti
     foundation, _ = ride_over_foundation(drive, support)
     turn = TURN_PITCHES * 2.0 * math.pi / drive.gear.z1 if turn is None else turn
     rot, n_nodes = write_deck(path, drive, model, [], touch, friction, foundation, final_outputs=False, free_ring=True,
-                              turn_to=touch + turn, race=True, turn_increment=turn_increment, mean_bore=True)  # fmt: skip
+                              turn_to=touch + turn, race=True, turn_increment=turn_increment, mean_bore=True,
+                              fine=fine)  # fmt: skip
     return RatchetDeck(model, rot, n_nodes, refined if tip_size is not None else np.arange(drive.gear.z1), support,
-                       foundation)  # fmt: skip
+                       foundation, math.inf if fine is None else touch + fine[0] * turn)  # fmt: skip
 
 
 def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
@@ -276,4 +292,5 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
-                     math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())), folder)  # fmt: skip
+                     math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
+                    deck.fine_from, folder)  # fmt: skip

@@ -449,7 +449,8 @@ def mean_turn_points(drive: Drive, model: _Model) -> tuple[np.ndarray, np.ndarra
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
                foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
                free_ring: bool = False, turn_to: float | None = None, race: bool = False,
-               turn_increment: float = 0.05, increments=None, mean_bore: bool = False) -> tuple[int, int]:  # fmt: skip
+               turn_increment: float = 0.05, increments=None, mean_bore: bool = False,
+               fine: tuple[float, float] | None = None) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
     levels: the output torques (N m) of the load steps after the touch, one step each (increments: the
@@ -460,7 +461,9 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     in the mean (no mean displacement, no mean turn) instead of clamped; turn_to: instead of the torque
     levels, one step that turns the output from the touch to this rotation (rad) in automatic increments,
     printing the rotation node's and the turned node's (rotation + 2) rotations at each, no increment larger
-    than turn_increment of the turn (so that the torque's peak is found to about that share); race: the bearing's
+    than turn_increment of the turn (so that the torque's peak is found to about that share); fine: (share,
+    increment), the turn's last part from that share of it on in a second step of increments no larger than
+    that share of the whole turn (where the teeth near their tips slide fastest); race: the bearing's
     outer race a steel ring in the bore, on the foundation (else its bending is left out); mean_bore: on the
     foundation, the bore turned with the output in the mean only (mean_turn_lines) and the layer free in shear,
     so that the ring gives way on its balls as a ring does, instead of tied to the cam's motion point by point."""
@@ -577,10 +580,18 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         lines_of.append((grip if i == 1 else [], loads, printed + outputs, steady, static(parts[i])))
     if turn_to is not None:
         # small increments: the turn passes the torque's peak, where the teeth start to ride over
-        turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {turn_to:.9g}"]
         outputs = ["*NODE PRINT, NSET=ROT", "U", "*NODE PRINT, NSET=DRIVE", "U", "*NODE FILE", "U"]
+        share, short = (1.0, turn_increment) if fine is None else (float(fine[0]), float(fine[1]))
+        if not 0.0 < share <= 1.0 or short <= 0.0:
+            raise ValueError(f"fine = {fine}: expected a share in (0, 1] and an increment above 0")
+        first = touch + share * (turn_to - touch)
+        turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {first:.9g}"]
         lines_of.append((grip, turn, outputs, "*STEP, NLGEOM, INC=5000",
-                         f"{turn_increment / 2.5:g}, 1.0, 1e-7, {turn_increment:g}"))
+                         f"{turn_increment / share / 2.5:g}, 1.0, 1e-7, {turn_increment / share:g}"))
+        if share < 1.0:  # the rest of the turn: its increments are shares of that rest (the step's time)
+            rest = short / (1.0 - share)
+            lines_of.append(([], ["*BOUNDARY"] + [f"{drive_node}, 1, 1, {turn_to:.9g}"], outputs,
+                             "*STEP, NLGEOM, INC=5000", f"{rest / 2.5:g}, 1.0, 1e-7, {rest:g}"))  # fmt: skip
     for change, loads, outputs, step, static in lines_of:
         lines += [step] + change + ["*STATIC", static] + loads + outputs + ["*END STEP"]
     path.write_text("\n".join(lines + [""]))
