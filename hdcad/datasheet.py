@@ -294,6 +294,9 @@ def lines(sheet: dict) -> list[str]:
         if r.get("beyond_refined"):
             out.append(f"  ratcheting by FE: {r['beyond_refined']} teeth in contact at the peak lie outside the sectors"
                        f" whose tooth tops are meshed at {r['tip_size_mm']:g} mm: their corners are held less closely")
+        if r.get("peak_before_fine"):
+            out.append("  ratcheting by FE: the peak came before the turn's short increments: it is found to the longer ones"
+                       " only")
         s = r.get("peak_shape")
         if s is not None:
             out.append(f"  at the FE's peak, on the major axis: the circular spline opens {s['cs_opening_mm'] * 1e3:.0f} um,"

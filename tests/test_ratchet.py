@@ -4,6 +4,7 @@ spring; and the FE route against the closed form on three designs of different w
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -177,6 +178,12 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
                  "from -42 to +10 deg", "centre -9.5 deg", "most loaded tooth 41 um", "at the least 12 um"):
         assert part in printed[0], (part, printed[0])
     assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
+    # a peak found before the turn's short increments is said so; one found within them is not
+    early = [line for line in datasheet.lines(sheet) if "short increments" in line]
+    for fine_from, said in ((0.0140, 1), (0.0120, 0)):
+        sheet["details"]["ratcheting_fe"] = dataclasses.replace(run, fine_from_rad=fine_from).to_json()
+        assert len([line for line in datasheet.lines(sheet) if "short increments" in line]) == said, fine_from
+    assert early == []
 
 
 def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
