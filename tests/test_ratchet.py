@@ -180,9 +180,9 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
     assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
     # a peak found before the turn's short increments is said so; one found within them is not
     early = [line for line in datasheet.lines(sheet) if "short increments" in line]
-    for fine_from, said in ((0.0140, 1), (0.0120, 0)):
-        sheet["details"]["ratcheting_fe"] = dataclasses.replace(run, fine_from_rad=fine_from).to_json()
-        assert len([line for line in datasheet.lines(sheet) if "short increments" in line]) == said, fine_from
+    for before, said in ((True, 1), (False, 0)):
+        sheet["details"]["ratcheting_fe"] = dataclasses.replace(run, peak_before_fine=before).to_json()
+        assert len([line for line in datasheet.lines(sheet) if "short increments" in line]) == said, before
     assert early == []
 
 
@@ -358,6 +358,7 @@ def test_a_deeper_tooth_ratchets_later_by_fe(three, ccx):
     depths = [float(Drive(three[name][0]).geometry.h0) for name in ("shallow", "optimum", "deep")]
     assert depths == sorted(depths) and len(set(depths)) == 3
     assert all(r.passed_peak for r in runs)  # each found its peak: the teeth rode over
+    assert not any(r.peak_before_fine for r in runs)  # within the turn's short increments
     torques = [r.torque_nm for r in runs]
     assert torques == sorted(torques) and torques[0] < 0.95 * torques[-1], torques
 

@@ -149,18 +149,14 @@ class FeRatchet:
     shape: PeakShape | None = None  # how the parts stand at the peak
     tip_size_mm: float = math.nan  # the element size over the teeth's tops near the lobes (NaN: mesh_size_mm)
     beyond_refined: int = 0  # teeth in contact at the peak outside the refined sectors (TIP_SECTOR_DEG)
-    fine_from_rad: float = math.nan  # the turn from which the increments are short (FINE_FROM; the output lags it)
+    fine_from_rad: float = math.nan  # the turned node's rotation from which the increments are short (FINE_FROM)
+    peak_before_fine: bool = False  # the peak came in the turn's first step: it is found to TURN_INCREMENT only
     directory: Path = field(default=Path("."), repr=False)
 
     @property
     def flank_share(self) -> float:
         """The flanks' torque at the peak over the spring's: near 1 where the solved contact is the meshes' own."""
         return self.flank_torque_nm / self.torque_nm
-
-    @property
-    def peak_before_fine(self) -> bool:
-        """The peak came before the turn's short increments: it is found to TURN_INCREMENT only."""
-        return bool(self.rotation_rad < self.fine_from_rad)
 
     @property
     def agreement(self) -> float:
@@ -196,7 +192,8 @@ def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
 
 
 def _torque_curve(folder: Path, job: str, rot: int):
-    """The converged increments of the turn: their output times, rotations (rad) and torques (N m)."""
+    """The converged increments of the turn: their output times, rotations (rad) and torques (N m). The turn's
+    first step runs from time 2 to 3 (after the free step and the touch), its short increments from 3 to 4."""
     dat = folder / f"{job}.dat"
     if not dat.exists():
         return [], np.zeros(0), np.zeros(0)
@@ -293,4 +290,4 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
-                    deck.fine_from, folder)  # fmt: skip
+                    deck.fine_from, bool(math.isfinite(deck.fine_from) and times[peak] <= 3.0 + 1e-9), folder)  # fmt: skip

@@ -462,8 +462,8 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     levels, one step that turns the output from the touch to this rotation (rad) in automatic increments,
     printing the rotation node's and the turned node's (rotation + 2) rotations at each, no increment larger
     than turn_increment of the turn (so that the torque's peak is found to about that share); fine: (share,
-    increment), the turn's last part from that share of it on in a second step of increments no larger than
-    that share of the whole turn (where the teeth near their tips slide fastest); race: the bearing's
+    increment), the turn past that share of it in a second step whose increments are at most that increment
+    of the whole turn (where the teeth near their tips slide fastest); race: the bearing's
     outer race a steel ring in the bore, on the foundation (else its bending is left out); mean_bore: on the
     foundation, the bore turned with the output in the mean only (mean_turn_lines) and the layer free in shear,
     so that the ring gives way on its balls as a ring does, instead of tied to the cam's motion point by point."""
