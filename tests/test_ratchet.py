@@ -294,7 +294,7 @@ def test_the_ratchets_tip_corners_are_held_early_in_the_turn(tmp_path, ccx):
     the spring's (hdcad/MODEL.md 12.1)."""
     from hdcad.fem.calculix import read_frd_steps, run_ccx
     from hdcad.fem.ratchet import RATCHET_MESH_SIZE_MM, RATCHET_TIP_SIZE_MM, _torque_curve, ratchet_deck
-    from hdcad.fem.torque import flanks_in_contact
+    from hdcad.fem.torque import DRIVE_SPRING, flanks_in_contact
 
     drive = Drive(_design(0.2))
     deck = ratchet_deck(drive, tmp_path / "short.inp", RATCHET_MESH_SIZE_MM, drive.design.material.friction,
@@ -302,8 +302,9 @@ def test_the_ratchets_tip_corners_are_held_early_in_the_turn(tmp_path, ccx):
     run_ccx(tmp_path, "short")
     times, rotation, torque = _torque_curve(tmp_path, "short", deck.rot)
     assert len(times) >= 8 and torque[-1] > 250.0, torque
-    # the curve runs on through the turn's second step, where the increments are short
-    assert min(times) < 3.0 < max(times) and np.all(np.diff(rotation) > 0), (times, rotation)
+    # the curve runs on past the amplitude's knee, where the increments are short
+    turned = rotation + torque * 1e3 / DRIVE_SPRING
+    assert turned.min() < deck.fine_from < turned.max() and np.all(np.diff(rotation) > 0), (turned, deck.fine_from)
     steps = read_frd_steps(tmp_path / "short.frd", deck.nodes, times)
     for t, spring in zip(times, torque):
         flanks, teeth = flanks_in_contact(drive, deck.model, steps[t]["DISP"])
@@ -313,8 +314,9 @@ def test_the_ratchets_tip_corners_are_held_early_in_the_turn(tmp_path, ccx):
 
 
 def test_the_turn_shortens_its_increments_from_its_fine_share_on(tmp_path):
-    """The deck turns the output in two steps: up to FINE_FROM of the turn in increments of at most TURN_INCREMENT
-    of the whole turn, then to its end in increments of at most FINE_INCREMENT of it."""
+    """The deck turns the output in one step, slowed past FINE_FROM of the turn by an amplitude: the step's
+    longest increment turns TURN_INCREMENT of the turn before the knee and FINE_INCREMENT after it, from the
+    touch to the turn's end."""
     from hdcad.fem.ratchet import FINE_FROM, FINE_INCREMENT, RATCHET_MESH_SIZE_MM, TURN_INCREMENT, TURN_PITCHES, ratchet_deck
 
     drive = Drive(_design(0.0))
@@ -322,16 +324,20 @@ def test_the_turn_shortens_its_increments_from_its_fine_share_on(tmp_path):
     lines = (tmp_path / "turn.inp").read_text().splitlines()
     turn = TURN_PITCHES * 2 * math.pi / drive.gear.z1
     starts = [i for i, line in enumerate(lines) if line == "*STEP, NLGEOM, INC=5000"]
-    assert len(starts) == 2
-    ends, largest = [], []
-    for i in starts:
-        body = lines[i: lines.index("*END STEP", i)]
-        largest.append(float(body[body.index("*STATIC") + 1].split(",")[3]))
-        ends.append([float(line.split(",")[3]) for line in body if line.startswith(f"{deck.rot + 2}, 1, 1,")][-1])
-    touch = ends[1] - turn
-    assert ends[0] == pytest.approx(touch + FINE_FROM * turn, rel=1e-7) and ends[0] == pytest.approx(deck.fine_from)
-    assert largest[0] * FINE_FROM * turn == pytest.approx(TURN_INCREMENT * turn)
-    assert largest[1] * (1 - FINE_FROM) * turn == pytest.approx(FINE_INCREMENT * turn)
+    assert len(starts) == 1
+    body = lines[starts[0]: lines.index("*END STEP", starts[0])]
+    longest = float(body[body.index("*STATIC") + 1].split(",")[3])
+    i = body.index("*BOUNDARY, AMPLITUDE=TURN")
+    assert body[i + 1].startswith(f"{deck.rot + 2}, 1, 1,")
+    turn_to = float(body[i + 1].split(",")[3])
+    t, a = np.array([float(v) for v in lines[lines.index("*AMPLITUDE, NAME=TURN") + 1].split(",")]).reshape(-1, 2).T
+    turned = a * turn_to
+    touch = turn_to - turn
+    assert t[0] == 0 and t[-1] == 1 and turned[0] == pytest.approx(touch) and turned[-1] == pytest.approx(turn_to)
+    assert turned[1] == pytest.approx(touch + FINE_FROM * turn) and turned[1] == pytest.approx(deck.fine_from)
+    rates = np.diff(turned) / np.diff(t)  # rad per unit of step time, before and after the knee
+    assert rates[0] * longest == pytest.approx(TURN_INCREMENT * turn)
+    assert rates[1] * longest == pytest.approx(FINE_INCREMENT * turn)
     assert FINE_INCREMENT < TURN_INCREMENT
 
 

@@ -57,10 +57,11 @@ PEAK_HELD = 2
 #: tips as the parts separate; a longer increment keeps contact on faces the flanks have left (see above),
 #: stiffening the curve towards its peak and raising the peak.
 TURN_INCREMENT = 0.01
-#: From this share of the turn on, the increments are at most FINE_INCREMENT of it: the peaks of the designs run
-#: lie past half the turn, where the contact has reached the teeth's tops and a corner can slide past its mate's
-#: within an increment. A peak before it is flagged (FeRatchet.peak_before_fine).
-FINE_FROM = 0.4
+#: From this share of the turn on, the increments are at most FINE_INCREMENT of it: towards the peak the contact
+#: reaches the teeth's tops, where a corner can slide past its mate's within a longer increment and the torque
+#: rise with it (on the optimum, run from 40 % on, the torque fell from the first short increment). A peak before
+#: it is flagged (FeRatchet.peak_before_fine).
+FINE_FROM = 0.2
 FINE_INCREMENT = 0.004
 
 
@@ -150,7 +151,7 @@ class FeRatchet:
     tip_size_mm: float = math.nan  # the element size over the teeth's tops near the lobes (NaN: mesh_size_mm)
     beyond_refined: int = 0  # teeth in contact at the peak outside the refined sectors (TIP_SECTOR_DEG)
     fine_from_rad: float = math.nan  # the turned node's rotation from which the increments are short (FINE_FROM)
-    peak_before_fine: bool = False  # the peak came in the turn's first step: it is found to TURN_INCREMENT only
+    peak_before_fine: bool = False  # the peak came before the short increments: it is found to TURN_INCREMENT only
     directory: Path = field(default=Path("."), repr=False)
 
     @property
@@ -192,8 +193,7 @@ def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
 
 
 def _torque_curve(folder: Path, job: str, rot: int):
-    """The converged increments of the turn: their output times, rotations (rad) and torques (N m). The turn's
-    first step runs from time 2 to 3 (after the free step and the touch), its short increments from 3 to 4."""
+    """The converged increments of the turn: their output times, rotations (rad) and torques (N m)."""
     dat = folder / f"{job}.dat"
     if not dat.exists():
         return [], np.zeros(0), np.zeros(0)
@@ -277,6 +277,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     if not times:
         raise RuntimeError(f"CalculiX did not converge on the first increment of the turn in {folder / job}.inp")
     peak = int(np.argmax(torque))
+    turned = rotation + torque * 1e3 / DRIVE_SPRING  # the turned node leads the output by the spring's stretch
     passed = _past_peak(torque)
     if not passed and not stopped:
         raise RuntimeError(f"the turn of {TURN_PITCHES:g} pitch did not reach the ratcheting torque in {folder / job}.inp")
@@ -290,4 +291,4 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
-                    deck.fine_from, bool(math.isfinite(deck.fine_from) and times[peak] <= 3.0 + 1e-9), folder)  # fmt: skip
+                    deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), folder)  # fmt: skip

@@ -462,8 +462,8 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     levels, one step that turns the output from the touch to this rotation (rad) in automatic increments,
     printing the rotation node's and the turned node's (rotation + 2) rotations at each, no increment larger
     than turn_increment of the turn (so that the torque's peak is found to about that share); fine: (share,
-    increment), the turn past that share of it in a second step whose increments are at most that increment
-    of the whole turn (where the teeth near their tips slide fastest); race: the bearing's
+    increment), the turn past that share of it slowed (an *AMPLITUDE) so that its increments turn at most that
+    increment of the whole turn (where the teeth near their tips slide fastest); race: the bearing's
     outer race a steel ring in the bore, on the foundation (else its bending is left out); mean_bore: on the
     foundation, the bore turned with the output in the mean only (mean_turn_lines) and the layer free in shear,
     so that the ring gives way on its balls as a ring does, instead of tied to the cam's motion point by point."""
@@ -582,16 +582,19 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
         # small increments: the turn passes the torque's peak, where the teeth start to ride over
         outputs = ["*NODE PRINT, NSET=ROT", "U", "*NODE PRINT, NSET=DRIVE", "U", "*NODE FILE", "U"]
         share, short = (1.0, turn_increment) if fine is None else (float(fine[0]), float(fine[1]))
-        if not 0.0 < share <= 1.0 or short <= 0.0:
-            raise ValueError(f"fine = {fine}: expected a share in (0, 1] and an increment above 0")
-        first = touch + share * (turn_to - touch)
-        turn = ["*BOUNDARY, OP=NEW"] + held + [f"{drive_node}, 1, 1, {first:.9g}"]
-        lines_of.append((grip, turn, outputs, "*STEP, NLGEOM, INC=5000",
-                         f"{turn_increment / share / 2.5:g}, 1.0, 1e-7, {turn_increment / share:g}"))
-        if share < 1.0:  # the rest of the turn: its increments are shares of that rest (the step's time)
-            rest = short / (1.0 - share)
-            lines_of.append(([], ["*BOUNDARY"] + [f"{drive_node}, 1, 1, {turn_to:.9g}"], outputs,
-                             "*STEP, NLGEOM, INC=5000", f"{rest / 2.5:g}, 1.0, 1e-7, {rest:g}"))  # fmt: skip
+        if not 0.0 < share <= 1.0 or not 0.0 < short <= turn_increment:
+            raise ValueError(f"fine = {fine}: expected a share in (0, 1] and an increment in (0, {turn_increment:g}]")
+        # one step, whose automatic increments run on across the knee: past the share the turn slows by the
+        # increments' ratio, so that the step's longest increment turns turn_increment of it before and short after
+        knee = share / (share + (1.0 - share) * turn_increment / short)
+        longest = turn_increment * knee / share
+        turn = ["*BOUNDARY, OP=NEW"] + held
+        if share < 1.0:
+            at = [touch / turn_to, (touch + share * (turn_to - touch)) / turn_to, 1.0]
+            lines += ["*AMPLITUDE, NAME=TURN", f"0.0, {at[0]:.12g}, {knee:.12g}, {at[1]:.12g}, 1.0, {at[2]:.12g}"]
+            turn += ["*BOUNDARY, AMPLITUDE=TURN"]
+        turn += [f"{drive_node}, 1, 1, {turn_to:.9g}"]
+        lines_of.append((grip, turn, outputs, "*STEP, NLGEOM, INC=5000", f"{longest / 2.5:g}, 1.0, 1e-7, {longest:g}"))
     for change, loads, outputs, step, static in lines_of:
         lines += [step] + change + ["*STATIC", static] + loads + outputs + ["*END STEP"]
     path.write_text("\n".join(lines + [""]))
