@@ -396,15 +396,19 @@ def test_the_closed_form_meets_the_fe_within_15_percent(three, ccx):
 
 
 def test_the_run_ends_on_a_fall_that_holds_not_on_a_wiggle():
-    """The turn is ended once the torque has stayed PEAK_DROP below its peak for PEAK_HELD increments: a single dip
-    of the contact's re-pairing lets it go on; the result still counts one fall as past the peak."""
-    from hdcad.fem.ratchet import PEAK_DROP, PEAK_HELD, _past_peak
+    """The turn is ended once the torque has stayed PEAK_DROP below its peak over PEAK_HELD_TURN of the turn: a dip
+    of the contact's re-pairing that recovers sooner lets it go on, however many short increments it spans; the
+    result still counts one fall as past the peak."""
+    from hdcad.fem.ratchet import PEAK_DROP, PEAK_HELD_TURN, TURN_PITCHES, _past_peak
 
+    held = PEAK_HELD_TURN * TURN_PITCHES * 2 * math.pi / 150
     dip = 1.0 - 1.5 * PEAK_DROP
-    wiggle = [100.0, 150.0, 160.0, 160.0 * dip, 165.0, 170.0]
-    assert not _past_peak(wiggle) and not _past_peak(wiggle, PEAK_HELD)  # the dip came before the peak
-    once = [100.0, 150.0, 160.0, 160.0 * dip, 158.0]
-    assert _past_peak(once) and not _past_peak(once, PEAK_HELD)
-    held = once[:-1] + [160.0 * dip] * PEAK_HELD
-    assert _past_peak(held, PEAK_HELD)
-    assert not _past_peak([160.0]) and not _past_peak([])
+    step = held / 6  # short increments: the dip below spans five of them, less than the hold
+    rotation = step * np.arange(12)
+    wiggle = [100.0, 150.0, 160.0] + [160.0 * dip] * 5 + [165.0, 170.0, 171.0, 172.0]
+    assert not _past_peak(rotation, wiggle) and not _past_peak(rotation, wiggle, held)  # the dip came before the peak
+    once = [100.0, 150.0, 160.0] + [160.0 * dip] * 5 + [160.0, 159.0, 158.0, 158.0]
+    assert _past_peak(rotation, once) and not _past_peak(rotation, once, held)
+    fall = [100.0, 150.0, 160.0] + [160.0 * dip] * 9
+    assert not _past_peak(rotation[:9], fall[:9], held) and _past_peak(rotation, fall, held)
+    assert not _past_peak([0.0], [160.0]) and not _past_peak([], [])

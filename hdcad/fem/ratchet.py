@@ -49,10 +49,11 @@ TIP_SECTOR_DEG = 60.0
 TURN_PITCHES = 0.75
 #: The torque has passed its peak when it falls this share below it.
 PEAK_DROP = 0.02
-#: The run is ended once the torque has stayed that far below its peak for this many increments: the contact's
-#: re-pairing makes the curve wiggle by about PEAK_DROP, and a wiggle is not a ride-over. (Where CalculiX stops
-#: converging sooner, one increment that far below is taken as past the peak.)
-PEAK_HELD = 2
+#: The run is ended once the torque has stayed that far below its peak over this share of the turn: with short
+#: increments the contact's re-pairing makes the curve dip by up to about 5 % over a few tenths of a millirad
+#: (about 1 % of the turn) and recover, and a dip is not a ride-over. (Where CalculiX stops converging sooner, one
+#: increment that far below is taken as past the peak.)
+PEAK_HELD_TURN = 0.025
 #: The largest increment of the turn, as a share of it. The teeth slide along each other's flanks and over the
 #: tips as the parts separate; a longer increment keeps contact on faces the flanks have left (see above),
 #: stiffening the curve towards its peak and raising the peak.
@@ -205,16 +206,17 @@ def _torque_curve(folder: Path, job: str, rot: int):
     return times, rotation, torque
 
 
-def _past_peak(torque: np.ndarray, held: int = 1) -> bool:
-    """After its peak, the torque has fallen PEAK_DROP below it on `held` increments in a row."""
-    torque = np.asarray(torque, dtype=float)
+def _past_peak(rotation: np.ndarray, torque: np.ndarray, held: float = 0.0) -> bool:
+    """After its peak, the torque has stayed PEAK_DROP below it over a rotation of at least held (rad), from the
+    first increment that far below to the last (held 0: one such increment)."""
+    rotation, torque = np.asarray(rotation, dtype=float), np.asarray(torque, dtype=float)
     if len(torque) < 2:
         return False
-    below = torque[int(np.argmax(torque)) + 1:] < (1.0 - PEAK_DROP) * torque.max()
-    run = 0
-    for fallen in below:
-        run = run + 1 if fallen else 0
-        if run >= held:
+    top = int(np.argmax(torque))
+    start = None
+    for r, fallen in zip(rotation[top + 1:], torque[top + 1:] < (1.0 - PEAK_DROP) * torque[top]):
+        start = (r if start is None else start) if fallen else None
+        if start is not None and r - start >= held:
             return True
     return False
 
@@ -230,6 +232,7 @@ class RatchetDeck:
     support: Support
     foundation: float
     fine_from: float  # the turned node's rotation (rad) from which the increments are short (inf: none)
+    turn: float  # the turn beyond the touch (rad)
 
 
 def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, tip_size: float | None,
@@ -250,7 +253,7 @@ def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, ti
                               turn_to=touch + turn, race=True, turn_increment=turn_increment, mean_bore=True,
                               fine=fine)  # fmt: skip
     return RatchetDeck(model, rot, n_nodes, refined if tip_size is not None else np.arange(drive.gear.z1), support,
-                       foundation, math.inf if fine is None else touch + fine[0] * turn)  # fmt: skip
+                       foundation, math.inf if fine is None else touch + fine[0] * turn, turn)  # fmt: skip
 
 
 def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
@@ -269,7 +272,8 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     deck = ratchet_deck(drive, folder / f"{job}.inp", mesh_size, friction, tip_size)
     model, rot, n_nodes, support, foundation = deck.model, deck.rot, deck.nodes, deck.support, deck.foundation
     try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
-        run_ccx(folder, job, stop=lambda: _past_peak(_torque_curve(folder, job, rot)[2], PEAK_HELD))
+        held = PEAK_HELD_TURN * deck.turn
+        run_ccx(folder, job, stop=lambda: _past_peak(*_torque_curve(folder, job, rot)[1:], held))
         stopped = False
     except RuntimeError:
         stopped = True  # the increments fell below the smallest: what converged before is the result
@@ -278,7 +282,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
         raise RuntimeError(f"CalculiX did not converge on the first increment of the turn in {folder / job}.inp")
     peak = int(np.argmax(torque))
     turned = rotation + torque * 1e3 / DRIVE_SPRING  # the turned node leads the output by the spring's stretch
-    passed = _past_peak(torque)
+    passed = _past_peak(rotation, torque)
     if not passed and not stopped:
         raise RuntimeError(f"the turn of {TURN_PITCHES:g} pitch did not reach the ratcheting torque in {folder / job}.inp")
     disp = read_frd_steps(folder / f"{job}.frd", n_nodes, [times[peak]]).get(times[peak], {}).get("DISP")
