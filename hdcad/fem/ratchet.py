@@ -60,8 +60,7 @@ PEAK_HELD_TURN = 0.025
 TURN_INCREMENT = 0.01
 #: From this share of the turn on, the increments are at most FINE_INCREMENT of it: towards the peak the contact
 #: reaches the teeth's tops, where a corner can slide past its mate's within a longer increment and the torque
-#: rise with it (on the optimum, run from 40 % on, the torque fell from the first short increment). A peak before
-#: it is flagged (FeRatchet.peak_before_fine).
+#: rise with it. A peak before it is flagged (FeRatchet.peak_before_fine).
 FINE_FROM = 0.2
 FINE_INCREMENT = 0.004
 
