@@ -239,7 +239,7 @@ def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, ti
                  fine: tuple[float, float] | None = (FINE_FROM, FINE_INCREMENT)) -> RatchetDeck:  # fmt: skip
     """Write the ratcheting run's deck to path: the turn beyond the touch (rad; TURN_PITCHES of a pitch if None)
     in increments of at most turn_increment of it, and from fine's share of it on of at most fine's increment
-    (None: one step)."""
+    (None: turn_increment throughout)."""
     depth = float(drive.geometry.h0) * drive.gear.module
     teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
     refined = teeth[np.abs(_lobe_angle(2 * math.pi * teeth / drive.gear.z1)) <= math.radians(TIP_SECTOR_DEG)]
