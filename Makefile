@@ -36,7 +36,7 @@ install: $(STAMP)
 # check, one solve of each FE model at its default mesh, the wind-up curve on a coarse mesh, the datasheets (the
 # optimum, the optimum that keeps every section's ratcheting torque above the one where the optimum
 # is weakest (its inner end), the seed's two designs), the report and summary.md.
-STRENGTH := --min-ratcheting-torque 1950
+STRENGTH := --min-ratcheting-torque 1550
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt

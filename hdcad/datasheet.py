@@ -27,7 +27,7 @@ from .model.face import evaluate_face
 from .strength.buckling import cup_buckling_torque
 from .strength.fatigue import fatigue_safety, infinite_life_torque, root_load, yield_torque
 from .strength.life import dynamic_rating, l10_hours, load_for_life, lobe_load
-from .strength.ratcheting import contact_angle, contact_radius, ratcheting_torque, ride_over_load, support_of
+from .strength.ratcheting import contact_angle, contact_radius, spread_lobe, support_of
 
 #: Goodman's safety of the rated torque (infinite life).
 RATED_SAFETY = 1.5
@@ -97,7 +97,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     fatigue_source = "FE + analytic" if concentration is not None else "analytic"
 
     support = support_of(design, s)
-    ratchet_closed = float(ratcheting_torque(support, geo, m))
+    spread = spread_lobe(support, gear, geo)
+    ratchet_closed = float(spread.torque_nm[0])
     ratchet_run = None
     if folder is not None and ratcheting_fe:
         from .fem.ratchet import fe_ratcheting
@@ -206,12 +207,12 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "tooth_root_mpa_per_nm": float(roots.lewis_per_nm), "rim_shear_mpa_per_nm": roots.shear_per_nm,
             "fatigue_torque_nm": fatigue_torque, "bearing_torque_nm": bearing_torque, "yield_torque_nm": yielding,
             "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c, "working_depth_mm": float(geo.h0) * m,
-            "ride_over_lobe_load_n": float(ride_over_load(support, float(geo.h0) * m, geo.rf2)),
+            "ride_over_lobe_load_n": float(spread.lobe_load_n[0]),
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
             "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
             "closed_form_lobe_load_at_rated_n": float(lobe_load(rated, R_c, alpha_c, cam)),
             "buckling_closed_form_nm": buckling_closed,
-            "ratcheting_closed_form_nm": ratchet_closed,
+            "ratcheting_analytic_nm": ratchet_closed,
             "ratcheting_fe": ratchet_run.to_json() if ratchet_run is not None else None,
             "buckling_fe": buckling.to_json() if buckling is not None else None,
             "material": {"tensile_strength": mat.tensile_strength, "yield_strength": mat.yield_strength,
@@ -278,7 +279,7 @@ def lines(sheet: dict) -> list[str]:
                f" share a lobe")
     b = d["buckling_fe"]
     out.append(f"  ratcheting: flank angle {d['contact_angle_deg']:.1f} deg at R_c {d['contact_radius_mm']:.3f} mm, the"
-               f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N; bearing C_r {d['bearing_rating_n']:,.0f} N"
+               f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N over its engaged arc; bearing C_r {d['bearing_rating_n']:,.0f} N"
                f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque ({d['lobe_load_source']}"
                + (f"; closed form {d['closed_form_lobe_load_at_rated_n']:,.0f} N" if d["lobe_load_source"] != "closed form"
                   else "") + "); buckling closed form"
@@ -289,7 +290,7 @@ def lines(sheet: dict) -> list[str]:
         how = "its peak" if r["passed_peak"] else "the last converged increment: equilibrium lost"
         out.append(f"  ratcheting by FE: {r['torque_nm']:,.0f} N m at {r['rotation_rad'] * 1e3:.2f} mrad ({how},"
                    f" {r['teeth_in_contact']} teeth in contact, the flanks' normal forces carry"
-                   f" {r['flank_torque_nm']:,.0f} N m of it); closed form {d['ratcheting_closed_form_nm']:,.0f} N m"
+                   f" {r['flank_torque_nm']:,.0f} N m of it); analytic {d['ratcheting_analytic_nm']:,.0f} N m"
                    f" ({100 * r['agreement']:+.1f} %)")  # fmt: skip
         if r.get("beyond_refined"):
             out.append(f"  ratcheting by FE: {r['beyond_refined']} teeth in contact at the peak lie outside the sectors"

@@ -381,16 +381,13 @@ def test_the_flanks_carry_the_ratcheting_torque_in_the_solved_shape(three, ccx):
 
 
 @pytest.mark.slow
-def test_the_closed_form_ranks_the_three_as_the_fe_does(three, ccx):
+def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
     runs = [three[name][1] for name in ("shallow", "optimum", "deep")]
     assert [r.analytic_nm for r in runs] == sorted(r.analytic_nm for r in runs)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="the closed form's lobe load acts at one point, radially, where the FE"
-                                        " spreads it over the teeth in contact and its tangential forces ovalize"
-                                        " the rings too; and the FE's peak is not yet converged in its increment")  # fmt: skip
-def test_the_closed_form_meets_the_fe_within_15_percent(three, ccx):
+def test_the_estimate_meets_the_fe_within_15_percent(three, ccx):
     for name, (_, run) in three.items():
         assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)
 

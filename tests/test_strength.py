@@ -19,7 +19,7 @@ from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
                                     notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
 from hdcad.strength.life import dynamic_rating, l10_hours, load_for_life
-from hdcad.strength.ratcheting import (ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
+from hdcad.strength.ratcheting import (axis_load_torque, ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
                                        support_of)  # fmt: skip
 
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
@@ -166,34 +166,21 @@ def _free_ring(folder, R: float, t: float, b: float, loads, n: int = 360):
     return theta, u[:, 0] * np.cos(theta) + u[:, 1] * np.sin(theta)
 
 
-def _ring_series(psi) -> tuple[np.ndarray, np.ndarray]:
-    """A free thin inextensional ring's opening (outwards, in R^3 / (E I)) at psi from a pair of opposite unit loads,
-    radial outwards and tangential in the sense of growing psi, by its Fourier series (even harmonics to 200: a
-    radial harmonic opens it by 1 / (n^2 - 1)^2 of its load, a tangential one by 1 / n of that)."""
-    psi = np.asarray(psi, dtype=float)[..., None]
-    n = np.arange(2, 202, 2)
-    weight = 2.0 / math.pi / (n**2 - 1.0) ** 2
-    return np.sum(weight * np.cos(n * psi), axis=-1), np.sum(weight / n * np.sin(n * psi), axis=-1)
-
-
 @pytest.mark.parametrize("load", ["radial", "tangential"])
 def test_the_circular_splines_ring_meets_roark_and_the_thin_rings_series_by_fe(tmp_path, ccx, load):
-    """The closed form's circular spline (Roark's ring under two opposite loads, and its hoop's stretch) against
-    CalculiX's free ring: under two opposite radial loads it opens at them by 1 / k_cs, and all round as the thin
-    ring's series, within 1 % of its largest opening. Under two opposite tangential loads, as the FE's flanks put
-    on it, it opens ahead of them and closes behind, by the series' tangential part (MODEL.md 12.1: why the lobe's
-    end teeth ride over first). The ring is narrow (b = t / 10) so that its plane-stress elements are in plane
+    """The ratcheting estimate's circular spline against CalculiX's free ring: under two opposite radial loads it
+    opens at them by 1 / k_cs (Roark's ring and its hoop's stretch), and all round as ring_opening's series, within
+    1 % of its largest opening. Under two opposite tangential loads, as the flanks put on it, it opens ahead of them
+    and closes behind, by the series' tangential part (MODEL.md 12.1). The ring is narrow (b = t / 10) so that its plane-stress elements are in plane
     stress: a ring as wide as the circular spline's bends as a plate does, by E / (1 - nu^2)."""
-    from hdcad.strength.ratcheting import Support, cs_ring_stiffness
+    from hdcad.strength.ratcheting import Support, cs_ring_stiffness, ring_opening
 
     R, t, b, E = 36.0, 1.5, 0.15, 206000.0
     F_r, F_t = (0.1, 0.0) if load == "radial" else (0.0, 0.1)
     at = np.pi / 2
     theta, radial = _free_ring(tmp_path, R, t, b, [(at, F_r, F_t), (at + np.pi, F_r, F_t)])
-    unit = R**3 / (E * b * t**3 / 12.0)
-    series_r, series_t = _ring_series(theta - at)
-    closed = unit * (F_r * series_r + F_t * series_t) + F_r * R / (np.pi * E * b * t)
-    assert np.max(np.abs(radial - closed)) < 0.01 * np.max(np.abs(closed))
+    series = ring_opening((theta - at)[None, :], [[0.0]], [[F_r]], [[F_t]], R, E * b * t**3 / 12.0, 0.0, E * b * t)[0]
+    assert np.max(np.abs(radial - series)) < 0.01 * np.max(np.abs(series))
     if load == "radial":
         ring = Support(None, b, 0.0, 0.0, R + t / 2, E, 0.0)
         under = radial[np.argmin(np.abs(theta - at))]
@@ -224,7 +211,85 @@ def test_the_lobe_ratchets_where_roarks_ring_and_the_balls_take_the_working_dept
     P = brentq(lambda P: separation_at(P) - geo.h0 * m, 1.0, 1e6, xtol=1e-9)
     wedge = math.tan(float(contact_angle(geo, m)) - math.atan(support.friction))
     expected = 2 * P / wedge * float(contact_radius(geo, m)) / 1e3
-    assert float(ratcheting_torque(support, geo, m)) == pytest.approx(expected, rel=1e-7)
+    assert float(axis_load_torque(support, geo, m)) == pytest.approx(expected, rel=1e-7)
+
+
+def test_the_rings_series_meets_roark_and_hetenyi():
+    """ring_opening against closed forms: a free ring under two opposite radial loads opens at them by
+    (pi/8 - 1/pi) P R^3 / (E I) plus its hoop's stretch P R / (pi E A), and closes at right angles to them by
+    (1/pi - 1/4) P R^3 / (E I) less that stretch (Roark, table 9.2 case 1); a ring on a foundation stiff enough
+    that the bending dies out within a small arc gives under a load Hetenyi's infinite beam, P beta / (2 k) with
+    beta = (k / (4 E I))^(1/4) (the series is the trapezoid rule of the beam's Fourier integral); a tangential
+    load's opening is odd about it."""
+    from hdcad.strength.ratcheting import ring_opening
+
+    R, EI, EA, P = 30.0, 2.0e6, 4.0e6, 1000.0
+    free = ring_opening([[0.0, np.pi / 2]], [[0.0]], [[P]], [[0.0]], R, EI, 0.0, EA)[0]
+    hoop = P * R / (np.pi * EA)
+    assert free[0] == pytest.approx((np.pi / 8 - 1 / np.pi) * P * R**3 / EI + hoop, rel=1e-4)
+    assert free[1] == pytest.approx(-(1 / np.pi - 0.25) * P * R**3 / EI + hoop, rel=1e-4)
+    k = 4 * EI * (20.0 / R) ** 4  # beta R = 20: the rim bends over a fifth of a radian
+    beta = (k / (4 * EI)) ** 0.25
+    # the beam has no hoop: with the ring's free to stretch, its uniform mode is the foundation's alone
+    founded = ring_opening([[0.0]], [[0.0]], [[P]], [[0.0]], R, EI, k, 0.0)[0, 0]
+    assert founded == pytest.approx(P * beta / (2 * k), rel=0.01)
+    twist = ring_opening([[-0.2, 0.0, 0.2]], [[0.0]], [[0.0]], [[P]], R, EI, 0.0, EA)[0]
+    assert twist[1] == pytest.approx(0.0, abs=1e-12) and twist[2] == pytest.approx(-twist[0]) and twist[2] > 0
+
+
+def test_a_lobe_held_on_the_axis_alone_is_the_closed_forms():
+    """ride_over with the whole load on the axis and no tangential part is the closed forms' lobe (Roark's ring and
+    Hetenyi's rim on the balls, ride_over_load): the lobe's load within 1.5 %, the most loaded ball's within 5 %,
+    what the rim's curvature and its hoop's stretch, which the straight beam has not, make of it."""
+    from hdcad.strength.ratcheting import ARC_POINTS, ride_over
+
+    drive = Drive.from_file(FEASIBLE)
+    geo, m = drive.geometry, drive.gear.module
+    # a rim that spreads the load over the balls (beta s / 2 < 1), as Hetenyi's beam of the closed form has it
+    support = replace(support_of(drive.design, drive.sizes), rim_thickness=2.0)
+    at = -np.linspace(0.0, np.pi / 2, ARC_POINTS)[None, :]
+    share = np.zeros_like(at)
+    share[0, 0] = 1.0
+    depth = float(geo.h0) * m
+    P, Q, cs, fs = ride_over(support, at, share, np.array([depth]), np.array([geo.rf2]), np.array([0.0]))
+    assert cs[0, 0] + fs[0, 0] == pytest.approx(depth, rel=1e-9)
+    closed = float(ride_over_load(support, depth, geo.rf2))
+    assert float(ball_load(support, closed)) < closed
+    assert float(P[0]) == pytest.approx(closed, rel=0.015)
+    assert float(Q[0]) == pytest.approx(float(ball_load(support, P[0])), rel=0.05)
+
+
+@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
+def test_the_spread_lobe_rides_over_on_the_axis_first(change):
+    """The lobe's load spread over its engaged arc in proportion to each tooth's overlap: the separation reaches
+    the overlap on the axis, and stands under it everywhere else on the arc (so no tooth there has ridden over
+    first); spreading the load takes the torque below the one of the same load on the axis."""
+    from test_ratchet import _design
+    from hdcad.strength.ratcheting import engaged_arc, spread_lobe
+
+    drive = Drive(_design(change))
+    support = support_of(drive.design, drive.sizes)
+    lobe = spread_lobe(support, drive.gear, drive.geometry)
+    _, depth = engaged_arc(drive.gear, drive.geometry)
+    separation_ = lobe.cs_opening_mm + lobe.fs_give_mm
+    engaged = depth > 0
+    assert separation_[0, 0] == pytest.approx(depth[0, 0], rel=1e-9)
+    assert depth[0, 0] == pytest.approx(float(drive.geometry.h0) * drive.gear.module, abs=2e-3)
+    assert np.all(separation_[engaged] <= depth[engaged] + 1e-9)
+    assert 8 < engaged.sum() < 60 and lobe.share[0, 0] == pytest.approx(depth[0, 0] / depth.sum())
+    assert float(lobe.torque_nm[0]) < 0.9 * float(axis_load_torque(support, drive.geometry, drive.gear.module))
+
+
+def test_the_spread_lobe_is_converged_in_its_modes_and_points(monkeypatch):
+    import hdcad.strength.ratcheting as ratcheting
+
+    drive = Drive.from_file(FEASIBLE)
+    support = support_of(drive.design, drive.sizes)
+    base = float(ratcheting_torque(support, drive.gear, drive.geometry))
+    monkeypatch.setattr(ratcheting, "RING_MODES", 2 * ratcheting.RING_MODES)
+    assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=1e-3)
+    monkeypatch.setattr(ratcheting, "ARC_POINTS", 2 * ratcheting.ARC_POINTS)
+    assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=2e-3)
 
 
 def test_a_deeper_tooth_ratchets_later_and_friction_holds_the_teeth_in():
@@ -236,13 +301,13 @@ def test_a_deeper_tooth_ratchets_later_and_friction_holds_the_teeth_in():
     torques = []
     for c in (0.8, 0.6, 0.4):
         geo = Drive(design.with_mesh(replace(design.mesh, c=c))).geometry
-        torques.append(float(ratcheting_torque(support, geo, m)))
+        torques.append(float(ratcheting_torque(support, design.gear, geo)))
     assert torques[0] < torques[1] < torques[2]
     geo = drive.geometry
-    dry = float(ratcheting_torque(replace(support, friction=0.0), geo, m))
-    assert dry < float(ratcheting_torque(support, geo, m))
+    dry = float(ratcheting_torque(replace(support, friction=0.0), design.gear, geo))
+    assert dry < float(ratcheting_torque(support, design.gear, geo))
     locked = replace(support, friction=math.tan(float(contact_angle(geo, m))) * 1.01)
-    assert math.isinf(float(ratcheting_torque(locked, geo, m)))
+    assert math.isinf(float(ratcheting_torque(locked, design.gear, geo)))
 
 
 # --------------------------------------------------------------------------- buckling
@@ -363,7 +428,7 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     assert "| rated torque |" in (out / "datasheet.md").read_text()
     drive = Drive.from_file(FEASIBLE)
     support = support_of(drive.design, drive.sizes)
-    assert sheet["ratcheting_torque_nm"] == pytest.approx(float(ratcheting_torque(support, drive.geometry, 0.4)))
+    assert sheet["ratcheting_torque_nm"] == pytest.approx(float(ratcheting_torque(support, drive.gear, drive.geometry)))
     assert sheet["sources"]["buckling_torque_nm"] == "analytic" and sheet["sources"]["ratcheting_torque_nm"] == "analytic"
     # the ratings' order and their definitions
     assert sheet["rated_torque_nm"] <= sheet["repeated_peak_nm"] <= sheet["momentary_peak_nm"]
@@ -513,9 +578,9 @@ def test_a_population_carries_each_designs_own_ratcheting_torque(sized):
         one = Drive(design.with_mesh(replace(design.mesh, c=c, h2=design.mesh.h2 + dh)))
         outer.add(one.sizes.cs_outer_diameter)
         own = support_of(one.design, one.sizes)
-        assert g9[i, k] == pytest.approx(float(ratcheting_torque(own, one.geometry, 0.4)) - 1000.0, rel=1e-9)
+        assert g9[i, k] == pytest.approx(float(ratcheting_torque(own, one.gear, one.geometry)) - 1000.0, rel=1e-9)
         if not sized and i:
-            assert g9[i, k] != pytest.approx(float(ratcheting_torque(file_ring, one.geometry, 0.4)) - 1000.0, rel=1e-4)
+            assert g9[i, k] != pytest.approx(float(ratcheting_torque(file_ring, one.gear, one.geometry)) - 1000.0, rel=1e-4)
     assert len(outer) == (1 if sized else 3)
     assert np.all(np.diff(g9[:, k]) > 0)
 
@@ -534,14 +599,14 @@ def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
     free = hdcad("optimize", path, "--json", "-o", tmp_path / "free.toml")
     assert free.returncode == 0, free.stderr
     drive = Drive.from_file(tmp_path / "free.toml")
-    before = float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.geometry, 0.4))
+    before = float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.gear, drive.geometry))
     asked = 1.2 * before
     kept = hdcad("optimize", path, "--json", "--min-ratcheting-torque", asked, "-o", tmp_path / "kept.toml")
     assert kept.returncode == 0, kept.stderr
     after_design = load_design(tmp_path / "kept.toml")
     assert after_design.criteria.min_ratcheting_torque == pytest.approx(asked)
     after = Drive(after_design)
-    assert float(ratcheting_torque(support_of(after_design, after.sizes), after.geometry, 0.4)) >= asked - 1e-6
+    assert float(ratcheting_torque(support_of(after_design, after.sizes), after.gear, after.geometry)) >= asked - 1e-6
     assert json.loads(kept.stdout)["report"]["feasible"] if "report" in json.loads(kept.stdout) else True
     assert after.geometry.h0 > drive.geometry.h0
 

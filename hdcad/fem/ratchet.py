@@ -72,7 +72,7 @@ AXIS_SECTOR_DEG = 2.0
 @dataclass(frozen=True)
 class PeakShape:
     """How the parts stand at the ratcheting torque's peak, each figure the mean of the two lobes: the terms of
-    the closed form's separation (hdcad/MODEL.md 12.1) as the FE has them."""
+    the estimate's separation (hdcad/MODEL.md 12.1) as the FE has them."""
 
     cs_opening_mm: float  # the circular spline's outer circle, outwards on the major axis
     bore_give_mm: float  # the flexspline's bore, inwards of where the cam puts it at no load, on the major axis
@@ -138,7 +138,7 @@ class FeRatchet:
     torque_nm: float  # the ratcheting torque: the peak (or, equilibrium lost, the last converged torque)
     rotation_rad: float  # the output's rotation there
     passed_peak: bool  # the torque fell past its peak; False: the run stopped converging first
-    analytic_nm: float  # the closed form of hdcad.strength.ratcheting on the same design section
+    analytic_nm: float  # hdcad.strength.ratcheting's estimate on the same design section
     curve: tuple  # (rotation rad, torque N m) of every converged increment of the turn
     teeth_in_contact: int  # flexspline teeth in contact at the peak (torque.flanks_in_contact)
     friction: float
@@ -161,7 +161,7 @@ class FeRatchet:
 
     @property
     def agreement(self) -> float:
-        """The closed form over the FE's figure, less 1."""
+        """The estimate over the FE's figure, less 1."""
         return self.analytic_nm / self.torque_nm - 1.0
 
     def to_json(self) -> dict:
@@ -178,7 +178,7 @@ class FeRatchet:
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
     """The balls' foundation (N/mm^3) of the ratcheting run and the lobe load (N) it is taken at: the secant
-    stiffness of the most loaded ball where the closed form finds the ride-over (its Q under the lobe's load P),
+    stiffness of the most loaded ball where the axis-load closed form finds the ride-over (its Q under the lobe's load P),
     spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
     from ..strength.ratcheting import ball_load, ride_over_load
 
@@ -289,7 +289,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
     flanks, in_contact = flanks_in_contact(drive, model, disp)
     shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]))
-    analytic = float(ratcheting_torque(support, drive.geometry, design.gear.module))
+    analytic = float(ratcheting_torque(support, design.gear, drive.geometry))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,

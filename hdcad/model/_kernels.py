@@ -710,6 +710,29 @@ def exit_radius(p, theta):
     return math.hypot(R * math.sin(psi) + tx, R * math.cos(psi) + ty)
 
 
+@nb.njit(cache=True)
+def tip_points(params, thetas):
+    """The polar angle in the wave generator's frame and the radius of the FS teeth's axis points at their effective
+    tip radii: design i's tooth of cam angle thetas[i, j] at [i, j]. The angle is the CS space's, phi of MODEL.md
+    3.6, and the tip's within that space's frame."""
+    n, m = thetas.shape
+    angle = np.empty((n, m))
+    radius = np.empty((n, m))
+    for i in range(n):
+        p = params[i]
+        R = p[RA1E]
+        for j in range(m):
+            st, ct = math.sin(thetas[i, j]), math.cos(thetas[i, j])
+            arc = cam_arc_length(p, st, ct)
+            mu, _, _, _, _ = _neutral_point(p, st, ct)
+            phi = p[Z1] * (arc + p[H] * mu) / (p[Z2] * p[R_NEUTRAL])
+            psi, _, _, tx, ty = placement_arc(p, st, ct, arc)
+            x, y = R * math.sin(psi) + tx, R * math.cos(psi) + ty
+            angle[i, j] = phi + math.atan2(x, y)
+            radius[i, j] = math.hypot(x, y)
+    return angle, radius
+
+
 # --------------------------------------------------------------------------- per design
 
 

@@ -38,7 +38,7 @@ def strength_columns(design: Design):
     def columns(geometry, phi_a_rad):
         n = np.shape(geometry.w0)
         ring = replace(support, cs_outer_radius=cs_outer_default(geometry.rf2, gear.bore_diameter) / 2) if own_ring else support
-        ratchet = ratcheting_torque(ring, geometry, gear.module) if crit.min_ratcheting_torque > 0 else np.full(n, np.nan)
+        ratchet = ratcheting_torque(ring, gear, geometry) if crit.min_ratcheting_torque > 0 else np.full(n, np.nan)
         safety = np.full(n, np.nan)
         if crit.min_fatigue_safety > 0:
             roots = root_load(geometry, gear, mat, sizes.face_width, np.degrees(phi_a_rad), factor)

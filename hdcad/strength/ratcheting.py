@@ -2,31 +2,26 @@
 (hdcad/MODEL.md 12.1).
 
 Under torque each lobe's teeth push the two parts apart with the radial component of their flank
-forces. The flexspline's rim and the bearing's outer race give way inwards on the balls, the
-circular spline's ring opens outwards; the teeth ride over when the separation reaches the
-working depth h0 m (the loaded tooth's tip at the other part's tip circle). Per lobe:
+forces, P = F_t tan(alpha_c - rho) with rho = atan(mu), T = 2 F_t R_c (R_c the middle of the working
+depth on the flexspline tooth, alpha_c the involute's pressure angle there). The flexspline's rim and
+the bearing's outer race give way inwards on the balls, the circular spline's ring opens outwards;
+the lobe is lost when the separation on the major axis, where the teeth overlap deepest, reaches the
+working depth h0 m.
 
-    P = F_t tan(alpha_c - rho),   rho = atan(mu),   T = 2 F_t R_c
+The lobe's load is spread over its engaged arc, the teeth on its loaded side whose tips stand over
+the circular spline's tip circle at no load, each tooth's share in proportion to that overlap. Its
+radial parts and the tangential parts F_t = P / tan(alpha_c - rho), which open the circular spline's
+ring ahead of themselves, deform the two rings by their Fourier series (spread_separation):
 
-with R_c the middle of the working depth on the flexspline tooth, alpha_c the involute's pressure
-angle there, and the separation under P
+- the circular spline: a free ring from its root circle to [cad] cs_outer_diameter over the face width;
+- the flexspline: the rim and the outer race bending together (E b (delta^3 + Sb^3) / 12) on the
+  balls' secant foundation k_w = Q^(1/3) / (c s), Q the most loaded ball and c Q^(2/3) the Hertz
+  approach of its two contacts (hdcad.strength.hertz), s the balls' spacing along the bore.
 
-    delta(P) = c Q^(2/3) + P / k_cs = h0 m
-
-- the bearing: the rim and the outer race bend together (E b (delta^3 + Sb^3) / 12) as a beam on
-  the balls' foundation (Hetenyi's beam on an elastic foundation under a point load); the ball
-  under the load takes Q = P beta s / 2, s the balls' spacing along the bore, beta =
-  (k_w / (4 E I))^(1/4) with k_w = Q^(1/3) / (c s) the balls' secant foundation, which solves to
-  Q = [(P s / 2) (4 c s E I)^(-1/4)]^(12/11) (at most P); c Q^(2/3) is the Hertz approach of its
-  two contacts (hdcad.strength.hertz);
-- the circular spline: a free ring under two opposite loads, bending by (pi/8 - 1/pi) P R^3 / (E I)
-  (Roark, table 9.2 case 1) and stretching its hoop by P R / (pi E A) under their mean, its section
-  from the root circle to [cad] cs_outer_diameter over the face width.
-
-The lobe's load acts at one point of the axis, as it does when the lobe gives way: the teeth of the
-meshing interval past the axis stand where the cam has lowered them and where the tangential forces
-open the circular spline's ring (ahead of themselves) more than on the axis, so they ride over first
-and shed their load onto the others; the lobe holds until the teeth on the axis carry it all.
+axis_load_torque is the same lobe with all its load at one point of the axis: the closed forms of
+Roark's ring under two opposite loads (table 9.2 case 1) with its hoop's stretch, and Hetenyi's beam
+on an elastic foundation for the rim on the balls. It checks the series, and it gives the lobe loads
+the FE ratcheting run sizes its foundation by.
 """
 
 from __future__ import annotations
@@ -130,9 +125,10 @@ def ride_over_load(support: Support, depth, rf2) -> np.ndarray:
     return np.where(depth > 0, 10.0 ** (0.5 * (lo + hi)), 0.0)
 
 
-def ratcheting_torque(support: Support, geometry, module: float) -> np.ndarray:
-    """The ratcheting torque (N m) of designs (Geometry arrays or Geometry.at floats); inf where the flanks'
-    friction angle reaches their pressure angle (the teeth cannot be wedged apart)."""
+def axis_load_torque(support: Support, geometry, module: float) -> np.ndarray:
+    """The ratcheting torque (N m) of designs (Geometry arrays or Geometry.at floats) with each lobe's load at one
+    point of the axis, the closed forms; inf where the flanks' friction angle reaches their pressure angle (the
+    teeth cannot be wedged apart)."""
     alpha_c = contact_angle(geometry, module)
     wedge = alpha_c - math.atan(support.friction)
     P = ride_over_load(support, np.asarray(geometry.h0, dtype=float) * module, geometry.rf2)
@@ -140,3 +136,133 @@ def ratcheting_torque(support: Support, geometry, module: float) -> np.ndarray:
         F_t = np.where(wedge > 0, P / np.tan(np.maximum(wedge, 1e-12)), np.inf)
     return 2.0 * F_t * contact_radius(geometry, module) / 1e3
 
+
+#: Cam angles over the quarter turn from the major axis on which each lobe's load is spread (its engaged arc,
+#: where the teeth overlap at no load, is part of it), 0.95 deg apart, under half the teeth's pitch.
+ARC_POINTS = 96
+#: The rings' even Fourier modes n = 2, 4, ... 2 RING_MODES: a mode's share falls as n^-4, and doubling them
+#: moves the torque by under 0.1 % (tests/test_strength.py).
+RING_MODES = 48
+#: The fixed point on the most loaded ball's load, whose secant sets the balls' foundation: its relative change
+#: on the last pass. The rim's give goes as the foundation to the -3/4 (Hetenyi) and the foundation as Q^(1/3),
+#: so the next pass's load goes as Q^(1/12): each pass cuts the error about twelvefold.
+BALL_LOAD_TOLERANCE = 1e-6
+
+
+def ring_opening(at, load_at, radial, tangential, R, EI, k, EA) -> np.ndarray:
+    """Radial displacement (mm, away from the other part) at polar angles `at` (n, m) of n thin rings of radius R
+    (mm), bending stiffness EI (N mm^2) and stretching stiffness EA (N) on a Winkler foundation k (N/mm^2; 0: a
+    free ring), under loads at polar angles `load_at` (n, j): `radial` N pressing the ring away from the other part
+    and `tangential` N in the sense of growing angle, and the same again on the opposite lobe. The thin
+    inextensional ring's Fourier series over the even modes: mode n of a radial load opens it by
+    R^3 / (pi (E I (n^2 - 1)^2 + k R^4)) of the load's cosine, a tangential load's by 1/n of that, turned a quarter
+    period; plus the hoop's uniform stretch under the two lobes' mean radial load. It gives Roark's ring under two
+    opposite loads and, on a stiff foundation, Hetenyi's beam (tests/test_strength.py)."""
+    return RingLoads(at, load_at, radial, tangential).opening(R, EI, k, EA)
+
+
+class RingLoads:
+    """Loads on n rings and the angles their openings are wanted at, resolved into the rings' even modes once: the
+    openings of rings of any stiffness and foundation under them are then sums over the modes (ring_opening)."""
+
+    def __init__(self, at, load_at, radial, tangential):
+        same = load_at is at  # the loads' own points: their modes' sines and cosines serve both
+        at, load_at, radial, tangential = (np.asarray(v, dtype=float) for v in (at, load_at, radial, tangential))
+        self.modes = n = 2.0 * np.arange(1, RING_MODES + 1)
+        cos_load, sin_load = np.cos(load_at[..., None] * n), np.sin(load_at[..., None] * n)
+        A, B = np.einsum("ij,ijn->in", radial, cos_load), np.einsum("ij,ijn->in", radial, sin_load)
+        At, Bt = np.einsum("ij,ijn->in", tangential, cos_load), np.einsum("ij,ijn->in", tangential, sin_load)
+        self.cosine, self.sine = A - Bt / n, B + At / n  # of each mode's opening, per unit compliance
+        self.cos_at, self.sin_at = (cos_load, sin_load) if same else (np.cos(at[..., None] * n), np.sin(at[..., None] * n))
+        self.mean = radial.sum(axis=1, keepdims=True)
+
+    def opening(self, R, EI, k, EA) -> np.ndarray:
+        """The rings' radial displacements (mm, away from the other part) at the angles, (n, m)."""
+        R, EI, k, EA = (np.asarray(v, dtype=float)[..., None] for v in np.broadcast_arrays(R, EI, k, EA))
+        n = self.modes
+        C = 2.0 * R**3 / (math.pi * (EI * (n**2 - 1.0) ** 2 + k * R**4))  # both lobes: even modes double
+        w = np.einsum("in,imn->im", C * self.cosine, self.cos_at) + np.einsum("in,imn->im", C * self.sine, self.sin_at)
+        return w + self.mean / (math.pi * R * (EA / R**2 + k))
+
+
+def engaged_arc(gear, geometry) -> tuple[np.ndarray, np.ndarray]:
+    """The polar angles (rad) of ARC_POINTS teeth tips from the major axis over the lobe's loaded side and the depth
+    (mm) each stands over the circular spline's effective tip circle at no load, 0 where it stands clear; (n, m)
+    for designs of Geometry arrays, (1, m) for Geometry.at floats."""
+    from ..model import _kernels as kern
+    from ..model.meshing import pack
+
+    if not isinstance(geometry.a, np.ndarray):
+        geometry = type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
+    params = pack(gear, geometry)
+    thetas = np.broadcast_to(-np.linspace(0.0, 0.5 * math.pi, ARC_POINTS), (params.shape[0], ARC_POINTS))
+    angle, radius = kern.tip_points(params, np.ascontiguousarray(thetas))
+    depth = radius - np.minimum(params[:, kern.RA2], params[:, kern.RA2E])[:, None]
+    return angle, np.maximum(depth, 0.0)
+
+
+@dataclass(frozen=True)
+class SpreadLobe:
+    """One lobe at its ride-over, spread over its engaged arc (arrays over designs, (n,) or (n, m))."""
+
+    torque_nm: np.ndarray
+    lobe_load_n: np.ndarray  # the lobe's radial load, P
+    ball_load_n: np.ndarray  # the most loaded ball, Q
+    at: np.ndarray  # the tips' polar angles, rad
+    share: np.ndarray  # each point's share of P
+    cs_opening_mm: np.ndarray  # the circular spline's ring, outwards, at each point
+    fs_give_mm: np.ndarray  # the rim and race on the balls, inwards, at each point
+
+
+def spread_lobe(support: Support, gear, geometry) -> SpreadLobe:
+    """The lobes of designs (Geometry arrays or Geometry.at floats) at their ride-over, the load spread over each
+    engaged arc (hdcad/MODEL.md 12.1)."""
+    module = gear.module
+    at, depth = engaged_arc(gear, geometry)
+    total = depth.sum(axis=1, keepdims=True)
+    share = np.divide(depth, total, out=np.zeros_like(depth), where=total > 0)
+    wedge = np.atleast_1d(contact_angle(geometry, module)) - math.atan(support.friction)
+    cot = 1.0 / np.tan(np.maximum(wedge, 1e-12))
+    rf2 = np.broadcast_to(np.asarray(geometry.rf2, dtype=float), (at.shape[0],))
+    P, Q, cs, fs = ride_over(support, at, share, depth[:, 0], rf2, cot)
+    with np.errstate(invalid="ignore"):
+        torque = np.where(wedge > 0, 2.0 * P * cot * np.atleast_1d(contact_radius(geometry, module)) / 1e3, np.inf)
+    return SpreadLobe(torque, P, Q, at, share, cs, fs)
+
+
+def ride_over(support: Support, at, share, axis_depth, rf2, cot):
+    """(P, Q, CS opening, FS give) of lobes whose radial load P (N) is spread in the shares `share` (n, m) over the
+    polar angles `at` (n, m; at[:, 0] the major axis), each share with a tangential load cot (n,) times it, at the
+    P whose separation on the axis is axis_depth (n,) mm: the CS ring from its root circle rf2 (n,) out, the rim
+    and race on the balls' secant foundation at the most loaded ball's load Q."""
+    n = at.shape[0]
+    E, b = support.E_mpa, support.face_width
+    cs_outer = np.broadcast_to(np.asarray(support.cs_outer_radius, dtype=float), (n,))
+    t = np.maximum(cs_outer - rf2, 1e-6)
+    loads = RingLoads(at, at, share, share * cot[:, None])
+    cs = loads.opening(0.5 * (cs_outer + rf2), E * b * t**3 / 12.0, 0.0, E * b * t)
+    rim = support.rim_thickness + support.bearing.race_thickness
+    c, s, EI = support.approach_constant, support.ball_spacing, support.bending_stiffness
+    R = 0.5 * support.bore_diameter
+    loaded = axis_depth > 0
+    Q = np.full(n, 1e3)
+    for _ in range(40):  # the balls' secant foundation and the most loaded ball's load, to their fixed point
+        k_w = Q ** (1.0 / 3.0) / (c * s)
+        fs = loads.opening(R, EI, k_w, E * b * rim)
+        P = np.divide(axis_depth, cs[:, 0] + fs[:, 0], out=np.zeros(n), where=loaded)
+        # at most the lobe's load: where the balls' foundation is stiffer than the rim spreads (beta s / 2 > 1) the
+        # ball under the load takes it alone, as ball_load has it
+        Q_new = np.where(loaded, np.clip(k_w * s * fs.max(axis=1) * P, 1e-9, np.maximum(P, 1e-9)), Q)
+        done = np.all(np.abs(Q_new / Q - 1.0) < BALL_LOAD_TOLERANCE)
+        Q = Q_new
+        if done:
+            break
+    return P, np.where(loaded, Q, 0.0), cs * P[:, None], fs * P[:, None]
+
+
+def ratcheting_torque(support: Support, gear, geometry) -> np.ndarray:
+    """The ratcheting torque (N m) of designs (Geometry arrays, (n,); Geometry.at floats, a float array of shape
+    ()), the lobes' loads spread over their engaged arcs; inf where the flanks' friction angle reaches their
+    pressure angle (the teeth cannot be wedged apart)."""
+    torque = spread_lobe(support, gear, geometry).torque_nm
+    return torque if isinstance(geometry.a, np.ndarray) else torque[0]

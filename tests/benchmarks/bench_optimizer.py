@@ -57,7 +57,7 @@ DRIVES = {
 }
 ALPHA, BETA = 1.0, 1.5
 #: --objective strength: make run's g9 limit (N m), a g10 limit and the roots' fatigue notch factor it is taken at.
-STRENGTH_RATCHETING_NM = 1950.0
+STRENGTH_RATCHETING_NM = 1550.0
 STRENGTH_SAFETY = 1.2
 STRENGTH_NOTCH_FACTOR = 1.3
 
