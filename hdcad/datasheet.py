@@ -208,6 +208,11 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "fatigue_torque_nm": fatigue_torque, "bearing_torque_nm": bearing_torque, "yield_torque_nm": yielding,
             "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c, "working_depth_mm": float(geo.h0) * m,
             "ride_over_lobe_load_n": float(spread.lobe_load_n[0]),
+            "ratcheting_estimate": {  # how the parts stand at the estimate's ride-over, as the FE's peak_shape has them
+                "cs_opening_mm": float(spread.cs_opening_mm[0, 0]), "bore_give_mm": float(spread.fs_give_mm[0, 0]),
+                "ball_load_n": float(spread.ball_load_n[0]),
+                "last_deg": float(np.degrees(spread.at[0][spread.share[0] > 0].min())),
+                "centre_deg": float(np.degrees(np.sum(spread.share[0] * spread.at[0])))},
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
             "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
             "closed_form_lobe_load_at_rated_n": float(lobe_load(rated, R_c, alpha_c, cam)),
@@ -285,6 +290,10 @@ def lines(sheet: dict) -> list[str]:
                   else "") + "); buckling closed form"
                f" {d['buckling_closed_form_nm']:,.0f} N m" + (f", FE {b['fe_nm']:,.0f} N m ({100 * b['agreement']:+.1f} %)"
                                                               if b else ""))  # fmt: skip
+    e = d["ratcheting_estimate"]
+    out.append(f"  ratcheting estimate, on the major axis: the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the"
+               f" bore gives {e['bore_give_mm'] * 1e3:.0f} um; the lobe's load spread from 0 to {e['last_deg']:+.0f} deg"
+               f" (centre {e['centre_deg']:+.1f} deg), its most loaded ball {e['ball_load_n']:,.0f} N")  # fmt: skip
     r = d.get("ratcheting_fe")
     if r is not None:
         how = "its peak" if r["passed_peak"] else "the last converged increment: equilibrium lost"

@@ -440,6 +440,14 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     curve = sheet["fatigue_safety"]["curve"]
     assert all(a[1] > b[1] for a, b in zip(curve, curve[1:]))  # more torque, less safety
     assert sheet["anchor"]["ratcheting_torque_nm"] == [880.0, 680.0]
+    # the estimate's ride-over: the two rings' parts of the working depth on the axis, the load's spread
+    from hdcad.datasheet import lines
+
+    e, d = sheet["details"]["ratcheting_estimate"], sheet["details"]
+    assert e["cs_opening_mm"] + e["bore_give_mm"] == pytest.approx(d["working_depth_mm"], abs=2e-3)
+    assert e["cs_opening_mm"] > e["bore_give_mm"] > 0 and e["last_deg"] < e["centre_deg"] < 0
+    text = "\n".join(lines(sheet))
+    assert f"the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the bore gives {e['bore_give_mm'] * 1e3:.0f} um" in text
 
 
 def test_the_datasheet_takes_the_bearings_lobe_loads_from_the_wind_up(tmp_path):
