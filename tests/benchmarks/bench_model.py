@@ -3,7 +3,8 @@
 Run: .venv/bin/python tests/benchmarks/bench_model.py
 Prints design evaluations per second on the 0.25 deg grid (0..90 deg, 361 angles,
 c and g at every angle plus the refinements of Phi_a, theta_x and g3), the same
-figure for the dense brute force of tests/bruteforce.py, their ratio, and the wall
+figure for the dense brute force of tests/bruteforce.py, their ratio, the cost of g9's ratcheting estimate
+over the same population against the model alone, and the wall
 time of the seed's run (population 400, 100 generations) through the command line,
 start-up included.
 """
@@ -49,6 +50,25 @@ def main() -> None:
           f" outlines, 0.25 deg grid, median of 5)")  # fmt: skip
     print(f"model: {float(np.median(valid_rates)):,.0f} design evaluations/s (400 designs around a feasible optimum,"
           f" all valid)")  # fmt: skip
+
+    # g9 on: the ratcheting estimate's ring series over the same population, timed in turn with the model alone
+    from dataclasses import replace
+
+    from hdcad.strength.constraints import strength_columns
+
+    asked = replace(design, criteria=replace(design.criteria, min_ratcheting_torque=1000.0))
+    strength = strength_columns(asked)
+    evaluate(design.gear, X_near[:4], asked.criteria, 0.25, strength=strength)
+    ratios = []
+    for _ in range(5):
+        start = time.perf_counter()
+        evaluate(design.gear, X_near, design.criteria, 0.25, keep_curves=False)
+        alone = time.perf_counter() - start
+        start = time.perf_counter()
+        evaluate(design.gear, X_near, asked.criteria, 0.25, keep_curves=False, strength=strength)
+        ratios.append((time.perf_counter() - start) / alone)
+    print(f"model with g9 (the ratcheting estimate): {float(np.median(ratios)):.2f} times the model's time alone"
+          f" (the same 400 designs, median of 5)")  # fmt: skip
 
     warnings.simplefilter("ignore")
     ref = Reference(design.gear, design.mesh.planar())
