@@ -284,7 +284,8 @@ def lines(sheet: dict) -> list[str]:
                f" share a lobe")
     b = d["buckling_fe"]
     out.append(f"  ratcheting: flank angle {d['contact_angle_deg']:.1f} deg at R_c {d['contact_radius_mm']:.3f} mm, the"
-               f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N over its engaged arc; bearing C_r {d['bearing_rating_n']:,.0f} N"
+               f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N over its engaged arc; bearing C_r"
+               f" {d['bearing_rating_n']:,.0f} N"
                f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque ({d['lobe_load_source']}"
                + (f"; closed form {d['closed_form_lobe_load_at_rated_n']:,.0f} N" if d["lobe_load_source"] != "closed form"
                   else "") + "); buckling closed form"

@@ -351,7 +351,7 @@ def test_fe_ratcheting_without_fe_is_refused_in_one_line(tmp_path):
 
 @pytest.fixture(scope="module")
 def three(tmp_path_factory):
-    """The FE ratcheting run of each working depth (most of an hour each here)."""
+    """The FE ratcheting run of each working depth (one to two hours each here)."""
     from hdcad.fem.ratchet import fe_ratcheting
 
     folder = tmp_path_factory.mktemp("ratchet")

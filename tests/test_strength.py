@@ -19,8 +19,8 @@ from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
                                     notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
 from hdcad.strength.life import dynamic_rating, l10_hours, load_for_life
-from hdcad.strength.ratcheting import (axis_load_torque, ball_load, contact_angle, ratcheting_torque, ride_over_load, separation,
-                                       support_of)  # fmt: skip
+from hdcad.strength.ratcheting import (axis_load_torque, ball_load, contact_angle, ratcheting_torque, ride_over_load,
+                                       separation, support_of)  # fmt: skip
 
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
 
@@ -447,7 +447,8 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     assert e["cs_opening_mm"] + e["bore_give_mm"] == pytest.approx(d["working_depth_mm"], abs=2e-3)
     assert e["cs_opening_mm"] > e["bore_give_mm"] > 0 and e["last_deg"] < e["centre_deg"] < 0
     text = "\n".join(lines(sheet))
-    assert f"the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the bore gives {e['bore_give_mm'] * 1e3:.0f} um" in text
+    opens = f"the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the bore gives {e['bore_give_mm'] * 1e3:.0f} um"
+    assert opens in text
 
 
 def test_the_datasheet_takes_the_bearings_lobe_loads_from_the_wind_up(tmp_path):

@@ -178,8 +178,8 @@ class FeRatchet:
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
     """The balls' foundation (N/mm^3) of the ratcheting run and the lobe load (N) it is taken at: the secant
-    stiffness of the most loaded ball where the axis-load closed form finds the ride-over (its Q under the lobe's load P),
-    spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
+    stiffness of the most loaded ball where the axis-load closed form finds the ride-over (its Q under the lobe's load
+    P), spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
     from ..strength.ratcheting import ball_load, ride_over_load
 
     design = drive.design

@@ -173,7 +173,10 @@ class RingLoads:
         A, B = np.einsum("ij,ijn->in", radial, cos_load), np.einsum("ij,ijn->in", radial, sin_load)
         At, Bt = np.einsum("ij,ijn->in", tangential, cos_load), np.einsum("ij,ijn->in", tangential, sin_load)
         self.cosine, self.sine = A - Bt / n, B + At / n  # of each mode's opening, per unit compliance
-        self.cos_at, self.sin_at = (cos_load, sin_load) if same else (np.cos(at[..., None] * n), np.sin(at[..., None] * n))
+        if same:
+            self.cos_at, self.sin_at = cos_load, sin_load
+        else:
+            self.cos_at, self.sin_at = np.cos(at[..., None] * n), np.sin(at[..., None] * n)
         self.mean = radial.sum(axis=1, keepdims=True)
 
     def opening(self, R, EI, k, EA) -> np.ndarray:
