@@ -259,6 +259,24 @@ def test_a_lobe_held_on_the_axis_alone_is_the_closed_forms():
     assert float(Q[0]) == pytest.approx(float(ball_load(support, P[0])), rel=0.05)
 
 
+def test_the_engaged_arcs_tips_stand_where_the_drives_kinematics_puts_its_teeth():
+    """tip_overlaps (the compiled kernel) against CamKinematics.tooth_placements (the drive's teeth in the fixed
+    frame): each tooth's tip at its effective radius at the same polar angle and radius."""
+    from hdcad.model.meshing import tip_overlaps
+
+    drive = Drive.from_file(FEASIBLE)
+    geo, kin = drive.geometry, drive.kinematics
+    cam = kin.tooth_cam_angles(0.0)
+    cam = cam[(cam <= 0) & (cam > -np.pi / 2)]
+    x, y, axis = kin.tooth_placements(0.0, cam).T
+    lift = geo.ra1_eff - geo.r
+    tip_x, tip_y = x + lift * np.sin(axis), y + lift * np.cos(axis)
+    angle, overlap = tip_overlaps(drive.gear, geo, cam)
+    assert angle[0] == pytest.approx(np.arctan2(tip_x, tip_y), abs=1e-9)
+    assert overlap[0] == pytest.approx(np.hypot(tip_x, tip_y) - min(geo.ra2, geo.ra2_eff), abs=1e-9)
+    assert overlap[0, np.argmax(cam)] > 0 > overlap[0, np.argmin(cam)]
+
+
 @pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
 def test_the_spread_lobe_rides_over_on_the_axis_first(change):
     """The lobe's load spread over its engaged arc in proportion to each tooth's overlap: the separation reaches

@@ -253,3 +253,17 @@ def curves(gear: Gear, X, theta_rad) -> tuple[np.ndarray, np.ndarray]:
     with numba.parallel_chunksize(kern.PARALLEL_CHUNK):
         kern.curves_at(params, theta_rad, c_out, g_out)
     return c_out, g_out
+
+
+def tip_overlaps(gear: Gear, geometry: Geometry, theta_rad) -> tuple[np.ndarray, np.ndarray]:
+    """The FS teeth of cam angles theta_rad (m,) at no load: their tips' polar angles (rad) in the wave generator's
+    frame (MODEL.md 3: the CS space's phi and the tip's angle within it) and how far (mm) each tip, at its effective
+    radius, stands over the CS's effective tip circle (negative: clear of it); (n, m) for geometry's n designs
+    (Geometry arrays, or Geometry.at floats: n = 1)."""
+    if not isinstance(geometry.a, np.ndarray):
+        geometry = type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
+    params = pack(gear, geometry)
+    theta_rad = np.asarray(theta_rad, dtype=float)
+    thetas = np.ascontiguousarray(np.broadcast_to(theta_rad, (params.shape[0], theta_rad.size)))
+    angle, radius = kern.tip_points(params, thetas)
+    return angle, radius - np.minimum(params[:, kern.RA2], params[:, kern.RA2E])[:, None]

@@ -192,15 +192,9 @@ def engaged_arc(gear, geometry) -> tuple[np.ndarray, np.ndarray]:
     """The polar angles (rad) of ARC_POINTS teeth tips from the major axis over the lobe's loaded side and the depth
     (mm) each stands over the circular spline's effective tip circle at no load, 0 where it stands clear; (n, m)
     for designs of Geometry arrays, (1, m) for Geometry.at floats."""
-    from ..model import _kernels as kern
-    from ..model.meshing import pack
+    from ..model.meshing import tip_overlaps
 
-    if not isinstance(geometry.a, np.ndarray):
-        geometry = type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
-    params = pack(gear, geometry)
-    thetas = np.broadcast_to(-np.linspace(0.0, 0.5 * math.pi, ARC_POINTS), (params.shape[0], ARC_POINTS))
-    angle, radius = kern.tip_points(params, np.ascontiguousarray(thetas))
-    depth = radius - np.minimum(params[:, kern.RA2], params[:, kern.RA2E])[:, None]
+    angle, depth = tip_overlaps(gear, geometry, -np.linspace(0.0, 0.5 * math.pi, ARC_POINTS))
     return angle, np.maximum(depth, 0.0)
 
 
