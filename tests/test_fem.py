@@ -207,3 +207,15 @@ def test_the_frd_reader_keeps_only_the_output_times_asked_for(tmp_path):
     np.testing.assert_array_equal(only[2.004]["DISP"], everything[2.004]["DISP"])
     np.testing.assert_allclose(only[2.004]["DISP"], second)
     assert read_frd_steps(path, 2, [3.0]) == {}
+
+
+def test_the_frd_reader_finds_an_increment_by_the_dats_seven_digits(tmp_path):
+    """An increment's time as the .dat prints it (0.2369545E+01) finds the .frd's block (2.369545085), keyed as
+    asked; a time one increment of a 0.4 % turn off does not."""
+    path = tmp_path / "fine.frd"
+    first, second = [(1.0, 2.0, 0.0), (3.0, 4.0, 0.0)], [(-1.0, 0.5, 0.0), (2.5e-3, -7.0, 0.0)]
+    path.write_text("\n".join(_frd_block(2.364999635, 1, first) + _frd_block(2.369545085, 2, second) + [" 9999", ""]))
+    found = read_frd_steps(path, 2, [2.369545])
+    assert list(found) == [2.369545]
+    np.testing.assert_allclose(found[2.369545]["DISP"], second)
+    assert read_frd_steps(path, 2, [2.374090]) == {}

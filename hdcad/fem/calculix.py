@@ -80,20 +80,29 @@ def run_ccx(out_dir: Path, job: str, stop=None) -> Path:
     return frd
 
 
+#: Relative difference within which an output time asked for is the .frd's (the .dat prints 7 significant digits).
+TIME_MATCH = 1e-6
+
+
 def read_frd_steps(path: Path, n_nodes: int, times=None) -> dict[float, dict[str, np.ndarray]]:
     """Every result block of a CalculiX .frd file by output time (the total time: step n ends at n
     when each step lasts 1), block name -> (n_nodes, components), NaN where a node has no value;
     nodes 1..n_nodes only. DISP: ux uy uz; FORC: reaction forces; STRESS: sxx syy szz sxy syz szx;
     CONTACT: copen cslip1 cslip2 cpress cshear1 cshear2. times: only the blocks of these output times (a run
-    written at every increment holds hundreds of MB, most of it not wanted)."""
+    written at every increment holds hundreds of MB, most of it not wanted), keyed as given: each is matched to
+    the file's within TIME_MATCH of it, as the .dat's seven significant digits give an increment's time that the
+    .frd writes to ten."""
     out: dict[float, dict[str, np.ndarray]] = {}
-    wanted = None if times is None else {float(t) for t in times}
+    wanted = None if times is None else np.unique(np.asarray(list(times), dtype=float))
     time = block = values = None
     with open(path) as f:
         for line in f:
             if line.startswith("  100C"):
                 time = float(line.split()[2])
-            elif line.startswith(" -4") and wanted is not None and time not in wanted:
+                if wanted is not None and wanted.size:
+                    near = float(wanted[np.argmin(np.abs(wanted - time))])
+                    time = near if abs(near - time) <= TIME_MATCH * max(1.0, abs(time)) else None
+            elif line.startswith(" -4") and wanted is not None and time is None:
                 block = None
             elif line.startswith(" -4"):
                 parts = line.split()
