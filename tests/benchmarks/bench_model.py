@@ -30,7 +30,7 @@ from hdcad.model import evaluate, load_design  # noqa: E402
 
 def main() -> None:
     design = load_design(ROOT / "templates" / "xb60-initial.toml")
-    low, high = design.optimizer.bounds_arrays()
+    low, high = (bound[:6] for bound in design.optimizer.bounds_arrays())  # the section's six, not taper and crowning
     rng = np.random.default_rng(2024)
     X = low + (high - low) * rng.random((400, 6))
     evaluate(design.gear, X[:4], design.criteria, 0.25)  # compile or load the kernel cache
