@@ -98,13 +98,13 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
 
     support = support_of(design, s)
     spread = spread_lobe(support, gear, geo)
-    ratchet_closed = float(spread.torque_nm[0])
+    ratchet_analytic = float(spread.torque_nm[0])
     ratchet_run = None
     if folder is not None and ratcheting_fe:
         from .fem.ratchet import fe_ratcheting
 
         ratchet_run = fe_ratcheting(drive, Path(folder) / "ratchet")
-    ratchet = ratchet_run.torque_nm if ratchet_run is not None else ratchet_closed
+    ratchet = ratchet_run.torque_nm if ratchet_run is not None else ratchet_analytic
     buckling_closed = cup_buckling_torque(design, s)
     buckling = None
     if folder is not None and buckling_fe:
@@ -217,7 +217,7 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
             "closed_form_lobe_load_at_rated_n": float(lobe_load(rated, R_c, alpha_c, cam)),
             "buckling_closed_form_nm": buckling_closed,
-            "ratcheting_analytic_nm": ratchet_closed,
+            "ratcheting_analytic_nm": ratchet_analytic,
             "ratcheting_fe": ratchet_run.to_json() if ratchet_run is not None else None,
             "buckling_fe": buckling.to_json() if buckling is not None else None,
             "material": {"tensile_strength": mat.tensile_strength, "yield_strength": mat.yield_strength,
