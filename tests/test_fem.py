@@ -4,6 +4,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -219,3 +220,32 @@ def test_the_frd_reader_finds_an_increment_by_the_dats_seven_digits(tmp_path):
     assert list(found) == [2.369545]
     np.testing.assert_allclose(found[2.369545]["DISP"], second)
     assert read_frd_steps(path, 2, [2.374090]) == {}
+
+
+def test_a_staged_run_replaces_the_folders_an_earlier_run_left(tmp_path):
+    """A study's output written again over an earlier one: its subfolders (the wind-up's drive/, a comparison's)
+    are replaced whole by the new run's, and nothing of the old or of the staging is left beside them."""
+    from dataclasses import dataclass
+
+    from hdcad.fem.study import staged
+
+    @dataclass(frozen=True)
+    class Done:
+        directory: Path
+
+    def run(tag):
+        def write(stage: Path):
+            (stage / "drive" / "cup").mkdir(parents=True)
+            (stage / "drive" / tag).write_text(tag)
+            (stage / "drive" / "cup" / "twist.inp").write_text(tag)
+            (stage / "summary.json").write_text(tag)
+            return Done(stage)
+
+        return write
+
+    out = tmp_path / "stiffness"
+    assert staged(run("first"), out).directory == out
+    staged(run("second"), out)
+    assert sorted(p.name for p in (out / "drive").iterdir()) == ["cup", "second"]
+    assert (out / "drive" / "cup" / "twist.inp").read_text() == "second" == (out / "summary.json").read_text()
+    assert [p.name for p in tmp_path.iterdir()] == ["stiffness"]

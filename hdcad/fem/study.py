@@ -61,8 +61,11 @@ def staged(run, out_dir: Path):
     with staging_folder(out_dir) as stage:
         result = run(stage)
         out_dir.mkdir(exist_ok=True)
-        for item in stage.iterdir():
-            os.replace(item, out_dir / item.name)
+        for item in list(stage.iterdir()):
+            target = out_dir / item.name
+            if item.is_dir() and target.is_dir():  # a folder cannot replace one with files: the old goes first,
+                os.replace(target, stage / f".replaced.{item.name}")  # into the stage, which is removed
+            os.replace(item, target)
     return replace(result, directory=out_dir)
 
 
