@@ -26,17 +26,19 @@ sys.path.insert(0, str(ROOT / "tests"))
 from bruteforce import Reference  # noqa: E402
 
 from hdcad.model import evaluate, load_design  # noqa: E402
+from hdcad.model.design import PLANAR  # noqa: E402
 
 
 def main() -> None:
     design = load_design(ROOT / "templates" / "xb60-initial.toml")
-    low, high = (bound[:6] for bound in design.optimizer.bounds_arrays())  # the section's six, not taper and crowning
+    n = len(PLANAR)  # the section's variables, not taper and crowning
+    low, high = (bound[:n] for bound in design.optimizer.bounds_arrays())
     rng = np.random.default_rng(2024)
-    X = low + (high - low) * rng.random((400, 6))
+    X = low + (high - low) * rng.random((400, n))
     evaluate(design.gear, X[:4], design.criteria, 0.25)  # compile or load the kernel cache
 
     # a population around a feasible optimum, like a late generation: every outline valid
-    X_near = np.array([2.4265, 2.3596, 1.9288, 1.8323, 0.9053, 0.8899]) + rng.normal(0.0, 0.01, (400, 6))
+    X_near = np.array([2.4265, 2.3596, 1.9288, 1.8323, 0.9053, 0.8899]) + rng.normal(0.0, 0.01, (400, n))
     rates, valid_rates = [], []
     for _ in range(5):
         start = time.perf_counter()
