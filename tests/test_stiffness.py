@@ -282,21 +282,21 @@ def test_a_rigid_bearing_reproduces_the_rigid_cam(held, tmp_path):
 
 @pytest.mark.slow
 def test_the_lobe_loads_on_the_balls_rise_with_the_torque_as_the_closed_form(tmp_path, ccx):
-    """The bore's pressure on the elastic bearing, summed over each half of the ring: the two lobes carry the
-    same load, and its rise from zero to the rated torque is MODEL.md 12.3's T/(2 r) tan(alpha) within 20 %
-    (the FE spreads it over the teeth in contact, each at its own flank angle); at zero torque the toothed
-    ring presses harder than the bare rim's ring force."""
+    """The bore's pressure on the elastic bearing, the bore held in the mean as the wind-up holds it, summed over
+    each half of the ring: the two lobes carry the same load, and its rise from zero to the rated torque is
+    MODEL.md 12.3's T/(2 R_c) tan(alpha_c) within 10 % (the FE spreads it over the teeth in contact, each at its
+    own flank angle); at zero torque the toothed ring presses harder than the bare rim's ring force."""
     from hdcad.fem.bearing import drive_foundation
     from hdcad.fem.windup import _ring_run, lobe_load_check
 
     drive = _optimum_drive()
     path = np.array([0.0, 40.0, 80.0])
-    run = _ring_run(drive, tmp_path, "lobes", path, 0.4, 0.0, drive_foundation(drive)[0])
+    run = _ring_run(drive, tmp_path, "lobes", path, 0.4, 0.0, drive_foundation(drive)[0], mean_bore=True)
     lobes = np.array(run["lobe_loads"])
-    assert np.all(np.abs(lobes[:, 0] / lobes[:, 1] - 1) < 1e-3)
+    assert np.all(np.abs(lobes[:, 0] - lobes[:, 1]) < 2e-3 * lobes.max())  # the meshes are not symmetric
     assert np.all(np.diff(lobes[:, 0]) > 0)
     check = lobe_load_check(drive, path, run["lobe_loads"], 80.0)
-    assert abs(check["rise_agreement"]) < 0.2, check
+    assert abs(check["rise_agreement"]) < 0.1, check
     assert check["fe_at_zero_n"] > check["bare_rim_ring_force_n"]
 
 
@@ -372,7 +372,7 @@ def test_the_cup_in_torsion_agrees_with_the_tube_and_the_annular_plate(command):
 def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     """The JSON keys of the catalogue page, the summary and decks in the folder, the plot; friction leaves a loop
     (hysteresis at zero torque); the teeth in contact never decrease with torque; the parts share the wind-up,
-    and the balls' give takes a share of it beside the rigid cam's."""
+    and the balls' give takes a share of it beside the rigid bearing's."""
     tmp, out, plot, data = command
     for key in ("curve", "T1_nm", "T2_nm", "K1", "K2", "K3", "secant_stiffness_rated", "lost_motion_arcmin",
                 "hysteresis_arcmin", "checks"):
@@ -417,7 +417,7 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     for i in up[1:]:
         share = data["curve"][i]["compliance_share"]
         assert sum(share.values()) == pytest.approx(1.0, abs=1e-9) and all(v > 0 for v in share.values())
-        assert share["bearing"] > 0.02  # the balls give way: the ring turns further than on the rigid cam
+        assert share["bearing"] > 0.02  # the balls give way: the ring turns further than on the rigid bearing
     assert json.loads((out / "summary.json").read_text())["stiffness"]["K3"] == data["K3"]
     assert (out / "drive" / "windup.inp").exists() and plot.stat().st_size > 10_000
     assert not [p for p in tmp.iterdir() if p.name.startswith(".")]  # the staging folder is gone

@@ -3,10 +3,9 @@ loaded ring model (hdcad/MODEL.md 11.2); the bearing's Hertz contacts are in hdc
 
 from __future__ import annotations
 
-import math
-
 from ..strength.hertz import Bearing, ring_force
 from ..strength.life import lobe_load
+from ..strength.ratcheting import contact_angle, contact_radius
 
 
 def bearing_of(drive) -> Bearing:
@@ -31,9 +30,10 @@ def race_force(drive) -> float:
 
 def drive_foundation(drive) -> tuple[float, float, float]:
     """The drive's foundation stiffness (N/mm^3), the radial force (N) of one lobe it is linearized at (the
-    cam's ring force plus the teeth's at the rated torque), and the most loaded ball's tangent stiffness (N/mm)."""
+    cam's ring force plus the teeth's at the rated torque, at the flanks' pressure angle mid-depth as the
+    datasheet's), and the most loaded ball's tangent stiffness (N/mm)."""
     bearing = bearing_of(drive)
-    gear = drive.gear
-    force = float(lobe_load(drive.design.load.rated_torque, drive.geometry.r, math.radians(gear.alpha_deg),
-                            rim_force(drive)))  # fmt: skip
+    geo, module = drive.geometry, drive.gear.module
+    force = float(lobe_load(drive.design.load.rated_torque, float(contact_radius(geo, module)),
+                            float(contact_angle(geo, module)), rim_force(drive)))  # fmt: skip
     return bearing.foundation(force, drive.sizes.face_width), force, bearing.ball_stiffness(bearing.radial_load(force))

@@ -7,12 +7,14 @@ What twists, in series:
 - the toothed ring in contact (hdcad.fem.torque's 2D model: flexspline rim and teeth, circular
   spline), with Coulomb friction on the flanks ([material] friction);
 - its bore on the wave generator's elastic ball bearing (hdcad.fem.bearing: a layer under the
-  bore that is as stiff radially as the balls' Hertz contacts, tied tangentially);
+  bore that is as stiff radially as the balls' Hertz contacts and free in shear, the balls carrying no
+  tangential force), the torque brought into the bore in the mean only, as the cup's wall brings it
+  (a uniform shear flow: write_deck's mean_bore);
 - the cup's wall and diaphragm in torsion (hdcad.fem.twist), linear, in series at every torque.
 
 The ring and the bearing are one CalculiX run through every load level (friction makes the
-path matter); a second run with the rigid cam's hold, on the loading branch, splits the ring's
-share from the bearing's. The catalogue's figures are read from the curve (fit_three_segments,
+path matter); a second run on a bearing RIGID_BEARING times stiffer, on the loading branch, splits the
+ring's share from the bearing's. The catalogue's figures are read from the curve (fit_three_segments,
 lost_motion, hysteresis).
 """
 
@@ -54,6 +56,11 @@ LOST_MOTION_SHARE = 0.04
 #: loading branch softer than the path they split, and hold the way down off the ring's free position at zero
 #: torque; the positive and negative branches then no longer mirror each other.
 INCREMENT_SHARE = 1.0 / LEVELS
+#: The compliance split's rigid bearing: the balls' foundation this many times over (the same mean hold). Only
+#: its rotation is read: on so stiff a layer the held surface's turn, linear in the rotation where the cam's
+#: surface is curved, leaves an overclosure of second order that reads as a pressure growing with the
+#: rotation's square, not as a lobe load.
+RIGID_BEARING = 1e3
 #: Radians to arcmin.
 ARCMIN = 180.0 * 60.0 / math.pi
 
@@ -213,9 +220,9 @@ class Windup:
 
 
 def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: float, friction: float,
-              foundation: float | None) -> dict:  # fmt: skip
+              foundation: float | None, mean_bore: bool = False) -> dict:  # fmt: skip
     """One CalculiX run of the ring through the load path; the contact window doubles while contact reaches
-    its last pair at either peak."""
+    its last pair at either peak. mean_bore: on the foundation, the bore turned in the mean (write_deck)."""
     z1 = drive.gear.z1
     window = CONTACT_WINDOW_MM
     while True:
@@ -223,7 +230,8 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
         model = _build(drive, size, teeth, spaces)
         touch = _touch_rotation(drive, g_model)
         rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, list(path), touch, friction, foundation,
-                                  final_outputs=False, hold=True, increments=increments(path))  # fmt: skip
+                                  final_outputs=False, hold=True, increments=increments(path),
+                                  mean_bore=mean_bore)  # fmt: skip
         steps = read_frd_steps(run_ccx(folder, job), n_nodes)
         rotations = read_dat_node_values(folder / f"{job}.dat", rot)
         times = [3.0 + i for i in range(len(path))]
@@ -252,8 +260,8 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
 def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = LEVELS, friction: float | None = None,
            mesh_size: float = TORQUE_MESH_SIZE_MM, split: bool = True) -> Windup:  # fmt: skip
     """The drive's wind-up through the load path in folder (CalculiX). peak and friction default to the design's
-    [load] peak_torque and [material] friction; split: also run the rigid cam on the loading branch, for the
-    compliance split."""
+    [load] peak_torque and [material] friction; split: also run a rigid bearing (RIGID_BEARING) on the loading
+    branch, for the compliance split."""
     start = time.perf_counter()
     design = drive.design
     peak = design.load.peak_torque if peak is None else float(peak)
@@ -270,12 +278,13 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     folder.mkdir(parents=True, exist_ok=True)
     path = load_path(peak, levels, rated)
     foundation, ring_force, k_ball = drive_foundation(drive)
-    elastic = _ring_run(drive, folder, "windup", path, mesh_size, friction, foundation)
+    elastic = _ring_run(drive, folder, "windup", path, mesh_size, friction, foundation, mean_bore=True)
     cup = cup_twist(drive, folder / "cup")
     up = branches(path)["loading"]
     rigid = None
     if split:
-        rigid = _ring_run(drive, folder, "rigid", path[up], mesh_size, friction, None)
+        rigid = _ring_run(drive, folder, "rigid", path[up], mesh_size, friction, RIGID_BEARING * foundation,
+                          mean_bore=True)  # fmt: skip
     ring = elastic["rotation"]
     carried = elastic["torque"]
     cup_rad = carried / cup.fe_nm_per_rad
@@ -296,7 +305,7 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     at_rated = _at(carried, total, up, rated)
     checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
               "bearing_ring_force_n": ring_force,
-              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated, friction)}  # fmt: skip
+              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated)}  # fmt: skip
     return Windup(
         points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
         lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
@@ -310,26 +319,27 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
 def _lobe_line(c: dict, rated: float) -> str:
     return (f"  each lobe's load on the balls (FE): {c['fe_at_zero_n']:,.0f} N at zero torque (the bare rim's ring force"
             f" {c['bare_rim_ring_force_n']:,.1f} N: the teeth stiffen the ring), rising by {c['fe_rise_to_rated_n']:,.0f} N"
-            f" to the rated {rated:g} N m (closed form, friction resisting: {c['closed_form_rise_to_rated_n']:,.0f} N,"
-            f" {100 * c['rise_agreement']:+.1f} %)")
+            f" to the rated {rated:g} N m (closed form at the flanks' pressure angle mid-depth:"
+            f" {c['closed_form_rise_to_rated_n']:,.0f} N, {100 * c['rise_agreement']:+.1f} %)")
 
 
-def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: float, friction: float = 0.0) -> dict:
+def lobe_load_check(drive: Drive, path: np.ndarray, lobe_loads: list, rated: float) -> dict:
     """The FE's lobe loads on the bearing beside MODEL.md 12.3's closed forms: their rise from zero to the rated
-    torque against half the teeth's tangential force times tan(alpha - rho), rho = atan(friction) (as the torque
-    rises the flanks wedge the parts apart and friction resists it, as in 12.1; the FE's spreads over the teeth
-    in contact, each at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its
-    teeth, which stiffen it in bending: the FE's figure is the larger)."""
+    torque against half the teeth's tangential force T / R_c times tan(alpha_c), the involute's pressure angle
+    at R_c, the middle of the working depth (the datasheet's; the FE's spreads over the teeth in contact, each
+    at its own flank angle), and at zero torque the bare rim's ring force (the FE's ring has its teeth, which
+    stiffen it in bending: the FE's figure is the larger)."""
     from ..strength.life import lobe_load
+    from ..strength.ratcheting import contact_angle, contact_radius
     from .bearing import rim_force
 
-    gear = drive.gear
+    geo, module = drive.geometry, drive.gear.module
     rim = rim_force(drive)
     up = branches(path)["loading"]
     largest = np.array([lobe_loads[i].max() for i in up])
     at_zero = float(largest[0])
     at_rated = float(np.interp(rated, path[up], largest))
-    rise = float(lobe_load(rated, drive.geometry.r, math.radians(gear.alpha_deg) - math.atan(friction)))
+    rise = float(lobe_load(rated, float(contact_radius(geo, module)), float(contact_angle(geo, module))))
     return {"fe_at_zero_n": at_zero, "bare_rim_ring_force_n": float(rim), "fe_rise_to_rated_n": at_rated - at_zero,
             "closed_form_rise_to_rated_n": rise, "rise_agreement": rise / (at_rated - at_zero) - 1.0}  # fmt: skip
 
