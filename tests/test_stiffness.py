@@ -252,11 +252,58 @@ def held(tmp_path_factory, ccx):
     return path, _ring_run(_optimum_drive(), tmp_path_factory.mktemp("held"), "held", path, 0.4, 0.0, None)
 
 
+def test_a_return_to_zero_torque_is_settled_by_more_steps_at_the_same_load(tmp_path):
+    """The deck's steps: the touch's two, one a level, and SETTLE_STEPS more at the same load (no new load, one
+    increment) after each level that brings the torque back to zero; level_times names each level's last."""
+    from hdcad.fem.torque import SETTLE_STEPS, _build, _touch_rotation, _window, level_times, write_deck
+
+    drive = _optimum_drive()
+    teeth, g, spaces = _window(drive, 0.03)
+    model = _build(drive, 1.0, teeth, spaces)
+    levels = [0.0, 40.0, 0.0, -40.0, 0.0]
+    write_deck(tmp_path / "w.inp", drive, model, levels, _touch_rotation(drive, g), 0.1, hold=True)
+    steps = (tmp_path / "w.inp").read_text().split("*STEP")[1:]
+    assert len(steps) == 2 + len(levels) + 2 * SETTLE_STEPS
+    times = level_times(levels)
+    assert times == [3.0, 4.0, 5.0 + SETTLE_STEPS, 6.0 + SETTLE_STEPS, 7.0 + 2 * SETTLE_STEPS]
+    for t in (times[2], times[4]):  # a return to zero's settling steps, each ending at its time
+        settling = steps[int(t) - SETTLE_STEPS : int(t)]
+        assert all("*CLOAD" not in step and "*STATIC\n1.0, 1.0" in step for step in settling)
+        assert "*CLOAD" in steps[int(t) - SETTLE_STEPS - 1]
+    assert sum("*CLOAD" in step for step in steps) == len(levels)
+
+
+@pytest.fixture(scope="module")
+def on_balls(tmp_path_factory, ccx):
+    """The ring on the balls, the bore held in the mean as the wind-up holds it, up and back to zero, without
+    friction and with the default's 0.1: two CalculiX runs the next test shares."""
+    from hdcad.fem.bearing import drive_foundation
+    from hdcad.fem.windup import _ring_run
+
+    drive = _optimum_drive()
+    path = np.array([0.0, 40.0, 80.0, 40.0, 0.0])
+    runs = {mu: _ring_run(drive, tmp_path_factory.mktemp(f"balls{mu}"), "balls", path, 0.4, mu, drive_foundation(drive)[0],
+                          mean_bore=True) for mu in (0.0, 0.1)}  # fmt: skip
+    return path, runs
+
+
+@pytest.mark.slow
+def test_on_the_balls_friction_opens_the_loop_and_the_ring_comes_back_where_no_flank_touches(on_balls):
+    """On the elastic bearing, without friction, unloading retraces loading; with friction, the way down turns
+    further at 40 N m, and at zero torque, where no flank touches, the ring is back at its free position (the
+    settling steps after a return to zero: without them CalculiX's kept contact elements hold it off)."""
+    path, runs = on_balls
+    free, rough = runs[0.0]["rotation"], runs[0.1]["rotation"]
+    assert free[2] > free[1] > 0
+    assert abs(free[3] - free[1]) < 1e-3 * free[1] and abs(free[4]) < 1e-3 * free[1]
+    assert rough[3] - rough[1] > 0.02 * rough[1]  # friction's loop
+    assert runs[0.1]["in_contact"][4] == [] and abs(rough[4]) < 1e-3 * rough[1]
+
+
 @pytest.mark.slow
 def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(held):
     """Without friction, on the rigid cam, the ring's rotation is a function of the torque: unloading meets
-    loading at every level and the loop closes (no hysteresis) to the solver's tolerance. (On the elastic
-    bearing it does not: hdcad/MODEL.md 11.4.)"""
+    loading at every level and the loop closes (no hysteresis) to the solver's tolerance."""
     _, run = held
     rot = run["rotation"]
     assert rot[2] > rot[1] > rot[0]
@@ -370,8 +417,8 @@ def test_the_cup_in_torsion_agrees_with_the_tube_and_the_annular_plate(command):
 
 @pytest.mark.slow
 def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
-    """The JSON keys of the catalogue page, the summary and decks in the folder, the plot; friction leaves a loop
-    (hysteresis at zero torque); the teeth in contact never decrease with torque; the parts share the wind-up,
+    """The JSON keys of the catalogue page, the summary and decks in the folder, the plot; friction opens a loop
+    (on the way down the ring turns further); the teeth in contact never decrease with torque; the parts share the wind-up,
     and the balls' give takes a share of it beside the rigid bearing's."""
     tmp, out, plot, data = command
     for key in ("curve", "T1_nm", "T2_nm", "K1", "K2", "K3", "secant_stiffness_rated", "lost_motion_arcmin",
@@ -388,8 +435,8 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     loop = (data["curve"][down_rated]["rotation_rad"] - data["curve"][up_rated]["rotation_rad"]) * ARCMIN
     assert data["friction"] == 0.1 and loop > 0.01  # friction opens the loop: on the way down it turns further
     if all(p["teeth_in_contact"] == 0 for p in data["curve"] if p["applied_nm"] == 0):
-        # no tooth touches at zero torque: the ring floats in its backlash, and the loop closes to within it
-        assert 0 <= data["hysteresis_arcmin"] < data["lost_motion_arcmin"] / 4
+        # no tooth touches at zero torque: the ring is back at its free position, and the loop closes there
+        assert abs(data["hysteresis_arcmin"]) < 1e-3 * data["lost_motion_arcmin"]
     assert data["checks"]["cup_twist_passed"]
     path = np.array([p["applied_nm"] for p in data["curve"]])
     up = branches(path)["loading"]

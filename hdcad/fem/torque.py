@@ -446,6 +446,29 @@ def mean_turn_points(drive: Drive, model: _Model) -> tuple[np.ndarray, np.ndarra
     return points, weight, float(turned / np.sum(weight * (xy**2).sum(axis=1)))
 
 
+#: Steps at the same load after a level that brings the torque back to zero. With friction, CalculiX's
+#: face-to-face pair keeps contact elements on flanks the unloading has opened, at the overclosure and stick of
+#: their last contact, and they hold the ring off its free position though no flank touches (the XB60's optimum
+#: on the balls, back from 80 N m at friction 0.1: 0.58 N m held at the circular spline after the level's last
+#: increment, 0.03 N m after one more step, nothing after a second). Without friction they hold nothing.
+SETTLE_STEPS = 2
+
+
+def _settles(levels, i: int) -> bool:
+    """Whether torque level i (N m) of a load path brings the torque back to zero (SETTLE_STEPS follow it)."""
+    return i > 0 and levels[i] == 0 and levels[i - 1] != 0
+
+
+def level_times(levels) -> list[float]:
+    """The output time of each torque level's result in write_deck's deck (step n ends at time n): the touch's
+    two steps, then a step a level, and SETTLE_STEPS more after a level that brings the torque back to zero."""
+    levels, times, t = list(levels), [], 2.0
+    for i in range(len(levels)):
+        t += 1.0 + _settles(levels, i) * SETTLE_STEPS
+        times.append(t)
+    return times
+
+
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
                foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
                free_ring: bool = False, turn_to: float | None = None, race: bool = False,
@@ -573,11 +596,15 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     steady = "*STEP, NLGEOM, INC=200"
     parts = [1] * len(levels) if increments is None else [int(n) for n in increments]
     lines_of = [(change, loads, printed + outputs, steady, static(1)) for change, loads, outputs in steps]
-    for i, torque in enumerate([] if turn_to is not None else levels):
-        last = final_outputs and i == len(levels) - 1
+    levels = [] if turn_to is not None else list(levels)
+    for i, torque in enumerate(levels):
         loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
-        outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
-        lines_of.append((grip if i == 1 else [], loads, printed + outputs, steady, static(parts[i])))
+        level = [(grip if i == 1 else [], loads, static(parts[i]))]
+        level += [([], [], static(1))] * (_settles(levels, i) * SETTLE_STEPS)  # the same load: CLOADs carry over
+        for k, (change, loads, increment) in enumerate(level):
+            last = final_outputs and i == len(levels) - 1 and k == len(level) - 1
+            outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]
+            lines_of.append((change, loads, printed + outputs, steady, increment))
     if turn_to is not None:
         # small increments: the turn passes the torque's peak, where the teeth start to ride over
         outputs = ["*NODE PRINT, NSET=ROT", "U", "*NODE PRINT, NSET=DRIVE", "U", "*NODE FILE", "U"]

@@ -41,6 +41,7 @@ from .torque import (
     _window,
     bearing_contact,
     flanks_in_contact,
+    level_times,
     write_deck,
 )
 from .twist import cup_twist
@@ -234,10 +235,11 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
                                   mean_bore=mean_bore)  # fmt: skip
         steps = read_frd_steps(run_ccx(folder, job), n_nodes)
         rotations = read_dat_node_values(folder / f"{job}.dat", rot)
-        times = [3.0 + i for i in range(len(path))]
+        times = level_times(path)
         missing = [t for t in times if t not in rotations or "DISP" not in steps.get(t, {})]
         if missing:
-            raise RuntimeError(f"CalculiX left out the results of load step {int(missing[0]) - 2} in {folder / job}.frd")
+            raise RuntimeError(f"CalculiX left out the results of the load level at {path[times.index(missing[0])]:g} N m"
+                               f" (time {missing[0]:g}) in {folder / job}.frd")
         flanks, in_contact = zip(*(flanks_in_contact(drive, model, steps[t]["DISP"]) for t in times))
         runs = _runs(model.teeth, z1)
         edge = {k for run in runs for k in (run[0], run[-1])}
