@@ -315,8 +315,7 @@ def test_frictionless_loading_and_unloading_retrace_each_other_on_the_rigid_cam(
 @pytest.mark.slow
 def test_a_rigid_bearing_reproduces_the_rigid_cam(held, tmp_path):
     """The bearing layer with a foundation far stiffer than the balls turns the ring as the rigid cam's hold does,
-    through the same teeth. (That the balls' own foundation lets it turn further is the command's bearing share,
-    below.)"""
+    through the same teeth (both tied to the cam point by point, without friction)."""
     from hdcad.fem.bearing import drive_foundation
     from hdcad.fem.windup import _ring_run
 
@@ -434,9 +433,12 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     up_rated, down_rated = (i for i, t in enumerate(applied) if t == rated)
     loop = (data["curve"][down_rated]["rotation_rad"] - data["curve"][up_rated]["rotation_rad"]) * ARCMIN
     assert data["friction"] == 0.1 and loop > 0.01  # friction opens the loop: on the way down it turns further
-    if all(p["teeth_in_contact"] == 0 for p in data["curve"] if p["applied_nm"] == 0):
-        # no tooth touches at zero torque: the ring is back at its free position, and the loop closes there
-        assert abs(data["hysteresis_arcmin"]) < 1e-3 * data["lost_motion_arcmin"]
+    zeros = [p for p in data["curve"] if p["applied_nm"] == 0]
+    assert all(p["teeth_in_contact"] == 0 for p in zeros)  # the optimum's backlash is open at every tooth
+    # where no tooth touches, the ring is back at its free position (the settling steps), and the loop closes there
+    assert all(abs(p["rotation_rad"] - zeros[0]["rotation_rad"]) < 1e-3 * data["curve"][up_rated]["rotation_rad"] for p in zeros)
+    assert abs(data["hysteresis_arcmin"]) < 1e-3 * data["lost_motion_arcmin"]
+    assert data["checks"]["free_ring_torque_nm"] < 1e-4 * data["peak_torque_nm"]
     assert data["checks"]["cup_twist_passed"]
     path = np.array([p["applied_nm"] for p in data["curve"]])
     up = branches(path)["loading"]

@@ -465,7 +465,7 @@ def level_times(levels) -> list[float]:
     levels, times, t = list(levels), [], 2.0
     for i in range(len(levels)):
         t += 1.0 + _settles(levels, i) * SETTLE_STEPS
-        times.append(t)
+        times.append(float(t))
     return times
 
 
@@ -476,8 +476,9 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
                fine: tuple[float, float] | None = None) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
-    levels: the output torques (N m) of the load steps after the touch, one step each (increments: the
-    equal increments of each, one where None); friction: the flanks'
+    levels: the output torques (N m) of the load steps after the touch, one step each and SETTLE_STEPS more
+    after a level that brings the torque back to zero (level_times; increments: the equal increments of each
+    level's step, one where None); friction: the flanks'
     Coulomb coefficient; foundation: the elastic bearing's stiffness (N/mm^3, pressure per radial approach)
     under the bore, or None for the rigid cam's hold; hold: the output's spring HOLD_SPRING (for a load path
     through zero torque); free_ring: the circular spline's ring free to ovalize, its outer circle held only

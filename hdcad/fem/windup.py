@@ -307,7 +307,11 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     at_rated = _at(carried, total, up, rated)
     checks = {"cup_twist_fe_vs_closed_form": cup.agreement, "cup_twist_passed": bool(abs(cup.agreement) <= 0.05),
               "bearing_ring_force_n": ring_force,
-              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated)}  # fmt: skip
+              "bearing_lobe_load": lobe_load_check(drive, path, elastic["lobe_loads"], rated),
+              # what holds the ring at zero torque where no flank touches: nothing, once the settling steps
+              # (hdcad.fem.torque.SETTLE_STEPS) have let CalculiX's kept contact elements go
+              "free_ring_torque_nm": max((abs(float(carried[i])) for i in range(len(path))
+                                          if path[i] == 0 and not elastic["in_contact"][i]), default=0.0)}  # fmt: skip
     return Windup(
         points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
         lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
