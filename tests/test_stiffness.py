@@ -252,30 +252,19 @@ def held(tmp_path_factory, ccx):
     return path, _ring_run(_optimum_drive(), tmp_path_factory.mktemp("held"), "held", path, 0.4, 0.0, None)
 
 
-def test_the_unloading_to_the_lost_motions_level_and_to_zero_is_settled():
-    """The levels the unloading brings down to the lost motion's level (0.04 T_R) or to zero, on either side."""
-    from hdcad.fem.windup import settled_levels
-
-    path = load_path(160.0, 8, 80.0)
-    settled = settled_levels(path, 80.0)
-    assert [float(path[i]) for i in settled] == [3.2, 0.0, -3.2, 0.0]
-    assert all(abs(path[i - 1]) > abs(path[i]) for i in settled)
-    assert settled_levels(np.array([0.0, 40.0, 80.0, 40.0, 0.0]), 80.0) == (4,)
-
-
-def test_a_settled_level_is_followed_by_more_steps_at_the_same_load(tmp_path):
+def test_a_return_to_zero_torque_is_settled_by_more_steps_at_the_same_load(tmp_path):
     """The deck's steps: the touch's two, one a level, and SETTLE_STEPS more at the same load (no new load, one
-    increment) after each settled level; level_times names each level's last."""
+    increment) after each level that brings the torque back to zero; level_times names each level's last."""
     from hdcad.fem.torque import SETTLE_STEPS, _build, _touch_rotation, _window, level_times, write_deck
 
     drive = _optimum_drive()
     teeth, g, spaces = _window(drive, 0.03)
     model = _build(drive, 1.0, teeth, spaces)
     levels = [0.0, 40.0, 0.0, -40.0, 0.0]
-    write_deck(tmp_path / "w.inp", drive, model, levels, _touch_rotation(drive, g), 0.1, hold=True, settled=(2, 4))
+    write_deck(tmp_path / "w.inp", drive, model, levels, _touch_rotation(drive, g), 0.1, hold=True)
     steps = (tmp_path / "w.inp").read_text().split("*STEP")[1:]
     assert len(steps) == 2 + len(levels) + 2 * SETTLE_STEPS
-    times = level_times(levels, (2, 4))
+    times = level_times(levels)
     assert times == [3.0, 4.0, 5.0 + SETTLE_STEPS, 6.0 + SETTLE_STEPS, 7.0 + 2 * SETTLE_STEPS]
     for t in (times[2], times[4]):  # a return to zero's settling steps, each ending at its time
         settling = steps[int(t) - SETTLE_STEPS : int(t)]

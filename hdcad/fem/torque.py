@@ -446,22 +446,25 @@ def mean_turn_points(drive: Drive, model: _Model) -> tuple[np.ndarray, np.ndarra
     return points, weight, float(turned / np.sum(weight * (xy**2).sum(axis=1)))
 
 
-#: Steps at the same load after a level where the unloading opens most flanks (write_deck's settled). With
-#: friction, CalculiX's face-to-face pair keeps contact elements on flanks the unloading has opened, at the
-#: overclosure and stick of their last contact, and they hold the ring off where it settles (the XB60's optimum
-#: on the balls at friction 0.1, mesh 0.4: back from 80 N m to zero, 0.58 N m held at the circular spline though
-#: no flank touches, 0.03 N m after one more step, nothing after a second; back from 40 N m to 3.2 N m, 0.167 mrad
-#: of rotation, then 0.142, then 0.1229, the loading branch's to 1e-6; back from 80 to 40 N m, where the flanks
-#: stay closed, the two steps move it by 5e-5 of itself). Without friction they hold nothing.
+#: Steps at the same load after a level that brings the torque back to zero. With friction, CalculiX's
+#: face-to-face pair keeps contact elements on flanks the unloading has opened, at the overclosure and stick of
+#: their last contact, and they hold the ring off its free position though no flank touches (the XB60's optimum
+#: on the balls, back from 80 N m at friction 0.1: 0.58 N m held at the circular spline after the level's last
+#: increment, 0.03 N m after one more step, nothing after a second). Without friction they hold nothing.
 SETTLE_STEPS = 2
 
 
-def level_times(levels, settled=()) -> list[float]:
+def _settles(levels, i: int) -> bool:
+    """Whether torque level i (N m) of a load path brings the torque back to zero (SETTLE_STEPS follow it)."""
+    return i > 0 and levels[i] == 0 and levels[i - 1] != 0
+
+
+def level_times(levels) -> list[float]:
     """The output time of each torque level's result in write_deck's deck (step n ends at time n): the touch's
-    two steps, then a step a level, and SETTLE_STEPS more after each level in settled (indices)."""
-    times, t = [], 2.0
-    for i in range(len(list(levels))):
-        t += 1.0 + (i in settled) * SETTLE_STEPS
+    two steps, then a step a level, and SETTLE_STEPS more after a level that brings the torque back to zero."""
+    levels, times, t = list(levels), [], 2.0
+    for i in range(len(levels)):
+        t += 1.0 + _settles(levels, i) * SETTLE_STEPS
         times.append(float(t))
     return times
 
@@ -469,13 +472,13 @@ def level_times(levels, settled=()) -> list[float]:
 def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, friction: float = 0.0,
                foundation: float | None = None, final_outputs: bool = True, hold: bool = False,
                free_ring: bool = False, turn_to: float | None = None, race: bool = False,
-               turn_increment: float = 0.05, increments=None, mean_bore: bool = False, settled=(),
+               turn_increment: float = 0.05, increments=None, mean_bore: bool = False,
                fine: tuple[float, float] | None = None) -> tuple[int, int]:  # fmt: skip
     """The CalculiX deck of the loaded model; returns the rotation node and the node count.
 
     levels: the output torques (N m) of the load steps after the touch, one step each and SETTLE_STEPS more
-    at the same load after the levels whose indices are in settled (level_times; increments: the equal
-    increments of each level's step, one where None); friction: the flanks'
+    after a level that brings the torque back to zero (level_times; increments: the equal increments of each
+    level's step, one where None); friction: the flanks'
     Coulomb coefficient; foundation: the elastic bearing's stiffness (N/mm^3, pressure per radial approach)
     under the bore, or None for the rigid cam's hold; hold: the output's spring HOLD_SPRING (for a load path
     through zero torque); free_ring: the circular spline's ring free to ovalize, its outer circle held only
@@ -598,7 +601,7 @@ def write_deck(path: Path, drive: Drive, model: _Model, levels, touch: float, fr
     for i, torque in enumerate(levels):
         loads = (["*BOUNDARY, OP=NEW"] + held if i == 0 else []) + ["*CLOAD", f"{rot}, 1, {torque * 1e3:.9g}"]
         level = [(grip if i == 1 else [], loads, static(parts[i]))]
-        level += [([], [], static(1))] * ((i in settled) * SETTLE_STEPS)  # the same load: CLOADs carry over
+        level += [([], [], static(1))] * (_settles(levels, i) * SETTLE_STEPS)  # the same load: CLOADs carry over
         for k, (change, loads, increment) in enumerate(level):
             last = final_outputs and i == len(levels) - 1 and k == len(level) - 1
             outputs = ["*NODE FILE", "U, RF", "*EL FILE", "S", "*CONTACT FILE", "CSTR"] if last else ["*CONTACT FILE", "CSTR"]

@@ -82,13 +82,6 @@ def increments(path: np.ndarray) -> np.ndarray:
     return np.maximum(1, np.ceil(step / largest - 1e-9)).astype(int)
 
 
-def settled_levels(path: np.ndarray, rated: float) -> tuple[int, ...]:
-    """Indices into the path of the levels the unloading brings down to the lost motion's level or to zero,
-    where most flanks open: each gets hdcad.fem.torque's SETTLE_STEPS (CalculiX's kept contact elements)."""
-    low = LOST_MOTION_SHARE * rated * (1 + 1e-9)
-    return tuple(i for i in range(1, len(path)) if abs(path[i]) < abs(path[i - 1]) and abs(path[i]) <= low)
-
-
 def branches(path: np.ndarray) -> dict:
     """Indices into the path of each branch: loading (0 -> peak), unloading (peak -> -peak), reloading (-peak -> 0)."""
     top, bottom = int(np.argmax(path)), int(np.argmin(path))
@@ -233,17 +226,16 @@ def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: floa
     its last pair at either peak. mean_bore: on the foundation, the bore turned in the mean (write_deck)."""
     z1 = drive.gear.z1
     window = CONTACT_WINDOW_MM
-    settled = settled_levels(path, drive.design.load.rated_torque)
     while True:
         teeth, g_model, spaces = _window(drive, window)
         model = _build(drive, size, teeth, spaces)
         touch = _touch_rotation(drive, g_model)
         rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, list(path), touch, friction, foundation,
                                   final_outputs=False, hold=True, increments=increments(path),
-                                  mean_bore=mean_bore, settled=settled)  # fmt: skip
+                                  mean_bore=mean_bore)  # fmt: skip
         steps = read_frd_steps(run_ccx(folder, job), n_nodes)
         rotations = read_dat_node_values(folder / f"{job}.dat", rot)
-        times = level_times(path, settled)
+        times = level_times(path)
         missing = [t for t in times if t not in rotations or "DISP" not in steps.get(t, {})]
         if missing:
             raise RuntimeError(f"CalculiX left out the results of the load level at {path[times.index(missing[0])]:g} N m"
