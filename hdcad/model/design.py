@@ -155,9 +155,12 @@ class Coning:
 
 
 #: The GA's population and generations by default: the seed's; and for the default algorithm over a face, where
-#: every design costs a section evaluation per section and the refinement climbs from the GA's basins.
+#: every design costs a section evaluation per section and the refinement climbs from the GA's basins. Under the
+#: strength constraints (g9, g10) the feasible set over a face falls into basins far apart (in h1 and c), and a
+#: population of 100 finds the best of them on some seeds only (tests/benchmarks/bench_optimizer.py --objective
+#: strength); one of 200 finds it on every seed.
 GA_SIZE = (400, 100)
-FACE_GA_SIZE = (100, 40)
+FACE_GA_SIZE = (200, 40)
 
 
 @dataclass(frozen=True)
