@@ -46,11 +46,11 @@ def set_lines(keyword: str, ids) -> list[str]:
     return [keyword] + [", ".join(ids[i : i + 12]) for i in range(0, len(ids), 12)]
 
 
-def run_ccx(out_dir: Path, job: str, stop=None) -> Path:
+def run_ccx(out_dir: Path, job: str, stop=None, threads: int = 2) -> Path:
     """Run CalculiX on out_dir/job.inp; the .frd path, or a RuntimeError naming the deck. stop: a function
     called every few seconds while the run goes on; when it returns True the run is ended there, and what it
-    wrote so far is the result."""
-    env = dict(os.environ, OMP_NUM_THREADS="2", CCX_NPROC_EQUATION_SOLVER="2")
+    wrote so far is the result. threads: of the solver and of the element loops."""
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     with open(out_dir / f"{job}.log", "w") as log:
         run = subprocess.Popen([ccx_command(), "-i", job], cwd=out_dir, stdout=log, stderr=subprocess.STDOUT, text=True,
                                env=env)  # fmt: skip

@@ -15,15 +15,17 @@ What twists, in series:
 - the cup's wall and diaphragm in torsion (hdcad.fem.twist), linear, in series at every torque.
 
 The ring and the bearing are one CalculiX run through every load level (friction makes the
-path matter); a second run on a bearing RIGID_BEARING times stiffer, on the loading branch, splits the
-ring's share from the bearing's. The catalogue's figures are read from the curve (fit_three_segments,
+path matter); a second run beside it, on a bearing RIGID_BEARING times stiffer, on the loading branch, splits
+the ring's share from the bearing's. The catalogue's figures are read from the curve (fit_three_segments,
 lost_motion, hysteresis).
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -241,47 +243,95 @@ class Windup:
         }  # fmt: skip
 
 
-def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: float, friction: float,
-              foundation: float | None, mean_bore: bool = False, half: bool = True, graded: bool = False,
-              ease_to: float | None = None) -> dict:  # fmt: skip
-    """One CalculiX run of the ring through the load path; the contact window doubles while contact reaches
-    its last pair at either peak. mean_bore: on the foundation, the bore turned in the mean (write_deck); half:
-    the half ring, where the drive has its half-turn symmetry (torque.half_ring_cuts); graded: the teeth out of
-    the contact window's sectors meshed coarser (torque.OUT_OF_MESH_SIZE); ease_to: the lost motion's level
-    (N m), whose easing steps take EASING_INCREMENTS (increments)."""
+@dataclass(frozen=True)
+class RingJob:
+    """One CalculiX run of the ring through a load path: its job name, the output torques (N m), the bearing's
+    foundation (N/mm^3, None for the rigid cam) and the lost motion's level (N m) whose easing steps take
+    EASING_INCREMENTS (increments), if any."""
+
+    name: str
+    path: np.ndarray
+    foundation: float | None
+    ease_to: float | None = None
+
+
+def _ring_runs(drive: Drive, folder: Path, jobs: list, size: float, friction: float, mean_bore: bool = False,
+               half: bool = True, graded: bool = False) -> dict:  # fmt: skip
+    """The ring's runs (RingJob) on one mesh, solved side by side, each result by its job's name; the contact
+    window doubles, for the runs whose contact reaches its last pair at either peak, until it does not. mean_bore:
+    on the foundation, the bore turned in the mean (write_deck); half: the half ring, where the drive has its
+    half-turn symmetry (torque.half_ring_cuts); graded: the teeth out of the contact window's sectors meshed coarser
+    (torque.OUT_OF_MESH_SIZE).
+
+    Side by side because one CalculiX run keeps the two cores busy only part of the time (its contact search and
+    much of each increment's bookkeeping run on one): the runs after the first take one thread each."""
     z1 = drive.gear.z1
     window = CONTACT_WINDOW_MM
-    while True:
+    pending, done = list(jobs), {}
+    while pending:
         teeth, g_model, spaces = _window(drive, window)
         model = _build(drive, size, teeth, spaces, half=half, graded=graded)
         touch = _touch_rotation(drive, g_model)
-        rot, n_nodes = write_deck(folder / f"{job}.inp", drive, model, list(path), touch, friction, foundation,
-                                  final_outputs=False, hold=True, increments=increments(path, ease_to),
-                                  mean_bore=mean_bore)  # fmt: skip
-        times = level_times(path)
-        steps = read_frd_steps(run_ccx(folder, job), n_nodes, times)  # the levels' results, not every increment's
-        rotations = read_dat_node_values(folder / f"{job}.dat", rot)
-        missing = [t for t in times if t not in rotations or "DISP" not in steps.get(t, {})]
-        if missing:
-            raise RuntimeError(f"CalculiX left out the results of the load level at {path[times.index(missing[0])]:g} N m"
-                               f" (time {missing[0]:g}) in {folder / job}.frd")
-        flanks, in_contact = zip(*(flanks_in_contact(drive, model, steps[t]["DISP"]) for t in times))
-        runs = _runs(model.teeth, z1)
-        edge = {k for run in runs for k in (run[0], run[-1])}
-        at_peaks = [in_contact[int(np.argmax(path))], in_contact[int(np.argmin(path))]]
-        if not any(k in edge for teeth_now in at_peaks for k in teeth_now) or len(model.teeth) == z1:
-            rotation = np.array([rotations[t][0] for t in times])
-            carried = path - HOLD_SPRING * rotation / 1e3  # N m: the hold spring's share taken off
-            lobes = None
-            if foundation is not None:  # each lobe's radial load on the bearing, from the layer's compression
-                layer = bearing_contact(drive, model)
-                k = len(layer.bore_ids)
-                shown = read_dat_nodes(folder / f"{job}.dat", np.concatenate([layer.bore_ids, layer.held_ids]),
-                                       "displacements")  # fmt: skip
-                lobes = [layer.lobe_loads(shown[t][:k], shown[t][k:], foundation, drive.sizes.face_width) for t in times]
-            return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "flanks": flanks, "window": window,
-                    "nodes": n_nodes, "model": model, "lobe_loads": lobes, "half_ring": model.cuts is not None}  # fmt: skip
+        decks = {}
+        for job in pending:
+            decks[job.name] = write_deck(folder / f"{job.name}.inp", drive, model, list(job.path), touch, friction,
+                                         job.foundation, final_outputs=False, hold=True,
+                                         increments=increments(job.path, job.ease_to), mean_bore=mean_bore)  # fmt: skip
+        cancel = threading.Event()  # one run failed or the command was interrupted: the others end too
+        with ThreadPoolExecutor(max_workers=len(pending)) as pool:
+            solving = [pool.submit(run_ccx, folder, job.name, cancel.is_set, 2 if i == 0 else 1)
+                       for i, job in enumerate(pending)]  # fmt: skip
+            try:
+                frds = [run.result() for run in solving]
+            except BaseException:
+                cancel.set()
+                raise
+        wider = []
+        for job, frd in zip(pending, frds):
+            result = _ring_result(drive, folder, job, frd, model, decks[job.name], window)
+            at_peaks = [result["in_contact"][int(np.argmax(job.path))], result["in_contact"][int(np.argmin(job.path))]]
+            edge = {k for run in _runs(model.teeth, z1) for k in (run[0], run[-1])}
+            if any(k in edge for teeth_now in at_peaks for k in teeth_now) and len(model.teeth) < z1:
+                wider.append(job)
+            else:
+                done[job.name] = result
+        pending = wider
         window *= 2
+    return done
+
+
+def _ring_result(drive: Drive, folder: Path, job: RingJob, frd: Path, model, deck: tuple, window: float) -> dict:
+    """What one ring run gives at its load levels: the rotation, the torque the teeth carry, the teeth in contact,
+    the flank forces, and each lobe's load on the bearing (None on the rigid cam)."""
+    rot, n_nodes = deck
+    path = job.path
+    times = level_times(path)
+    steps = read_frd_steps(frd, n_nodes, times)  # the levels' results, not every increment's
+    rotations = read_dat_node_values(folder / f"{job.name}.dat", rot)
+    missing = [t for t in times if t not in rotations or "DISP" not in steps.get(t, {})]
+    if missing:
+        raise RuntimeError(f"CalculiX left out the results of the load level at {path[times.index(missing[0])]:g} N m"
+                           f" (time {missing[0]:g}) in {folder / job.name}.frd")
+    flanks, in_contact = zip(*(flanks_in_contact(drive, model, steps[t]["DISP"]) for t in times))
+    rotation = np.array([rotations[t][0] for t in times])
+    carried = path - HOLD_SPRING * rotation / 1e3  # N m: the hold spring's share taken off
+    lobes = None
+    if job.foundation is not None:  # each lobe's radial load on the bearing, from the layer's compression
+        layer = bearing_contact(drive, model)
+        k = len(layer.bore_ids)
+        shown = read_dat_nodes(folder / f"{job.name}.dat", np.concatenate([layer.bore_ids, layer.held_ids]),
+                               "displacements")  # fmt: skip
+        lobes = [layer.lobe_loads(shown[t][:k], shown[t][k:], job.foundation, drive.sizes.face_width) for t in times]
+    return {"rotation": rotation, "torque": carried, "in_contact": in_contact, "flanks": flanks, "window": window,
+            "nodes": n_nodes, "model": model, "lobe_loads": lobes, "half_ring": model.cuts is not None}  # fmt: skip
+
+
+def _ring_run(drive: Drive, folder: Path, job: str, path: np.ndarray, size: float, friction: float,
+              foundation: float | None, mean_bore: bool = False, half: bool = True, graded: bool = False,
+              ease_to: float | None = None) -> dict:  # fmt: skip
+    """One run of the ring through the load path (_ring_runs, RingJob)."""
+    return _ring_runs(drive, folder, [RingJob(job, np.asarray(path, dtype=float), foundation, ease_to)], size,
+                      friction, mean_bore, half, graded)[job]  # fmt: skip
 
 
 def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = LEVELS, friction: float | None = None,
@@ -307,14 +357,13 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     folder.mkdir(parents=True, exist_ok=True)
     path = load_path(peak, levels, rated)
     foundation, ring_force, k_ball = drive_foundation(drive)
-    elastic = _ring_run(drive, folder, "windup", path, mesh_size, friction, foundation, mean_bore=True, half=half,
-                        graded=graded, ease_to=LOST_MOTION_SHARE * rated)  # fmt: skip
-    cup = cup_twist(drive, folder / "cup")
     up = branches(path)["loading"]
-    rigid = None
+    jobs = [RingJob("windup", path, foundation, LOST_MOTION_SHARE * rated)]
     if split:
-        rigid = _ring_run(drive, folder, "rigid", path[up], mesh_size, friction, RIGID_BEARING * foundation,
-                          mean_bore=True, half=half, graded=graded)  # fmt: skip
+        jobs.append(RingJob("rigid", path[up], RIGID_BEARING * foundation))
+    runs = _ring_runs(drive, folder, jobs, mesh_size, friction, mean_bore=True, half=half, graded=graded)
+    elastic, rigid = runs["windup"], runs.get("rigid")
+    cup = cup_twist(drive, folder / "cup")
     ring = elastic["rotation"]
     carried = elastic["torque"]
     cup_rad = carried / cup.fe_nm_per_rad
