@@ -23,6 +23,7 @@ from hdcad.fem.windup import (
     hysteresis,
     load_path,
     lost_motion,
+    mid_curve_lost_motion,
 )
 from hdcad.model import catalogue
 
@@ -105,8 +106,9 @@ def test_no_increment_changes_the_torque_by_more_than_an_eighth_of_the_peak(leve
 
 
 def test_lost_motion_and_hysteresis_of_a_known_loop():
-    """A loop of stiffness K offset by +-h/2 on its two branches and a backlash b: the lost motion at any level
-    inside the linear part is b, the hysteresis h."""
+    """A loop of stiffness K offset by +-h/2 on its two branches and a backlash b: at a level inside the linear
+    part the loop's mid-curve crosses the backlash and the stiffness; the loading branches, each h/2 inside the
+    mid-curve, h less; the hysteresis is h."""
     K, b, h = 5e4, 2e-4, 3e-5
     path = load_path(100.0, 8, 80.0)
     br = branches(path)
@@ -115,7 +117,8 @@ def test_lost_motion_and_hysteresis_of_a_known_loop():
     rotation[br["unloading"]] += h / 2  # the peaks, shared by two branches, end up on the mid-curve
     rotation[br["reloading"]] -= h / 2
     level = 0.04 * 80.0
-    assert lost_motion(path, path, rotation, level) == pytest.approx(2 * level / K + b, rel=1e-9)
+    assert mid_curve_lost_motion(path, path, rotation, level) == pytest.approx(2 * level / K + b, rel=1e-9)
+    assert lost_motion(path, path, rotation, level) == pytest.approx(2 * level / K + b - h, rel=1e-9)
     assert hysteresis(path, path, rotation) == pytest.approx(h, rel=1e-9)
     assert ARCMIN == pytest.approx(3437.7467707849396)
 
@@ -618,6 +621,8 @@ def test_the_command_writes_the_curve_and_friction_opens_the_loop(command):
     # where no tooth touches, the ring is back at its free position (the settling steps), and the loop closes there
     assert all(abs(p["rotation_rad"] - zeros[0]["rotation_rad"]) < 1e-3 * data["curve"][up_rated]["rotation_rad"] for p in zeros)
     assert abs(data["hysteresis_arcmin"]) < 1e-3 * data["lost_motion_arcmin"]
+    # the ways down turn further than the loading branches: the loop's mid-curve spans more than they do
+    assert data["lost_motion_mid_curve_arcmin"] >= data["lost_motion_arcmin"] > 0
     assert data["checks"]["free_ring_torque_nm"] < 1e-4 * data["peak_torque_nm"]
     assert data["checks"]["cup_twist_passed"]
     path = np.array([p["applied_nm"] for p in data["curve"]])

@@ -67,7 +67,8 @@ INCREMENT_SHARE = 1.0 / LEVELS
 #: increment before hold the ring off the loading branch: back from 10 N m to 3.2 N m (h 0.4, friction 0.1,
 #: the half ring), 0.0209 mrad off it in one increment, 0.0033 in two, and in four or eight none to the six
 #: digits the rotation is printed to. Back from 20 N m (the full curve's last level) eight bring it onto the
-#: loading branch at h 0.4 but not at h 0.2: the lost motion is an upper bound (hdcad/MODEL.md 11.4).
+#: loading branch at h 0.4 but not at h 0.2, where the coarse increments above leave a remainder: the loop's
+#: mid-curve there is an upper bound, and the lost motion is read on the loading branches (hdcad/MODEL.md 11.4).
 EASING_INCREMENTS = 8
 #: The compliance split's rigid bearing: the balls' foundation this many times over (the same mean hold). Only
 #: its rotation is read: on so stiff a layer the held surface's turn, linear in the rotation where the cam's
@@ -117,8 +118,18 @@ def _at(torque, rotation, index, level) -> float:
 
 
 def lost_motion(path: np.ndarray, torque: np.ndarray, rotation: np.ndarray, level: float) -> float:
-    """The mid-curve's rotation at +level less that at -level (rad), each the mean of the loop's two branches
-    there. path: the applied torques (they name the branches); torque: what the teeth carry at each step."""
+    """The rotation at +level less that at -level (rad), each on the branch that loads the ring from its free
+    position at zero torque (0 -> +peak, and 0 -> -peak on the way down): the catalogue's mid-curve where friction
+    leaves no loop at the level (hdcad/MODEL.md 11.4). path: the applied torques (they name the branches); torque:
+    what the teeth carry at each step."""
+    b = branches(path)
+    up, down = b["loading"], b["unloading"]
+    return _at(torque, rotation, up, level) - _at(torque, rotation, down[path[down] <= 0], -level)
+
+
+def mid_curve_lost_motion(path: np.ndarray, torque: np.ndarray, rotation: np.ndarray, level: float) -> float:
+    """The loop's mid-curve rotation at +level less that at -level (rad), each the mean of the loop's two branches
+    there: the catalogue's reading, which takes the ways down from the peaks in too."""
     b = branches(path)
     up, down, back = b["loading"], b["unloading"], b["reloading"]
     plus = (_at(torque, rotation, up, level) + _at(torque, rotation, down[path[down] >= 0], level)) / 2
@@ -200,7 +211,7 @@ class Windup:
     points: tuple
     fit: ThreeSegments
     secant_stiffness_rated: float
-    lost_motion_arcmin: float
+    lost_motion_arcmin: float  # on the loading branches (lost_motion)
     hysteresis_arcmin: float
     rated_torque_nm: float
     peak_torque_nm: float
@@ -215,7 +226,8 @@ class Windup:
     seconds: float = 0.0
     directory: Path = field(default=Path("."), repr=False)
     half_ring: bool = False
-    graded_mesh: bool = False  # the teeth out of the contact window's sectors at torque.OUT_OF_MESH_SIZE h
+    graded_mesh: bool = False
+    lost_motion_mid_curve_arcmin: float = math.nan  # the loop's mid-curve (mid_curve_lost_motion)  # the teeth out of the contact window's sectors at torque.OUT_OF_MESH_SIZE h
 
     @property
     def rated_point(self) -> WindupPoint:
@@ -234,6 +246,7 @@ class Windup:
             "T1_nm": f.T1, "T2_nm": f.T2, "K1": f.K1, "K2": f.K2, "K3": f.K3,
             "secant_stiffness_rated": self.secant_stiffness_rated,
             "lost_motion_arcmin": self.lost_motion_arcmin, "hysteresis_arcmin": self.hysteresis_arcmin,
+            "lost_motion_mid_curve_arcmin": self.lost_motion_mid_curve_arcmin,
             "rated_torque_nm": self.rated_torque_nm, "peak_torque_nm": self.peak_torque_nm,
             "friction": self.friction, "bearing_foundation_n_per_mm3": self.foundation_n_per_mm3,
             "ball_stiffness_n_per_mm": self.ball_stiffness_n_per_mm, "cup": self.cup.to_json(),
@@ -392,6 +405,7 @@ def windup(drive: Drive, folder: Path, peak: float | None = None, levels: int = 
     return Windup(
         points=tuple(points), fit=fit, secant_stiffness_rated=rated / at_rated,
         lost_motion_arcmin=lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
+        lost_motion_mid_curve_arcmin=mid_curve_lost_motion(path, carried, total, LOST_MOTION_SHARE * rated) * ARCMIN,
         hysteresis_arcmin=hysteresis(path, carried, total) * ARCMIN, rated_torque_nm=rated, peak_torque_nm=peak,
         friction=friction, foundation_n_per_mm3=foundation, ball_stiffness_n_per_mm=k_ball, cup=cup, checks=checks,
         window_mm=elastic["window"], nodes=elastic["nodes"], mesh_size_mm=mesh_size, half_ring=elastic["half_ring"],
@@ -443,8 +457,9 @@ def lines(w: Windup, name: str) -> list[str]:
         f" secant at the rated {w.rated_torque_nm:g} N m: {w.secant_stiffness_rated:.3g} N m/rad",
         f"  {catalogue.SOURCE}: T1 {catalogue.T1_NM:g}, T2 {catalogue.T2_NM:g} N m, K1 {catalogue.K1:.3g},"
         f" K2 {catalogue.K2:.3g}, K3 {catalogue.K3:.3g} N m/rad: K3 here / there = {f.K3 / catalogue.K3:.2f}",
-        f"  lost motion at +-{100 * LOST_MOTION_SHARE:g} % of the rated torque: {w.lost_motion_arcmin:.3f} arcmin;"
-        f" hysteresis at zero torque after +-{w.peak_torque_nm:g} N m: {w.hysteresis_arcmin:.3f} arcmin",
+        f"  lost motion at +-{100 * LOST_MOTION_SHARE:g} % of the rated torque: {w.lost_motion_arcmin:.3f} arcmin on the"
+        f" loading branches (the loop's mid-curve, with the ways down: {w.lost_motion_mid_curve_arcmin:.3f}); hysteresis"
+        f" at zero torque after +-{w.peak_torque_nm:g} N m: {w.hysteresis_arcmin:.3f} arcmin",
         f"  bearing: {w.foundation_n_per_mm3:.4g} N/mm^3 under the bore (balls {w.ball_stiffness_n_per_mm:.4g} N/mm each,"
         f" linearized at {w.checks['bearing_ring_force_n']:.0f} N a lobe)",
         _lobe_line(w.checks["bearing_lobe_load"], w.rated_torque_nm),
