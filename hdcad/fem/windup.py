@@ -260,12 +260,16 @@ class Windup:
 class RingJob:
     """One CalculiX run of the ring through a load path: its job name, the output torques (N m), the bearing's
     foundation (N/mm^3, None for the rigid cam) and the lost motion's level (N m) whose easing steps take
-    EASING_INCREMENTS (increments), if any."""
+    EASING_INCREMENTS (increments), if any; parts: each step's increments, where not increments(path, ease_to)."""
 
     name: str
     path: np.ndarray
     foundation: float | None
     ease_to: float | None = None
+    parts: np.ndarray | None = None
+
+    def increments(self) -> np.ndarray:
+        return increments(self.path, self.ease_to) if self.parts is None else np.asarray(self.parts, dtype=int)
 
 
 def _ring_runs(drive: Drive, folder: Path, jobs: list, size: float, friction: float, mean_bore: bool = False,
@@ -289,7 +293,7 @@ def _ring_runs(drive: Drive, folder: Path, jobs: list, size: float, friction: fl
         for job in pending:
             decks[job.name] = write_deck(folder / f"{job.name}.inp", drive, model, list(job.path), touch, friction,
                                          job.foundation, final_outputs=False, hold=True,
-                                         increments=increments(job.path, job.ease_to), mean_bore=mean_bore)  # fmt: skip
+                                         increments=job.increments(), mean_bore=mean_bore)  # fmt: skip
         cancel = threading.Event()  # one run failed or the command was interrupted: the others end too
         with ThreadPoolExecutor(max_workers=len(pending)) as pool:
             solving = [pool.submit(run_ccx, folder, job.name, cancel.is_set, 2 if i == 0 else 1)
