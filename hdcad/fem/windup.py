@@ -226,8 +226,8 @@ class Windup:
     seconds: float = 0.0
     directory: Path = field(default=Path("."), repr=False)
     half_ring: bool = False
-    graded_mesh: bool = False
-    lost_motion_mid_curve_arcmin: float = math.nan  # the loop's mid-curve (mid_curve_lost_motion)  # the teeth out of the contact window's sectors at torque.OUT_OF_MESH_SIZE h
+    graded_mesh: bool = False  # the teeth out of the contact window's sectors at torque.OUT_OF_MESH_SIZE h
+    lost_motion_mid_curve_arcmin: float = math.nan  # the loop's mid-curve (mid_curve_lost_motion)
 
     @property
     def rated_point(self) -> WindupPoint:
