@@ -35,7 +35,8 @@ install: $(STAMP)
 # the face), the weight cases, its tolerance analysis and the robust optimum, the solids, the mesh
 # check, one solve of each FE model at its default mesh, the wind-up curve on a coarse mesh, the datasheets (the
 # optimum, the optimum that keeps every section's ratcheting torque above the one where the optimum
-# is weakest (its inner end), the seed's two designs), the report and summary.md.
+# is weakest (its inner end), the seed's two designs), the report and summary.md. The wind-up, the one long
+# step, runs beside the steps that do not need it: CalculiX keeps the two cores busy only part of the time.
 STRENGTH := --min-ratcheting-torque 1550
 run: $(STAMP) system
 	mkdir -p $(OUT)
@@ -45,22 +46,24 @@ run: $(STAMP) system
 	$(HD) optimize $(INITIAL) --objective section -o $(OUT)/planar.toml > $(OUT)/planar.txt
 	$(HD) analyze $(OUT)/optimum.toml --plot $(OUT)/optimum.png > $(OUT)/optimum.txt
 	$(HD) analyze $(OUT)/planar.toml > $(OUT)/planar-face.txt
-	$(HD) optimize $(INITIAL) --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json > $(OUT)/cases.txt
-	$(HD) tolerance $(OUT)/optimum.toml --plot $(OUT)/tolerance.png > $(OUT)/tolerance.txt
-	$(HD) optimize $(INITIAL) --robust -o $(OUT)/robust.toml > $(OUT)/robust.txt
-	$(HD) tolerance $(OUT)/robust.toml --plot $(OUT)/tolerance-robust.png > $(OUT)/tolerance-robust.txt
-	$(HD) build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt
-	$(HD) check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt
-	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt
-	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt
-	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt
 	$(HD) stiffness $(OUT)/optimum.toml --mesh-size 0.4 -o $(OUT)/stiffness --plot $(OUT)/stiffness.png \
-		> $(OUT)/stiffness.txt
+		> $(OUT)/stiffness.txt & stiffness=$$!; \
+	$(HD) optimize $(INITIAL) --cases --pareto $(OUT)/pareto.png --results $(OUT)/cases.json > $(OUT)/cases.txt && \
+	$(HD) tolerance $(OUT)/optimum.toml --plot $(OUT)/tolerance.png > $(OUT)/tolerance.txt && \
+	$(HD) optimize $(INITIAL) --robust -o $(OUT)/robust.toml > $(OUT)/robust.txt && \
+	$(HD) tolerance $(OUT)/robust.toml --plot $(OUT)/tolerance-robust.png > $(OUT)/tolerance-robust.txt && \
+	$(HD) build $(OUT)/optimum.toml -o $(OUT) --format step,stl,dxf > $(OUT)/build.txt && \
+	$(HD) check $(OUT)/optimum.toml --plot $(OUT)/check.png > $(OUT)/check.txt && \
+	$(HD) fem $(OUT)/optimum.toml -o $(OUT)/fem > $(OUT)/fem.txt && \
+	$(HD) fem $(OUT)/optimum.toml --torque 40 -o $(OUT)/fem-torque > $(OUT)/fem-torque.txt && \
+	$(HD) fem $(OUT)/optimum.toml --cup -o $(OUT)/fem-cup > $(OUT)/fem-cup.txt && \
+	$(HD) optimize $(INITIAL) $(STRENGTH) -o $(OUT)/strength.toml > $(OUT)/strength.txt && \
+	$(HD) datasheet $(OUT)/strength.toml -o $(OUT)/datasheet-strength > $(OUT)/datasheet-strength.txt && \
+	$(HD) datasheet $(INITIAL) --no-fe -o $(OUT)/datasheet-initial > $(OUT)/datasheet-initial.txt && \
+	$(HD) datasheet templates/xb60-seed-optimum.toml --no-fe -o $(OUT)/datasheet-seed-optimum \
+		> $(OUT)/datasheet-seed-optimum.txt; \
+	others=$$?; wait $$stiffness && test $$others = 0
 	$(HD) datasheet $(OUT)/optimum.toml --stiffness $(OUT)/stiffness/summary.json -o $(OUT)/datasheet > $(OUT)/datasheet.txt
-	$(HD) optimize $(INITIAL) $(STRENGTH) -o $(OUT)/strength.toml > $(OUT)/strength.txt
-	$(HD) datasheet $(OUT)/strength.toml -o $(OUT)/datasheet-strength > $(OUT)/datasheet-strength.txt
-	$(HD) datasheet $(INITIAL) --no-fe -o $(OUT)/datasheet-initial > $(OUT)/datasheet-initial.txt
-	$(HD) datasheet templates/xb60-seed-optimum.toml --no-fe -o $(OUT)/datasheet-seed-optimum > $(OUT)/datasheet-seed-optimum.txt
 	cat $(OUT)/optimize.txt $(OUT)/cases.txt $(OUT)/tolerance.txt $(OUT)/robust.txt $(OUT)/build.txt $(OUT)/check.txt $(OUT)/fem.txt $(OUT)/fem-torque.txt \
 		$(OUT)/fem-cup.txt $(OUT)/stiffness.txt $(OUT)/datasheet.txt $(OUT)/strength.txt $(OUT)/datasheet-strength.txt \
 		$(OUT)/datasheet-initial.txt $(OUT)/datasheet-seed-optimum.txt
