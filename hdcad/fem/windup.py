@@ -289,11 +289,10 @@ def _ring_runs(drive: Drive, folder: Path, jobs: list, size: float, friction: fl
         teeth, g_model, spaces = _window(drive, window)
         model = _build(drive, size, teeth, spaces, half=half, graded=graded)
         touch = _touch_rotation(drive, g_model)
-        decks = {}
-        for job in pending:
-            decks[job.name] = write_deck(folder / f"{job.name}.inp", drive, model, list(job.path), touch, friction,
-                                         job.foundation, final_outputs=False, hold=True,
-                                         increments=job.increments(), mean_bore=mean_bore)  # fmt: skip
+        decks = {job.name: write_deck(folder / f"{job.name}.inp", drive, model, list(job.path), touch, friction,
+                                      job.foundation, final_outputs=False, hold=True, increments=job.increments(),
+                                      mean_bore=mean_bore)
+                 for job in pending}  # fmt: skip
         cancel = threading.Event()  # one run failed or the command was interrupted: the others end too
         with ThreadPoolExecutor(max_workers=len(pending)) as pool:
             solving = [pool.submit(run_ccx, folder, job.name, cancel.is_set, 2 if i == 0 else 1)
@@ -304,10 +303,10 @@ def _ring_runs(drive: Drive, folder: Path, jobs: list, size: float, friction: fl
                 cancel.set()
                 raise
         wider = []
+        edge = {k for run in _runs(model.teeth, z1) for k in (run[0], run[-1])}  # the window's last pairs
         for job, frd in zip(pending, frds):
             result = _ring_result(drive, folder, job, frd, model, decks[job.name], window)
             at_peaks = [result["in_contact"][int(np.argmax(job.path))], result["in_contact"][int(np.argmin(job.path))]]
-            edge = {k for run in _runs(model.teeth, z1) for k in (run[0], run[-1])}
             if any(k in edge for teeth_now in at_peaks for k in teeth_now) and len(model.teeth) < z1:
                 wider.append(job)
             else:
