@@ -316,6 +316,9 @@ def lines(sheet: dict) -> list[str]:
                        f" {s['tangential_n']:,.0f} N round, from {s['first_deg']:+.0f} to {s['last_deg']:+.0f} deg"
                        f" (centre {s['centre_deg']:+.1f} deg); depth left at the most loaded tooth"
                        f" {s['tip_overlap_mm'] * 1e3:.0f} um, at the least {s['least_overlap_mm'] * 1e3:.0f} um")  # fmt: skip
+            if all(math.isfinite(x.get(k, math.nan)) for x, k in ((s, "ball_load_n"), (r, "foundation_ball_load_n"))):
+                out.append(f"  ratcheting by FE: the most loaded ball carries {s['ball_load_n']:,.0f} N at the peak; the"
+                           f" balls' foundation is their secant at {r['foundation_ball_load_n']:,.0f} N")  # fmt: skip
     return out
 
 

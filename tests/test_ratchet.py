@@ -148,8 +148,9 @@ def test_the_peaks_shape_reads_the_rings_openings_the_lobes_forces_and_the_depth
     per_tooth = np.zeros(z1)
     per_tooth[teeth] = np.hypot(radial, tangential)
     flanks = FlankForces(per_tooth, 0.0, on_cs, acting_at)
-    shape = peak_shape(drive, model, disp, flanks, teeth, 0.0)
+    shape = peak_shape(drive, model, disp, flanks, teeth, 0.0, 2000.0)
     assert shape.cs_opening_mm == pytest.approx(0.1, abs=1e-9)
+    assert shape.ball_load_n == pytest.approx(2000.0 * 0.05, rel=1e-4)  # the bore gives 0.05 mm all round
     assert shape.bore_give_mm == pytest.approx(0.05, abs=1e-6)
     assert shape.separation_mm == pytest.approx(0.15, abs=1e-6)
     assert shape.radial_n == pytest.approx(radial.sum() / 2, rel=1e-9)
@@ -167,9 +168,9 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
 
     drive = Drive(_design(0.0))
     sheet = datasheet.build(drive, None)
-    shape = PeakShape(0.270, 0.089, 9350.0, 19000.0, -9.5, -42.0, 10.0, 0.041, 0.012)
+    shape = PeakShape(0.270, 0.089, 9350.0, 19000.0, -9.5, -42.0, 10.0, 0.041, 0.012, 6540.0)
     run = FeRatchet(1520.9, 0.01317, True, sheet["ratcheting_torque_nm"], ((0.0, 0.0), (0.01317, 1520.9)), 46, 0.1,
-                    1136.0, 1000, 0.6, 60.0, 1209.0, shape)  # fmt: skip
+                    1136.0, 1000, 0.6, 60.0, 1209.0, shape, foundation_ball_load_n=6050.0)  # fmt: skip
     sheet["details"]["ratcheting_fe"] = run.to_json()
     printed = [line for line in datasheet.lines(sheet) if "at the FE's peak" in line]
     assert len(printed) == 1
@@ -178,6 +179,8 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
                  "from -42 to +10 deg", "centre -9.5 deg", "most loaded tooth 41 um", "at the least 12 um"):
         assert part in printed[0], (part, printed[0])
     assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
+    balls = [line for line in datasheet.lines(sheet) if "most loaded ball carries" in line]
+    assert len(balls) == 1 and "6,540 N" in balls[0] and "secant at 6,050 N" in balls[0], balls
     # a peak found before the turn's short increments is said so; one found within them is not
     early = [line for line in datasheet.lines(sheet) if "short increments" in line]
     for before, said in ((True, 1), (False, 0)):
@@ -211,22 +214,31 @@ def test_the_outer_race_is_a_ring_of_sb_on_the_foundations_layer(ring):
     assert depth == pytest.approx(LAYER_MM) and len(rings) == 1
 
 
-def test_the_ride_over_foundation_follows_hertz_from_the_rated_one():
-    """Hertz: a ball's approach goes as Q^(2/3), so its secant stiffness as Q^(1/3) and its tangent is 1.5 times its
-    secant. The ride-over foundation (secant at the closed form's ball load) over the rated one (tangent at
-    Stribeck's 5 F/Z) is then (Q_ride / Q_rated)^(1/3) / 1.5."""
-    from hdcad.fem.bearing import bearing_of, drive_foundation
+def test_the_ride_over_foundation_gives_each_ball_its_secant_at_the_estimates_load():
+    """The layer's pressure acts at its middle radius r: a ball's share of it (2 pi r b / Z) is the ball's secant
+    Q / (c Q^(2/3)) at the estimate's most loaded ball. The wind-up's layer, on the bore with no race under it,
+    gives each ball its tangent at Stribeck's 5 F/Z: Hertz's secant goes as Q^(1/3) and its tangent is 1.5 times
+    it, so the two foundations' ratio follows."""
+    from hdcad.fem.bearing import LAYER_MM, bearing_of, drive_foundation, layer_radius
     from hdcad.fem.ratchet import ride_over_foundation
     from hdcad.model.sizes import cad_sizes
-    from hdcad.strength.ratcheting import ball_load, support_of
+    from hdcad.strength.ratcheting import spread_lobe, support_of
 
     drive = Drive(_design(0.0))
+    support = support_of(drive.design, cad_sizes(drive.design))
+    ride, Q = ride_over_foundation(drive)
+    assert Q == pytest.approx(float(spread_lobe(support, drive.gear, drive.geometry).ball_load_n[0]), rel=1e-12)
+    bearing, b = support.bearing, drive.sizes.face_width
+    r = drive.gear.bore_diameter / 2 - drive.gear.bearing_thickness - LAYER_MM / 2
+    assert layer_radius(drive, race=True) == pytest.approx(r, rel=1e-12)
+    assert ride * 2 * math.pi * r * b / bearing.balls == pytest.approx(Q / bearing.approach(Q), rel=1e-9)
     rated, force, _ = drive_foundation(drive)
-    ride, P = ride_over_foundation(drive)
-    Q = float(ball_load(support_of(drive.design, cad_sizes(drive.design)), P))
     q_rated = 5.0 * force / bearing_of(drive).balls
-    assert ride / rated == pytest.approx((Q / q_rated) ** (1 / 3) / 1.5, rel=1e-6)
-    assert ride > rated  # the balls stiffen under the ride-over's load
+    # the wind-up's layer lies on the bore, with no race under it
+    assert rated * 2 * math.pi * (r + drive.gear.bearing_thickness) * b / bearing.balls == pytest.approx(
+        bearing.ball_stiffness(q_rated), rel=1e-9)
+    assert ride / rated == pytest.approx((Q / q_rated) ** (1 / 3) / 1.5 * (r + drive.gear.bearing_thickness) / r, rel=1e-6)
+    assert Q > q_rated  # the balls are loaded harder at the ride-over than at the rated torque
 
 
 @pytest.mark.slow

@@ -127,16 +127,17 @@ def test_lost_motion_and_hysteresis_of_a_known_loop():
 
 
 def test_the_lobe_loads_of_a_pressure_of_known_shape():
-    """BearingContact's resultant of each half against the integrals of a pressure over a ring of radius r and
-    width b: a uniform pressure p on one half gives 2 p r b, and p0 cos 2phi on both halves (phi from the major
-    axis) (2/3) p0 r b each."""
+    """BearingContact's resultant of each half against the integrals of a pressure over a ring of width b at the
+    layer's middle radius r (the bore LAYER_MM / 2 outside it): a uniform pressure p on one half gives 2 p r b,
+    and p0 cos 2phi on both halves (phi from the major axis) (2/3) p0 r b each."""
     from hdcad.fem.torque import LAYER_MM, BearingContact
 
     r, b, k, n = 30.0, 10.0, 400.0, 3600
     phi = (np.arange(n) + 0.5) * 2 * np.pi / n  # from the y axis, the major axis
     normal = np.column_stack([np.sin(phi), np.cos(phi)])
-    ring = BearingContact(np.arange(n) + 1, np.arange(n) + n + 1, r * normal, (r - LAYER_MM) * normal,
-                          np.full(n, 2 * np.pi * r / n), normal)  # fmt: skip
+    bore = r + LAYER_MM / 2
+    ring = BearingContact(np.arange(n) + 1, np.arange(n) + n + 1, bore * normal, (bore - LAYER_MM) * normal,
+                          np.full(n, 2 * np.pi * bore / n), normal)  # fmt: skip
     held = np.zeros((n, 3))
 
     def pressed(pressure):  # the bore moved in by the compression that gives this pressure

@@ -7,6 +7,16 @@ from ..strength.hertz import Bearing, ring_force
 from ..strength.life import lobe_load
 from ..strength.ratcheting import contact_angle, contact_radius
 
+#: Thickness (mm) of the layer of elements that carries the elastic bearing under the bore.
+LAYER_MM = 0.5
+
+
+def layer_radius(drive, race: bool = False) -> float:
+    """The middle radius (mm) of the balls' layer under the bore (under the outer race, with race): where the
+    foundation's pressure acts, so that Z balls spread over its circle give each ball's share its own stiffness."""
+    gear = drive.gear
+    return gear.bore_diameter / 2.0 - (gear.bearing_thickness if race else 0.0) - LAYER_MM / 2.0
+
 
 def bearing_of(drive) -> Bearing:
     """The bearing of a drive's design: [cad] balls and ball_diameter, the race Sb, the bore Db."""
@@ -36,4 +46,5 @@ def drive_foundation(drive) -> tuple[float, float, float]:
     geo, module = drive.geometry, drive.gear.module
     force = float(lobe_load(drive.design.load.rated_torque, float(contact_radius(geo, module)),
                             float(contact_angle(geo, module)), rim_force(drive)))  # fmt: skip
-    return bearing.foundation(force, drive.sizes.face_width), force, bearing.ball_stiffness(bearing.radial_load(force))
+    k = bearing.foundation(force, drive.sizes.face_width, layer_radius(drive))  # the wind-up's layer: no race
+    return k, force, bearing.ball_stiffness(bearing.radial_load(force))

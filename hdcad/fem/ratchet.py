@@ -27,8 +27,9 @@ import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..strength.ratcheting import Support, ratcheting_torque, support_of
+from ..strength.ratcheting import Support, ratcheting_torque, spread_lobe, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
+from .bearing import layer_radius
 from .cam import bore_position
 from .torque import (DRIVE_SPRING, FlankForces, _build, _lobe_angle, _Model, _polar, _touch_rotation, _window,
                      flanks_in_contact, write_deck)  # fmt: skip
@@ -83,6 +84,7 @@ class PeakShape:
     last_deg: float  # to
     tip_overlap_mm: float  # the most loaded tooth's tip corner radially past the tip of the tooth it pushes
     least_overlap_mm: float  # the smallest of those over the teeth in contact: the depth left before one rides over
+    ball_load_n: float = math.nan  # the most loaded ball: the bore's largest give times a ball's share of the layer
 
     @property
     def separation_mm(self) -> float:
@@ -94,8 +96,9 @@ class PeakShape:
 
 
 def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForces, in_contact: list[int],
-               rotation: float) -> PeakShape:  # fmt: skip
-    """The peak's PeakShape from its displacements (deck numbering), flank forces and output rotation (rad)."""
+               rotation: float, ball_stiffness: float = math.nan) -> PeakShape:  # fmt: skip
+    """The peak's PeakShape from its displacements (deck numbering), flank forces and output rotation (rad);
+    ball_stiffness: a ball's share of the foundation's layer (N/mm), for the most loaded ball's load."""
     n_fs = len(model.fs_nodes)
     fs_moved, cs_moved = model.fs_nodes + disp[:n_fs, :2], model.cs_nodes + disp[n_fs:, :2]
     sector = math.radians(AXIS_SECTOR_DEG)
@@ -106,9 +109,8 @@ def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForce
     outer = model.outer[on_axis(model.cs_nodes[model.outer])]
     radial_dir = model.cs_nodes[outer] / np.hypot(*model.cs_nodes[outer].T)[:, None]
     cs_opening = float(np.mean(np.einsum("ni,ni->n", disp[n_fs + outer, :2], radial_dir)))
-    bore = model.bore[on_axis(model.fs_nodes[model.bore])]
-    at_rest = np.hypot(*bore_position(drive, model.fs_nodes[bore], rotation).T)
-    bore_give = float(np.mean(at_rest - np.hypot(*fs_moved[bore].T)))
+    give = np.hypot(*bore_position(drive, model.fs_nodes[model.bore], rotation).T) - np.hypot(*fs_moved[model.bore].T)
+    bore_give = float(np.mean(give[on_axis(model.fs_nodes[model.bore])]))
 
     teeth = np.asarray(in_contact, dtype=int)
     where, force = flanks.acting_at[teeth], flanks.on_cs[teeth]
@@ -130,7 +132,7 @@ def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForce
     most = int(np.argmax(flanks.per_tooth[teeth]))
     return PeakShape(cs_opening, bore_give, float(radial.sum() / 2), float(tangential.sum() / 2),
                      float(np.sum(from_axis * tangential) / np.sum(tangential)), float(from_axis.min()),
-                     float(from_axis.max()), overlaps[most], min(overlaps))  # fmt: skip
+                     float(from_axis.max()), overlaps[most], min(overlaps), ball_stiffness * float(give.max()))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -142,7 +144,7 @@ class FeRatchet:
     curve: tuple  # (rotation rad, torque N m) of every converged increment of the turn
     teeth_in_contact: int  # flexspline teeth in contact at the peak (torque.flanks_in_contact)
     friction: float
-    foundation_n_per_mm3: float
+    foundation_n_per_mm3: float  # taken at foundation_ball_load_n (ride_over_foundation)
     nodes: int
     mesh_size_mm: float
     seconds: float
@@ -152,6 +154,7 @@ class FeRatchet:
     beyond_refined: int = 0  # teeth in contact at the peak outside the refined sectors (TIP_SECTOR_DEG)
     fine_from_rad: float = math.nan  # the turned node's rotation from which the increments are short (FINE_FROM)
     peak_before_fine: bool = False  # the peak came before the short increments: it is found to TURN_INCREMENT only
+    foundation_ball_load_n: float = math.nan  # the ball load the foundation's secant is taken at (shape.ball_load_n: the FE's)
     directory: Path = field(default=Path("."), repr=False)
 
     @property
@@ -173,23 +176,21 @@ class FeRatchet:
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds, "flank_torque_nm": self.flank_torque_nm,
                 "flank_share": self.flank_share, "tip_size_mm": self.tip_size_mm, "beyond_refined": self.beyond_refined,
                 "fine_from_rad": self.fine_from_rad, "peak_before_fine": self.peak_before_fine,
+                "foundation_ball_load_n": self.foundation_ball_load_n,
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
-    """The balls' foundation (N/mm^3) of the ratcheting run and the lobe load (N) it is taken at: the secant
-    stiffness of the most loaded ball where the axis-load closed form finds the ride-over (its Q under the lobe's load
-    P), spread as the rated run's foundation is (Z balls over the pitch circle and the face width)."""
-    from ..strength.ratcheting import ball_load, ride_over_load
-
+    """The balls' foundation (N/mm^3) of the ratcheting run and the ball load Q (N) it is taken at: the secant
+    stiffness Q/(c Q^(2/3)) of the most loaded ball where the estimate finds the ride-over (spread_lobe's Q), Z
+    balls over the circle of the layer under the race (bearing.layer_radius) and the face width, so that each
+    ball's share of the layer is its secant."""
     design = drive.design
     support = support_of(design, drive.sizes) if support is None else support
-    g = drive.geometry
-    P = float(ride_over_load(support, float(g.h0) * design.gear.module, g.rf2))
-    Q = float(ball_load(support, P))
+    Q = float(spread_lobe(support, design.gear, drive.geometry).ball_load_n[0])
     bearing = support.bearing
     secant = Q / bearing.approach(Q)
-    return secant * bearing.balls / (math.pi * bearing.pitch_diameter * drive.sizes.face_width), P
+    return bearing.spread(secant, layer_radius(drive, race=True), drive.sizes.face_width), Q
 
 
 def _torque_curve(folder: Path, job: str, rot: int):
@@ -230,6 +231,7 @@ class RatchetDeck:
     refined: np.ndarray  # the flexspline teeth whose tops are meshed at the tip size
     support: Support
     foundation: float
+    ball_load: float  # the ball load (N) the foundation is taken at
     fine_from: float  # the turned node's rotation (rad) from which the increments are short (inf: none)
     turn: float  # the turn beyond the touch (rad)
 
@@ -246,13 +248,13 @@ def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, ti
     model = _build(drive, mesh_size, teeth, spaces, None if tip_size is None else (tip_size, refined))
     touch = _touch_rotation(drive, g_model)
     support = support_of(drive.design, drive.sizes)
-    foundation, _ = ride_over_foundation(drive, support)
+    foundation, ball_load = ride_over_foundation(drive, support)
     turn = TURN_PITCHES * 2.0 * math.pi / drive.gear.z1 if turn is None else turn
     rot, n_nodes = write_deck(path, drive, model, [], touch, friction, foundation, final_outputs=False, free_ring=True,
                               turn_to=touch + turn, race=True, turn_increment=turn_increment, mean_bore=True,
                               fine=fine)  # fmt: skip
     return RatchetDeck(model, rot, n_nodes, refined if tip_size is not None else np.arange(drive.gear.z1), support,
-                       foundation, math.inf if fine is None else touch + fine[0] * turn, turn)  # fmt: skip
+                       foundation, ball_load, math.inf if fine is None else touch + fine[0] * turn, turn)  # fmt: skip
 
 
 def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
@@ -288,10 +290,11 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     if disp is None:
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
     flanks, in_contact = flanks_in_contact(drive, model, disp)
-    shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]))
+    per_ball = foundation / support.bearing.spread(1.0, layer_radius(drive, race=True), drive.sizes.face_width)
+    shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]), per_ball)
     analytic = float(ratcheting_torque(support, design.gear, drive.geometry))
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
-                    deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), folder)  # fmt: skip
+                    deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), deck.ball_load, folder)  # fmt: skip

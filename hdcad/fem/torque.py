@@ -49,6 +49,7 @@ from .calculix import (
     set_lines,
     von_mises,
 )
+from .bearing import LAYER_MM
 from .cam import bore_position, bore_turn_rate
 from .mesh import boundary_edges, half_plane, mesh_surface, toothed_loop
 from .study import Study, json_line, ring_theory_mpa, stress_location
@@ -301,8 +302,6 @@ def _touch_rotation(drive: Drive, g: np.ndarray) -> float:
     return TOUCH_FACTOR * float(g.min()) / (drive.geometry.r * math.cos(math.radians(drive.gear.alpha_deg)))
 
 
-#: Thickness (mm) of the layer of elements that carries the elastic bearing under the bore.
-LAYER_MM = 0.5
 #: Shear modulus of the bearing layer in the radial-tangential plane, in units of the steel's: the outer race
 #: pressed into the bore ties it tangentially, so the layer's shear must not add the compliance of a steel
 #: layer LAYER_MM thick to the path of the torque.
@@ -370,7 +369,9 @@ class BearingContact:
         adds little to the lobe's resultant."""
         gap = (self.bore_xy + u_bore[:, :2] - self.held_xy - u_held[:, :2]) * self.normal
         pressure = foundation * (LAYER_MM - gap.sum(axis=1))
-        force = -(pressure * self.weight * face_width)[:, None] * self.normal  # on the bearing, inward
+        # the pressure acts at the layer's middle (bearing.layer_radius), the weights are the bore's lengths
+        middle = 0.5 * (1.0 + np.hypot(*self.held_xy.T) / np.hypot(*self.bore_xy.T))
+        force = -(pressure * self.weight * middle * face_width)[:, None] * self.normal  # on the bearing, inward
         if self.half_ring:  # the half ring's cut runs near the minor axis: its half is one lobe's zone
             return np.full(2, np.hypot(*force.sum(axis=0)))
         upper = self.bore_xy[:, 1] > 0  # the major axis is the y axis (hdcad.fem.cam)

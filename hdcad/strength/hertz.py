@@ -142,11 +142,16 @@ class Bearing:
         """The most loaded ball's load (N) when the bearing carries a radial force (N) (Stribeck)."""
         return STRIBECK * ring_force / self.balls
 
-    def foundation(self, ring_force: float, face_width: float) -> float:
+    def foundation(self, ring_force: float, face_width: float, radius: float) -> float:
         """Stiffness of the elastic foundation under the bore, N/mm^3 (pressure per radial approach): the ball
-        stiffness at the most loaded ball's load spread over the pitch circle and the face width."""
-        k_ball = self.ball_stiffness(self.radial_load(ring_force))
-        return k_ball * self.balls / (math.pi * self.pitch_diameter * face_width)
+        stiffness at the most loaded ball's load spread over the circle of that radius (mm), where the
+        foundation's pressure acts, and the face width, so that each ball's share of it is the ball's own."""
+        return self.spread(self.ball_stiffness(self.radial_load(ring_force)), radius, face_width)
+
+    def spread(self, ball_stiffness: float, radius: float, face_width: float) -> float:
+        """A ball's stiffness (N/mm) as a foundation's (N/mm^3): Z balls over the circle of that radius (mm) and
+        the face width."""
+        return ball_stiffness * self.balls / (2.0 * math.pi * radius * face_width)
 
 
 def ring_force(E_mpa: float, width: float, thickness: float, radius: float, w0: float) -> float:

@@ -20,8 +20,7 @@ ring ahead of themselves, deform the two rings by their Fourier series (spread_s
 
 axis_load_torque is the same lobe with all its load at one point of the axis: the closed forms of
 Roark's ring under two opposite loads (table 9.2 case 1) with its hoop's stretch, and Hetenyi's beam
-on an elastic foundation for the rim on the balls. It checks the series, and it gives the lobe loads
-the FE ratcheting run sizes its foundation by.
+on an elastic foundation for the rim on the balls. It checks the series.
 """
 
 from __future__ import annotations
