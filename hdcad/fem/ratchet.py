@@ -258,9 +258,10 @@ def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, ti
 
 
 def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SIZE_MM,
-                  friction: float | None = None, tip_size: float | None = RATCHET_TIP_SIZE_MM) -> FeRatchet:  # fmt: skip
-    """The FE ratcheting torque of a drive's design section, run in folder (CalculiX); tip_size None leaves the
-    teeth's tops at mesh_size."""
+                  friction: float | None = None, tip_size: float | None = RATCHET_TIP_SIZE_MM,
+                  threads: int = 2) -> FeRatchet:  # fmt: skip
+    """The FE ratcheting torque of a drive's design section, run in folder (CalculiX, on that many threads);
+    tip_size None leaves the teeth's tops at mesh_size."""
     start = time.perf_counter()
     design = drive.design
     friction = design.material.friction if friction is None else float(friction)
@@ -274,7 +275,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     model, rot, n_nodes, support, foundation = deck.model, deck.rot, deck.nodes, deck.support, deck.foundation
     try:  # ended once the torque has fallen past its peak: the rest of the turn is the teeth riding over
         held = PEAK_HELD_TURN * deck.turn
-        run_ccx(folder, job, stop=lambda: _past_peak(*_torque_curve(folder, job, rot)[1:], held))
+        run_ccx(folder, job, stop=lambda: _past_peak(*_torque_curve(folder, job, rot)[1:], held), threads=threads)
         stopped = False
     except RuntimeError:
         stopped = True  # the increments fell below the smallest: what converged before is the result
