@@ -400,8 +400,7 @@ def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="the estimate leaves out the teeth past the axis that the wind-up brings into"
-                   " corner contact, and stands above the FE by more than 15 % on the optimum and the deep design"
-                   " (hdcad/MODEL.md 12.1)")
+                   " corner contact, and stands above the FE by more than 15 % on all three (hdcad/MODEL.md 12.1)")
 def test_the_estimate_meets_the_fe_within_15_percent(three, ccx):
     for name, (_, run) in three.items():
         assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)
