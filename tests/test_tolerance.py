@@ -263,3 +263,31 @@ def test_the_tolerance_text_against_design_files_analysed_one_by_one(design, tmp
     row = next(line for line in text.splitlines() if "delivered Phi_a" in line).split()
     assert [float(row[i]) for i in (5, 8, 11)] == pytest.approx([p05, p50, p95], abs=1.5e-3)
     assert f"worst sample: min g {min(clearance):.3f} um" in text
+
+
+def test_the_robust_starts_margins_are_the_active_constraints_falls_only(design):
+    """The robust search's start is held inside each active constraint's fall over the sample, from its nominal
+    value (hdcad/MODEL.md 9): the margin is that fall, computed by hand here; the constraints switched off (the
+    strength constraints without their minimum) are not evaluated, get none, and raise no warning."""
+    import warnings
+
+    from hdcad.model.problem import PLANAR, SearchProblem
+    from hdcad.model.robust import START_QUANTILE, RobustProblem
+    from hdcad.model.tolerance import evaluate_samples
+
+    space = SearchProblem(design, None, PLANAR)
+    deviations = design.tolerances.sample(200, 3)
+    problem = RobustProblem(space, deviations, 1.0, 1.5, 0.05, 0.99)
+    z = space.free(design.mesh.vector())[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        drops = problem.drops(z)
+    ev = evaluate_samples(design, space.full(z), np.vstack([np.zeros((1, 7)), deviations]), problem.step,
+                          space.sections)  # fmt: skip
+    assert not problem.mask.all() and np.all(drops[~problem.mask] == 0.0)
+    assert np.all(np.isnan(ev.constraints[:, ~problem.mask]))  # what the warning came from
+    for k in np.flatnonzero(problem.mask):
+        column = np.where(np.isneginf(ev.constraints[:, k]), -1e3, ev.constraints[:, k])
+        fall = column[0] - np.quantile(column[1:][~np.isnan(column[1:])], START_QUANTILE)
+        assert drops[k] == pytest.approx(max(fall, 0.0), rel=1e-12, abs=1e-15)
+    assert drops.max() > 0

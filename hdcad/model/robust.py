@@ -191,9 +191,10 @@ class RobustProblem:
         """Each active constraint's fall at START_QUANTILE of the sample, from its nominal value (units of g)."""
         ev = evaluate_samples(self.design, self.search.full(z), np.vstack([np.zeros((1, 7)), self.deviations]),
                               self.step, self.search.sections)  # fmt: skip
-        cons = np.where(np.isneginf(ev.constraints), -1e3, ev.constraints)
-        low = np.nanquantile(cons[1:], START_QUANTILE, axis=0)
-        return np.where(self.mask, np.maximum(cons[0] - low, 0.0), 0.0)
+        cons = np.where(np.isneginf(ev.constraints), -1e3, ev.constraints)[:, self.mask]
+        drops = np.zeros(len(self.mask))  # the constraints switched off are not evaluated (NaN): no margin
+        drops[self.mask] = np.maximum(cons[0] - np.nanquantile(cons[1:], START_QUANTILE, axis=0), 0.0)
+        return drops
 
 
 @dataclass(frozen=True)
