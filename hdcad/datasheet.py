@@ -319,6 +319,10 @@ def lines(sheet: dict) -> list[str]:
             if all(math.isfinite(x.get(k, math.nan)) for x, k in ((s, "ball_load_n"), (r, "foundation_ball_load_n"))):
                 out.append(f"  ratcheting by FE: the most loaded ball carries {s['ball_load_n']:,.0f} N at the peak; the"
                            f" balls' foundation is their secant at {r['foundation_ball_load_n']:,.0f} N")  # fmt: skip
+        if math.isfinite(r.get("rings_scale", math.nan)):
+            out.append(f"  ratcheting by FE: the estimate's rings under the FE's flank forces at its peak (friction in)"
+                       f" ride over at {r['rings_scale']:.2f} times them, {r['rings_nm']:,.0f} N m, at the tooth at"
+                       f" {r['rings_at_deg']:+.1f} deg")  # fmt: skip
     return out
 
 

@@ -163,6 +163,12 @@ class Drive:
         """One pitch sector of the circular spline's tooth ring, with the [cad] root fillet."""
         return circular_spline_outline(self.design, self.sizes.root_fillet, self.geometry)
 
+    def tip_rounded_outlines(self, radius: float) -> tuple[RingOutline, RingOutline]:
+        """The flexspline's and the circular spline's outlines (design section) with each tip's corners rounded by an
+        arc of that radius (mm) tangent to the flank and the tip circle."""
+        return (flexspline_outline(self.design, self._fillet_modules, self.geometry, radius),
+                circular_spline_outline(self.design, self.sizes.root_fillet, self.geometry, radius))  # fmt: skip
+
     @cached_property
     def analysis(self) -> dict:
         """Every number of the model for this design (hdcad analyze --json)."""

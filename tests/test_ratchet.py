@@ -16,18 +16,11 @@ import pytest
 
 from conftest import ROOT
 from hdcad.drive import Drive
-from hdcad.model.design import Mesh, load_design
+from benchmarks.designs import DEPTHS, face_optimum
+from hdcad.model.design import load_design
 
 FEASIBLE = ROOT / "tests" / "benchmarks" / "xb60-feasible.toml"
-#: The face optimum of the XB60 (tests/benchmarks/bench_stiffness.py's), and its teeth 0.2 module shallower
-#: and deeper at both tips: three working depths.
-OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
-DEPTHS = {"shallow": -0.2, "optimum": 0.0, "deep": 0.2}
-
-
-def _design(change: float):
-    mesh = dict(OPTIMUM, h1=OPTIMUM["h1"] + change, h2=OPTIMUM["h2"] + change)
-    return load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(Mesh(**mesh))
+_design = face_optimum  # the face optimum, its teeth changed by DEPTHS' change: three working depths
 
 
 def _equations(lines: list[str]) -> list[list[tuple[int, int, float]]]:
@@ -181,6 +174,11 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
     assert run.to_json()["peak_shape"]["separation_mm"] == pytest.approx(0.359)
     balls = [line for line in datasheet.lines(sheet) if "most loaded ball carries" in line]
     assert len(balls) == 1 and "6,540 N" in balls[0] and "secant at 6,050 N" in balls[0], balls
+    assert not [line for line in datasheet.lines(sheet) if "rings under" in line]  # a run without the rings' check
+    sheet["details"]["ratcheting_fe"] = dataclasses.replace(run, rings_nm=1490.0, rings_at_deg=12.7,
+                                                            rings_scale=0.98).to_json()  # fmt: skip
+    rings = [line for line in datasheet.lines(sheet) if "rings under" in line]
+    assert len(rings) == 1 and "0.98 times" in rings[0] and "1,490 N m" in rings[0] and "+12.7 deg" in rings[0], rings
     # a peak found before the turn's short increments is said so; one found within them is not
     early = [line for line in datasheet.lines(sheet) if "short increments" in line]
     for before, said in ((True, 1), (False, 0)):
@@ -295,7 +293,78 @@ def test_the_ratchets_mesh_refines_the_tops_of_the_teeth_near_the_lobes(tmp_path
     for model, teeth in ((deck.model, far), (plain.model, near)):
         coarse = _face_lengths(model, teeth, top[0] - 0.3, top[1], z1)
         assert len(coarse) < len(fine) / 2 and np.median(coarse) > 0.2, (len(coarse), np.median(coarse))
-    assert np.array_equal(deck.model.cs_nodes, plain.model.cs_nodes)
+    assert np.allclose(deck.model.cs_nodes, plain.model.cs_nodes, rtol=0, atol=1e-8)  # the CS's mesh is its own
+    # both parts' tips are rounded: no node at the sharp outline's tip corners, and nodes along every round
+    from hdcad.fem.ratchet import RATCHET_TIP_ROUND
+    from hdcad.model.outline import Arc, Involute, rotate
+
+    rho = RATCHET_TIP_ROUND * drive.gear.module
+    for nodes, sharp, rounded in zip((deck.model.fs_nodes, deck.model.cs_nodes),
+                                     (drive.flexspline_outline, drive.circular_spline_outline),
+                                     drive.tip_rounded_outlines(rho)):  # fmt: skip
+        turns = 2 * np.pi * np.arange(sharp.teeth) / sharp.teeth
+        flanks = [seg for seg in sharp.segments if isinstance(seg, Involute)]
+        tip = g.ra1 if sharp is drive.flexspline_outline else g.ra2
+        corners = np.concatenate([rotate(np.stack([seg.point(tip) for seg in flanks]), a) for a in turns])
+        gap = np.hypot(*(nodes[:, None, :] - corners[None]).T).min(axis=1)
+        assert gap.min() > 0.1 * rho, gap.min()
+        round_ = next(seg for seg in rounded.segments if isinstance(seg, Arc) and abs(seg.radius - rho) < 1e-12)
+        centres = np.stack([rotate(np.array([round_.cx, round_.cy]), a) for a in turns])
+        on_round = np.abs(np.hypot(*(nodes[:, None, :] - centres[None]).T) - rho) < 1e-7
+        assert on_round.sum(axis=1).min() >= 3, on_round.sum(axis=1).min()  # ends and a middle, at least
+
+
+def _ends(seg):
+    """A segment's two end points and its unit tangents there, in its direction of travel."""
+    from hdcad.model.outline import Arc
+
+    if isinstance(seg, Arc):
+        b = np.array([seg.beta0, seg.beta1])
+        points = np.column_stack([seg.cx + seg.radius * np.sin(b), seg.cy + seg.radius * np.cos(b)])
+        tangents = np.sign(seg.beta1 - seg.beta0) * np.column_stack([np.cos(b), -np.sin(b)])
+        return points, tangents
+    h = 1e-7 * np.sign(seg.r1 - seg.r0)
+    points = seg.point(np.array([seg.r0, seg.r1]))
+    tangents = seg.point(np.array([seg.r0 + h, seg.r1])) - seg.point(np.array([seg.r0, seg.r1 - h]))
+    return points, tangents / np.hypot(*tangents.T)[:, None]
+
+
+@pytest.mark.parametrize("part", ["flexspline", "circular_spline"])
+def test_the_tip_round_is_an_arc_tangent_to_the_flank_and_the_tip_circle(part):
+    """The ratcheting run's outlines: each tip corner is an arc of the round's radius whose ends meet the flank and
+    the tip circle with their tangents, its centre the radius away from the flank and inside the tip circle; the
+    outline stays closed; the tooth loses a sliver at each corner; a round wider than the tip is refused."""
+    from hdcad.fem.ratchet import RATCHET_TIP_ROUND
+    from hdcad.model.design import DesignError
+    from hdcad.model.outline import Arc, Involute, circular_spline_outline, flexspline_outline
+
+    drive = Drive(_design(0.0))
+    m, g = drive.gear.module, drive.geometry
+    rho = RATCHET_TIP_ROUND * m
+    index = 0 if part == "flexspline" else 1
+    sharp = (drive.flexspline_outline, drive.circular_spline_outline)[index]
+    rounded = drive.tip_rounded_outlines(rho)[index]
+    tip, tooth_side = (g.ra1, -1.0) if index == 0 else (g.ra2, +1.0)  # the round's centre inside the tooth
+    rounds = [k for k, seg in enumerate(rounded.segments) if isinstance(seg, Arc) and abs(seg.radius - rho) < 1e-12]
+    assert len(rounds) == 2 and len(rounded.segments) == len(sharp.segments) + 2
+    segments = rounded.segments
+    for k in rounds:
+        seg = segments[k]
+        assert abs(math.hypot(seg.cx, seg.cy) - (tip + tooth_side * rho)) < 1e-9  # tangent to the tip circle
+        flank = next(s for s in segments[k - 1 : k + 2] if isinstance(s, Involute))
+        assert abs(float(flank.distance(np.array([seg.cx, seg.cy]))) - rho) < 1e-9  # and to the flank
+        for before, after in ((segments[k - 1], seg), (seg, segments[k + 1])):
+            (_, end), (start, _) = _ends(before)[0], _ends(after)[0]
+            (_, t_end), (t_start, _) = _ends(before)[1], _ends(after)[1]
+            assert np.hypot(*(end - start)) < 1e-9 and np.hypot(*(t_end - t_start)) < 1e-6, (before, after)
+    removed = sharp.area_sector() - rounded.area_sector()
+    # the sliver between a corner of about 115 deg (90 deg and the tip's pressure angle) and its inscribed arc
+    corner = math.radians(90.0 + 25.0)
+    sliver = rho**2 * (1.0 / math.tan(corner / 2) - (math.pi - corner) / 2)
+    assert 1.5 * sliver < tooth_side * -removed < 2.5 * sliver, (removed, sliver)  # two corners; FS area falls
+    outline = (flexspline_outline, circular_spline_outline)[index]
+    with pytest.raises(DesignError, match=f"{('FS', 'CS')[index]} tip round"):
+        outline(drive.design, None, g, 2.0 * m)
 
 
 @pytest.mark.slow
@@ -399,8 +468,19 @@ def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the estimate leaves out the teeth past the axis that the wind-up brings into"
-                   " corner contact, and stands above the FE by more than 15 % on all three (hdcad/MODEL.md 12.1)")
+def test_the_estimates_rings_under_the_fes_own_forces_ride_over_where_the_fe_does(three, ccx):
+    """The estimate's rings and ride-over (strength.ratcheting.rings_ride_over), loaded with the FE's flank forces at
+    its peak (friction in, fe_rings): the first tooth to reach its depth is the FE's foremost tooth in contact, at
+    the FE's forces within 10 %. What parts the estimate from the FE is then the load's sharing, not the rings."""
+    for name, (_, run) in three.items():
+        assert run.rings_at_deg == pytest.approx(run.shape.last_deg, abs=0.5), (name, run.rings_at_deg, run.shape)
+        assert 0.9 < run.rings_scale < 1.1, (name, run.rings_scale, run.rings_nm)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the estimate shares the load by depth to the end of the loaded side's ride-out;"
+                   " the FE's front tooth pushes on its tip edge and the lobe goes first: it stands above the FE by"
+                   " more than 15 % on all three (hdcad/MODEL.md 12.1)")
 def test_the_estimate_meets_the_fe_within_15_percent(three, ccx):
     for name, (_, run) in three.items():
         assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)

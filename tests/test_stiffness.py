@@ -247,14 +247,11 @@ def test_a_ring_on_the_free_layer_gives_way_as_hetenyis_beam_and_the_tie_stiffen
 
 # --------------------------------------------------------------------------- the loop on the FE model
 
-OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
-
-
 def _optimum_drive():
+    from benchmarks.designs import face_optimum
     from hdcad.drive import Drive
-    from hdcad.model.design import Mesh, load_design
 
-    return Drive(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)))
+    return Drive(face_optimum())
 
 
 @pytest.fixture(scope="module")
@@ -571,11 +568,12 @@ def test_the_load_section_reads_and_writes_back(tmp_path):
 def command(tmp_path_factory, ccx):
     """hdcad stiffness end to end on a coarse curve with the default flank friction (one run the tests below
     read): its folder, plot, stdout's JSON, and the staging folder's parent."""
-    from hdcad.model.design import Mesh, load_design, write_design
+    from benchmarks.designs import face_optimum
+    from hdcad.model.design import write_design
 
     tmp = tmp_path_factory.mktemp("command")
     path = tmp / "optimum.toml"
-    write_design(load_design("templates/xb60-initial.toml").with_mesh(Mesh(**OPTIMUM)), path)
+    write_design(face_optimum(), path)
     out, plot = tmp / "stiffness", tmp / "windup.png"
     run = subprocess.run([sys.executable, "-m", "hdcad.cli", "stiffness", str(path), "--levels", "2", "--mesh-size", "0.4",
                           "--peak", "120", "-o", str(out), "--plot", str(plot), "--json"],

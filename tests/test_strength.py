@@ -251,7 +251,8 @@ def test_a_lobe_held_on_the_axis_alone_is_the_closed_forms():
     share = np.zeros_like(at)
     share[0, 0] = 1.0
     depth = float(geo.h0) * m
-    P, Q, cs, fs = ride_over(support, at, share, np.array([depth]), np.array([geo.rf2]), np.array([0.0]))
+    depths = np.where(share > 0, depth, 0.0)  # the axis alone engaged
+    P, Q, cs, fs = ride_over(support, at, share, 0.0 * share, depths, np.array([geo.rf2]))
     assert cs[0, 0] + fs[0, 0] == pytest.approx(depth, rel=1e-9)
     closed = float(ride_over_load(support, depth, geo.rf2))
     assert float(ball_load(support, closed)) < closed
@@ -296,6 +297,77 @@ def test_the_spread_lobe_rides_over_on_the_axis_first(change):
     assert np.all(separation_[engaged] <= depth[engaged] + 1e-9)
     assert 8 < engaged.sum() < 60 and lobe.share[0, 0] == pytest.approx(depth[0, 0] / depth.sum())
     assert float(lobe.torque_nm[0]) < 0.9 * float(axis_load_torque(support, drive.geometry, drive.gear.module))
+
+
+@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
+def test_the_loaded_side_rides_out_from_its_far_end_and_leaves_the_estimates_arc(change):
+    """hdcad/MODEL.md 12.1's account of why the lobe ends on the estimate's arc: the load shared by depth over both
+    sides of the axis, every tangential load in the torque's sense (away from the axis on the loaded side, where
+    the working flanks close at no load: the engaged arc's mirror). Taking the loaded side's teeth out from the far
+    end in, the first tooth in mesh to reach its depth is always the foremost, at a lobe load that rises as the
+    front moves in (to within 0.2 % at its end); with the front on the axis the teeth left are the engaged arc's,
+    at spread_lobe's load."""
+    from test_ratchet import _design
+    from hdcad.strength.ratcheting import RingLoads, engaged_arc, spread_lobe
+
+    drive = Drive(_design(change))
+    support, g = support_of(drive.design, drive.sizes), drive.geometry
+    behind, depth = engaged_arc(drive.gear, g)
+    keep = depth[0] > 0
+    behind, depth = behind[0, keep], depth[0, keep]
+    at, d = np.concatenate([behind, -behind[:0:-1]]), np.concatenate([depth, depth[:0:-1]])  # the axis once
+    cot = 1.0 / math.tan(float(contact_angle(g, drive.gear.module)) - math.atan(support.friction))
+    E, b = support.E_mpa, support.face_width
+    cs_outer, rf2 = support.cs_outer_radius, float(g.rf2)
+    t, R = cs_outer - rf2, 0.5 * support.bore_diameter
+    c, s, EI = support.approach_constant, support.ball_spacing, support.bending_stiffness
+    rim = support.rim_thickness + support.bearing.race_thickness
+    ahead = np.flatnonzero(at > 0)  # the loaded side, from its far end in (at runs down to the axis there)
+    loads = []
+    for k in range(len(ahead) + 1):
+        in_mesh = np.ones(len(at), bool)
+        in_mesh[ahead[:k]] = False
+        share = np.where(in_mesh, d, 0.0) / d[in_mesh].sum()
+        ring = RingLoads(at[None], at[None], share[None], share[None] * cot)
+        cs = ring.opening(0.5 * (cs_outer + rf2), E * b * t**3 / 12, 0.0, E * b * t)[0]
+        Q = 1e3
+        for _ in range(60):  # the balls' secant at the most loaded ball, to its fixed point
+            k_w = Q ** (1 / 3) / (c * s)
+            fs = ring.opening(R, EI, k_w, E * b * rim)[0]
+            sep = cs + fs
+            ratio = np.where(in_mesh & (sep > 0), d / np.where(sep > 0, sep, 1.0), np.inf)
+            P = ratio.min()
+            Q, last = min(k_w * s * fs.max() * P, P), Q
+            if abs(Q / last - 1) < 1e-9:
+                break
+        foremost = at[in_mesh].max()
+        assert at[np.argmin(ratio)] == pytest.approx(foremost), (k, np.degrees(at[np.argmin(ratio)]), np.degrees(foremost))
+        loads.append(P)
+    # the rise: to its last step, where the one tooth left on the loaded side's axis goes (its load within 0.2 %)
+    assert np.all(np.diff(loads[:-1]) > 0) and loads[-1] > 0.998 * max(loads) and loads[-1] > 3 * loads[1], loads
+    assert loads[-1] == pytest.approx(float(spread_lobe(support, drive.gear, g).lobe_load_n[0]), rel=1e-4)
+
+
+@pytest.mark.parametrize("change", [-0.2, 0.2], ids=["shallow", "deep"])
+def test_the_rings_under_the_estimates_own_forces_ride_over_at_its_torque(change):
+    """rings_ride_over, given the estimate's own tooth forces at its ride-over (spread_lobe's shares times its P, the
+    tangential ones by the wedge), finds them at scale 1, on the axis, at the estimate's torque; moved to the other
+    side of the axis with their tangential sense kept, the same forces push the circular spline away from the axis,
+    and a tooth off the axis there rides over at a fraction of them."""
+    from test_ratchet import _design
+    from hdcad.strength.ratcheting import rings_ride_over, spread_lobe
+
+    drive = Drive(_design(change))
+    support, g, m = support_of(drive.design, drive.sizes), drive.geometry, drive.gear.module
+    lobe = spread_lobe(support, drive.gear, g)
+    P = float(lobe.lobe_load_n[0])
+    cot = 1.0 / math.tan(float(contact_angle(g, m)) - math.atan(support.friction))
+    at, radial = lobe.at[0], lobe.share[0] * P
+    found = rings_ride_over(support, drive.gear, g, at, radial, radial * cot)
+    assert found.scale == pytest.approx(1.0, rel=1e-4) and found.at_rad == 0.0
+    assert found.torque_nm == pytest.approx(float(lobe.torque_nm[0]), rel=1e-4)
+    ahead = rings_ride_over(support, drive.gear, g, -at, radial, radial * cot)
+    assert ahead.scale < 0.5 and ahead.at_rad > math.radians(5), ahead
 
 
 def test_the_spread_lobe_is_converged_in_its_modes_and_points(monkeypatch):

@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..strength.ratcheting import Support, ratcheting_torque, spread_lobe, support_of
+from ..strength.ratcheting import Support, ratcheting_torque, rings_ride_over, spread_lobe, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
 from .bearing import layer_radius
 from .cam import bore_position
@@ -41,6 +41,13 @@ RATCHET_MESH_SIZE_MM = 0.6
 #: face-to-face contact at the flexspline's integration points, so with faces of RATCHET_MESH_SIZE_MM a tip corner
 #: meeting a flank sinks micrometres into it unresisted; faces of a tenth of a millimetre hold it.
 RATCHET_TIP_SIZE_MM = 0.1
+#: Radius of the tips' corners of both parts, in modules: an arc tangent to the flank and the tip circle. Where
+#: the teeth ride over, their tips meet corner to corner; sharp, the corners of face-to-face contact cross each
+#: other by micrometres, and the flexspline's flank points inside the circular spline's corner are pushed along
+#: its tip land's normal, radially (MODEL.md 12.1). Rounded, the contact's normal turns from the flank's to the
+#: tip's over the round, as on a real tooth's tip edge. The round takes the flanks' last twentieth of a module
+#: or so from each tip.
+RATCHET_TIP_ROUND = 0.05
 #: Half-width (deg) of the sectors about the major axis where the teeth's tops are refined: the loaded teeth at the
 #: peak lie within about 55 deg of the axis on the designs run (the datasheet prints their span); a tooth in contact
 #: beyond it is counted and printed.
@@ -156,6 +163,9 @@ class FeRatchet:
     peak_before_fine: bool = False  # the peak came before the short increments: it is found to TURN_INCREMENT only
     foundation_ball_load_n: float = math.nan  # the ball load the foundation's secant is taken at (shape.ball_load_n: the FE's)
     directory: Path = field(default=Path("."), repr=False)
+    rings_nm: float = math.nan  # the estimate's rings under the FE's flank forces at the peak ride over there (fe_rings)
+    rings_at_deg: float = math.nan  # at that tooth, from the lobe's axis
+    rings_scale: float = math.nan  # at that multiple of the FE's forces (1: where the FE's peak is)
 
     @property
     def flank_share(self) -> float:
@@ -176,8 +186,24 @@ class FeRatchet:
                 "mesh_size_mm": self.mesh_size_mm, "seconds": self.seconds, "flank_torque_nm": self.flank_torque_nm,
                 "flank_share": self.flank_share, "tip_size_mm": self.tip_size_mm, "beyond_refined": self.beyond_refined,
                 "fine_from_rad": self.fine_from_rad, "peak_before_fine": self.peak_before_fine,
-                "foundation_ball_load_n": self.foundation_ball_load_n,
+                "foundation_ball_load_n": self.foundation_ball_load_n, "rings_nm": self.rings_nm,
+                "rings_at_deg": self.rings_at_deg, "rings_scale": self.rings_scale,
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
+
+
+def fe_rings(drive: Drive, support: Support, flanks: FlankForces, in_contact: list[int]):
+    """The estimate's rings (strength.ratcheting.rings_ride_over) under the flank forces of the teeth in contact at
+    the FE's peak, both lobes' teeth at their angles from their lobe's axis at half their force, with friction's
+    share at the flanks' friction coefficient against the parts' separation (as the estimate's wedge has it)."""
+    teeth = np.asarray(in_contact, dtype=int)
+    phi = _polar(flanks.acting_at[teeth])
+    force = flanks.on_cs[teeth]
+    radial = np.sin(phi) * force[:, 0] + np.cos(phi) * force[:, 1]
+    tangential = np.cos(phi) * force[:, 0] - np.sin(phi) * force[:, 1]
+    mu = support.friction  # friction on the circular spline: mu |f| across the normal, inwards
+    sense = np.sign(tangential)
+    radial, tangential = radial - mu * np.abs(tangential), tangential + mu * sense * radial
+    return rings_ride_over(support, drive.gear, drive.geometry, _lobe_angle(phi), radial / 2, tangential / 2)
 
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
@@ -238,14 +264,16 @@ class RatchetDeck:
 
 def ratchet_deck(drive: Drive, path: Path, mesh_size: float, friction: float, tip_size: float | None,
                  turn: float | None = None, turn_increment: float = TURN_INCREMENT,
-                 fine: tuple[float, float] | None = (FINE_FROM, FINE_INCREMENT)) -> RatchetDeck:  # fmt: skip
+                 fine: tuple[float, float] | None = (FINE_FROM, FINE_INCREMENT),
+                 tip_round: float = RATCHET_TIP_ROUND) -> RatchetDeck:  # fmt: skip
     """Write the ratcheting run's deck to path: the turn beyond the touch (rad; TURN_PITCHES of a pitch if None)
     in increments of at most turn_increment of it, and from fine's share of it on of at most fine's increment
-    (None: turn_increment throughout)."""
+    (None: turn_increment throughout); the tips' corners rounded by tip_round modules (0: sharp)."""
     depth = float(drive.geometry.h0) * drive.gear.module
     teeth, g_model, spaces = _window(drive, depth)  # the pairs a separation of the working depth can bring in
     refined = teeth[np.abs(_lobe_angle(2 * math.pi * teeth / drive.gear.z1)) <= math.radians(TIP_SECTOR_DEG)]
-    model = _build(drive, mesh_size, teeth, spaces, None if tip_size is None else (tip_size, refined))
+    model = _build(drive, mesh_size, teeth, spaces, None if tip_size is None else (tip_size, refined),
+                   tip_round=tip_round * drive.gear.module)  # fmt: skip
     touch = _touch_rotation(drive, g_model)
     support = support_of(drive.design, drive.sizes)
     foundation, ball_load = ride_over_foundation(drive, support)
@@ -294,8 +322,10 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     per_ball = foundation / support.bearing.spread(1.0, layer_radius(drive, race=True), drive.sizes.face_width)
     shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]), per_ball)
     analytic = float(ratcheting_torque(support, design.gear, drive.geometry))
+    rings = fe_rings(drive, replace(support, friction=friction), flanks, in_contact)
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
-                    deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), deck.ball_load, folder)  # fmt: skip
+                    deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), deck.ball_load, folder,
+                    rings.torque_nm, math.degrees(rings.at_rad), rings.scale)  # fmt: skip

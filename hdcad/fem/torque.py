@@ -235,16 +235,20 @@ def half_ring_cuts(drive: Drive) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray,
-           tips: tuple[float, np.ndarray] | None = None, half: bool = False, graded: bool = False) -> _Model:  # fmt: skip
+           tips: tuple[float, np.ndarray] | None = None, half: bool = False, graded: bool = False,
+           tip_round: float = 0.0) -> _Model:  # fmt: skip
     """The two parts' meshes and contact faces; tips = (size, teeth), if given, refines those flexspline teeth's
     tops (_tip_band_field); half: the half ring of half_ring_cuts, where the drive has one; graded: the teeth
-    outside the windowed teeth's sectors grow to OUT_OF_MESH_SIZE times size."""
+    outside the windowed teeth's sectors grow to OUT_OF_MESH_SIZE times size; tip_round: the radius (mm) of both
+    parts' tips' corners (0: sharp, the model's outlines)."""
     g = drive.geometry
     r_bore = drive.gear.bore_diameter / 2.0
     rf1, rf2 = g.rf1, g.rf2
     r_out = drive.sizes.cs_outer_diameter / 2.0
 
     cuts = half_ring_cuts(drive) if half else None
+    fs_outline, cs_outline = (drive.tip_rounded_outlines(tip_round) if tip_round > 0 else
+                              (drive.flexspline_outline, drive.circular_spline_outline))  # fmt: skip
 
     def halved(occ, ring, part: int) -> int:
         if cuts is None:
@@ -253,12 +257,12 @@ def _build(drive: Drive, size: float, teeth: np.ndarray, spaces: np.ndarray,
         return kept[0][1]
 
     def flexspline(occ):
-        rim = occ.addPlaneSurface([toothed_loop(occ, drive.flexspline_outline)])
+        rim = occ.addPlaneSurface([toothed_loop(occ, fs_outline)])
         ring, _ = occ.cut([(2, rim)], [(2, occ.addDisk(0, 0, 0, r_bore, r_bore))])
         return halved(occ, ring, 0)
 
     def circular_spline(occ):
-        hole = occ.addPlaneSurface([toothed_loop(occ, drive.circular_spline_outline)])
+        hole = occ.addPlaneSurface([toothed_loop(occ, cs_outline)])
         ring, _ = occ.cut([(2, occ.addDisk(0, 0, 0, r_out, r_out))], [(2, hole)])
         return halved(occ, ring, 1)
 

@@ -8,7 +8,8 @@ edge; nothing here imports a CAD kernel.
 
 The flanks are those of MODEL.md 2. The root is shaped as on a real tooth: a
 fillet arc tangent to the flank and to the root circle replaces the sharp corner
-of the model's outline (it lies below the working flank, in the space).
+of the model's outline (it lies below the working flank, in the space). A tip round,
+where asked for, does the same at the tip's corners, inside the tooth.
 """
 
 from __future__ import annotations
@@ -138,11 +139,13 @@ def _sector_area(seg) -> float:
 
 
 def _fillet(rb, K, root, rho, sign, inside_sign):
-    """Fillet circle of radius rho tangent to the root circle and to the right flank.
+    """Fillet circle of radius rho tangent to a circle (root: the root circle, or a tip
+    circle for a tip round) and to the right flank.
 
-    sign: +1 for an external gear (centre at root + rho), -1 for an internal one
-    (centre at root - rho). inside_sign: the sign of the signed flank distance on the
-    fillet's side (+1 out of an FS tooth, -1 inside a CS space).
+    sign: +1 where the centre lies outside that circle (root + rho: an external
+    gear's root, an internal one's tip), -1 inside it (root - rho). inside_sign: the
+    sign of the signed flank distance on the fillet's side (+1 out of an FS tooth or
+    inside a CS tooth, -1 inside an FS tooth or a CS space).
     Returns (centre beta, flank tangent radius, flank tangent point, root tangent beta).
     """
     Rc = root + sign * rho
@@ -193,11 +196,14 @@ def fillet_radius(root_space: float, requested: float) -> float:
     return max(min(requested, 0.45 * root_space), 0.0)
 
 
-def flexspline_outline(design: Design, fillet: float | None = None, geometry: Geometry | None = None) -> RingOutline:
+def flexspline_outline(design: Design, fillet: float | None = None, geometry: Geometry | None = None,
+                       tip_round: float = 0.0) -> RingOutline:  # fmt: skip
     """External FS tooth ring (undeformed), one sector from beta = -pi/z1 to +pi/z1.
 
     fillet: root fillet radius in modules (ROOT_FILLET if None); geometry: the
-    design's (Geometry.at form), derived here if None.
+    design's (Geometry.at form), derived here if None; tip_round: the radius (mm)
+    of an arc tangent to each flank and to the tip circle in place of the tip's
+    corner (0: sharp corners, the model's outline).
     """
     g = _geometry(design, geometry)
     _check_buildable(design, g)
@@ -226,17 +232,27 @@ def flexspline_outline(design: Design, fillet: float | None = None, geometry: Ge
     segs.append(Arc(0.0, 0.0, rf, -half_pitch, -root_beta))
     if right_fillet is not None:
         segs.append(_mirror_arc(right_fillet))
-    segs.append(Involute(rb, K, -1.0, right_flank_lo, ra))
-    segs.append(Arc(0.0, 0.0, ra, -tip_half, tip_half))
-    segs.append(Involute(rb, K, +1.0, ra, right_flank_lo))
+    flank_hi, tip_beta, right_round = ra, tip_half, None
+    if tip_round > 0:
+        tip_beta, flank_hi, (fx, fy), (cx, cy) = _fillet(rb, K, ra, tip_round, -1.0, -1.0)
+        if tip_beta <= 0 or flank_hi <= right_flank_lo:
+            raise DesignError(f"FS tip round {tip_round:.4f} mm does not fit the tooth's tip")
+        right_round = Arc(cx, cy, tip_round, tip_beta, _unwrap(tip_beta, math.atan2(fx - cx, fy - cy)))
+    segs.append(Involute(rb, K, -1.0, right_flank_lo, flank_hi))
+    if right_round is not None:
+        segs.append(_mirror_arc(right_round))
+    segs.append(Arc(0.0, 0.0, ra, -tip_beta, tip_beta))
+    if right_round is not None:
+        segs.append(right_round)
+    segs.append(Involute(rb, K, +1.0, flank_hi, right_flank_lo))
     if right_fillet is not None:
         segs.append(right_fillet)
     segs.append(Arc(0.0, 0.0, rf, root_beta, half_pitch))
     return RingOutline(z, tuple(segs), rho)
 
 
-def circular_spline_outline(design: Design, fillet: float | None = None,
-                            geometry: Geometry | None = None) -> RingOutline:  # fmt: skip
+def circular_spline_outline(design: Design, fillet: float | None = None, geometry: Geometry | None = None,
+                            tip_round: float = 0.0) -> RingOutline:  # fmt: skip
     """Internal CS tooth ring, one sector from beta = -pi/z2 (tooth centre) to +pi/z2 (arguments as flexspline_outline)."""
     g = _geometry(design, geometry)
     _check_buildable(design, g)
@@ -259,14 +275,26 @@ def circular_spline_outline(design: Design, fillet: float | None = None,
         right_fillet = None
         flank_hi = rf
         root_beta = half_angle(K, rb, rf)
-    segs = [Arc(0.0, 0.0, ra, -half_pitch, -tip_half), Involute(rb, K, -1.0, ra, flank_hi)]
+    flank_lo, tip_beta, right_round = ra, tip_half, None
+    if tip_round > 0:
+        tip_beta, flank_lo, (fx, fy), (cx, cy) = _fillet(rb, K, ra, tip_round, +1.0, +1.0)
+        if tip_beta >= half_pitch or flank_lo >= flank_hi:
+            raise DesignError(f"CS tip round {tip_round:.4f} mm does not fit the tooth's tip")
+        right_round = Arc(cx, cy, tip_round, (a := math.atan2(fx - cx, fy - cy)), _unwrap(a, tip_beta + math.pi))
+    segs = [Arc(0.0, 0.0, ra, -half_pitch, -tip_beta)]
+    if right_round is not None:
+        segs.append(_mirror_arc(right_round))
+    segs.append(Involute(rb, K, -1.0, flank_lo, flank_hi))
     if right_fillet is not None:
         left = _mirror_arc(right_fillet)
         segs.append(left)
     segs.append(Arc(0.0, 0.0, rf, -root_beta, root_beta))
     if right_fillet is not None:
         segs.append(right_fillet)
-    segs += [Involute(rb, K, +1.0, flank_hi, ra), Arc(0.0, 0.0, ra, tip_half, half_pitch)]
+    segs.append(Involute(rb, K, +1.0, flank_hi, flank_lo))
+    if right_round is not None:
+        segs.append(right_round)
+    segs.append(Arc(0.0, 0.0, ra, tip_beta, half_pitch))
     return RingOutline(z, tuple(segs), rho)
 
 

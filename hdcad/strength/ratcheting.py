@@ -220,32 +220,38 @@ def spread_lobe(support: Support, gear, geometry) -> SpreadLobe:
     wedge = np.atleast_1d(contact_angle(geometry, module)) - math.atan(support.friction)
     cot = 1.0 / np.tan(np.maximum(wedge, 1e-12))
     rf2 = np.broadcast_to(np.asarray(geometry.rf2, dtype=float), (at.shape[0],))
-    P, Q, cs, fs = ride_over(support, at, share, depth[:, 0], rf2, cot)
+    P, Q, cs, fs = ride_over(support, at, share, share * cot[:, None], depth, rf2)
     with np.errstate(invalid="ignore"):
         torque = np.where(wedge > 0, 2.0 * P * cot * np.atleast_1d(contact_radius(geometry, module)) / 1e3, np.inf)
     return SpreadLobe(torque, P, Q, at, share, cs, fs)
 
 
-def ride_over(support: Support, at, share, axis_depth, rf2, cot):
-    """(P, Q, CS opening, FS give) of lobes whose radial load P (N) is spread in the shares `share` (n, m) over the
-    polar angles `at` (n, m; at[:, 0] the major axis), each share with a tangential load cot (n,) times it, at the
-    P whose separation on the axis is axis_depth (n,) mm: the CS ring from its root circle rf2 (n,) out, the rim
-    and race on the balls' secant foundation at the most loaded ball's load Q."""
+def ride_over(support: Support, at, radial, tangential, depth, rf2):
+    """(P, Q, CS opening, FS give) of lobes whose radial load P (N) is spread in the shares `radial` (n, m; summing
+    to 1) over the polar angles `at` (n, m), with tangential loads `tangential` (n, m) times P in the sense of
+    growing angle, at the P where the first point's separation reaches its depth `depth` (n, m; mm, 0 where a
+    point stands clear at no load): the CS ring from its root circle rf2 (n,) out, the rim and race on the
+    balls' secant foundation at the most loaded ball's load Q."""
     n = at.shape[0]
     E, b = support.E_mpa, support.face_width
     cs_outer = np.broadcast_to(np.asarray(support.cs_outer_radius, dtype=float), (n,))
     t = np.maximum(cs_outer - rf2, 1e-6)
-    loads = RingLoads(at, at, share, share * cot[:, None])
+    loads = RingLoads(at, at, radial, tangential)
     cs = loads.opening(0.5 * (cs_outer + rf2), E * b * t**3 / 12.0, 0.0, E * b * t)
     rim = support.rim_thickness + support.bearing.race_thickness
     c, s, EI = support.approach_constant, support.ball_spacing, support.bending_stiffness
     R = 0.5 * support.bore_diameter
-    loaded = axis_depth > 0
+    engaged = depth > 0
+    loaded = engaged.any(axis=1)
     Q = np.full(n, 1e3)
     for _ in range(40):  # the balls' secant foundation and the most loaded ball's load, to their fixed point
         k_w = Q ** (1.0 / 3.0) / (c * s)
         fs = loads.opening(R, EI, k_w, E * b * rim)
-        P = np.divide(axis_depth, cs[:, 0] + fs[:, 0], out=np.zeros(n), where=loaded)
+        separation = cs + fs
+        opening = engaged & (separation > 0)
+        ratio = np.divide(depth, separation, out=np.full(depth.shape, np.inf), where=opening)
+        P = np.where(loaded, ratio.min(axis=1, initial=np.inf), 0.0)
+        P = np.where(np.isfinite(P), P, 0.0)
         # at most the lobe's load: where the balls' foundation is stiffer than the rim spreads (beta s / 2 > 1) the
         # ball under the load takes it alone, as ball_load has it
         Q_new = np.where(loaded, np.clip(k_w * s * fs.max(axis=1) * P, 1e-9, np.maximum(P, 1e-9)), Q)
@@ -254,6 +260,40 @@ def ride_over(support: Support, at, share, axis_depth, rf2, cot):
         if done:
             break
     return P, np.where(loaded, Q, 0.0), cs * P[:, None], fs * P[:, None]
+
+
+@dataclass(frozen=True)
+class RingsRideOver:
+    """The estimate's rings under given tooth forces (rings_ride_over): the scale of the forces at which the first
+    tooth's separation reaches its depth, that tooth, and the torque of the scaled tangential forces."""
+
+    scale: float
+    at_rad: float
+    torque_nm: float
+
+
+def rings_ride_over(support: Support, gear, geometry, at, radial_n, tangential_n) -> RingsRideOver:
+    """Where the estimate's rings (ride_over) let a lobe's given tooth forces ride over: forces on the circular
+    spline at polar angles `at` (rad, from the lobe's axis), `radial_n` outwards and `tangential_n` in the sense of
+    growing angle (N; each tooth's force, friction in), scaled until the first tooth's separation reaches its
+    depth at no load (its tip over the circular spline's effective tip circle, on either side of the axis); the
+    torque is the scaled tangential forces' at R_c on both lobes, as the estimate's. The check of the rings on a
+    loaded model's own forces: the FE's at its peak (hdcad.fem.ratchet)."""
+    from ..model.meshing import tip_overlaps
+
+    at, radial, tangential = (np.asarray(v, dtype=float) for v in (at, radial_n, tangential_n))
+    theta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 4 * ARC_POINTS + 1)
+    angle, depth = tip_overlaps(gear, geometry, theta)
+    order = np.argsort(angle[0])
+    depth_at = np.maximum(np.interp(at, angle[0][order], depth[0][order]), 0.0)
+    P0 = float(radial.sum())
+    P, _, cs, fs = ride_over(support, at[None], radial[None] / P0, tangential[None] / P0, depth_at[None],
+                             np.atleast_1d(np.asarray(geometry.rf2, dtype=float)))  # fmt: skip
+    scale = float(P[0]) / P0
+    left = np.where(depth_at > 0, depth_at - (cs + fs)[0], np.inf)  # the depth each tooth has left at that load
+    first = int(np.argmin(left))
+    torque = 2.0 * scale * float(tangential.sum()) * float(contact_radius(geometry, gear.module)) / 1e3
+    return RingsRideOver(scale, float(at[first]), torque)
 
 
 def ratcheting_torque(support: Support, gear, geometry) -> np.ndarray:

@@ -19,16 +19,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_stiffness import OPTIMUM, ROOT  # noqa: E402
-
-DEPTHS = {"shallow": -0.2, "optimum": 0.0, "deep": 0.2}
-
-
-def design_of(change: float):
-    from hdcad.model.design import Mesh, load_design
-
-    mesh = dict(OPTIMUM, h1=OPTIMUM["h1"] + change, h2=OPTIMUM["h2"] + change)
-    return load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(Mesh(**mesh))
+from designs import DEPTHS, face_optimum  # noqa: E402
 
 
 def main() -> None:
@@ -45,7 +36,7 @@ def main() -> None:
         ap.error(f"NAME = {sorted(set(names) - set(DEPTHS))[0]}: expected one of {', '.join(DEPTHS)}")
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.keep or Path(tmp)
-        drives = {name: Drive(design_of(DEPTHS[name])) for name in names}
+        drives = {name: Drive(face_optimum(DEPTHS[name])) for name in names}
         threads = 2 if args.jobs == 1 else 1
         with ThreadPoolExecutor(args.jobs) as pool:
             runs = dict(zip(names, pool.map(lambda n: fe_ratcheting(drives[n], folder / n, threads=threads), names)))
@@ -58,7 +49,10 @@ def main() -> None:
               f" {run.teeth_in_contact} teeth in contact ({run.beyond_refined} beyond the refined tops); on the axis the"
               f" circular spline opens {s.cs_opening_mm * 1e3:.0f} um and the bore gives {s.bore_give_mm * 1e3:.0f} um of"
               f" {h0 * drives[name].gear.module * 1e3:.0f} um; the most loaded ball {s.ball_load_n:,.0f} N, the"
-              f" foundation's secant at {run.foundation_ball_load_n:,.0f} N; {run.nodes} nodes, {run.seconds / 60:.0f} min")  # fmt: skip
+              f" foundation's secant at {run.foundation_ball_load_n:,.0f} N; the estimate's rings under the FE's flank"
+              f" forces ride over at {run.rings_scale:.2f} times them ({run.rings_nm:,.0f} N m), at the tooth at"
+              f" {run.rings_at_deg:+.1f} deg, the FE's foremost in contact at {s.last_deg:+.1f} deg; {run.nodes} nodes,"
+              f" {run.seconds / 60:.0f} min")  # fmt: skip
     torques = [runs[n].torque_nm for n in DEPTHS if n in runs]
     worst = max(abs(r.agreement) for r in runs.values())
     print(f"the FE's torque {'rises' if torques == sorted(torques) else 'does not rise'} with the working depth;"

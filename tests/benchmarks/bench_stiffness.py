@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-OPTIMUM = dict(x1=2.0136, x2=2.0736, h1=2.0445, h2=1.54, w=1.035, c=0.9, taper=-0.3133, crowning=-0.0762)
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from designs import face_optimum  # noqa: E402
 
 
 def main() -> None:
@@ -32,7 +32,7 @@ def main() -> None:
     from hdcad.fem.study import run_study
     from hdcad.fem.torque import TORQUE_MESH_SIZE_MM, TorqueStudy
     from hdcad.fem.windup import LEVELS, lines, windup
-    from hdcad.model.design import Mesh, load_design
+    from hdcad.model.design import load_design
 
     ap = argparse.ArgumentParser()
     ap.add_argument("design", nargs="?", type=Path)
@@ -44,7 +44,7 @@ def main() -> None:
     ap.add_argument("--increments", action="store_true", help="also the loading branch's fit in finer increments")
     args = ap.parse_args()
     if args.design is None:
-        design = load_design(ROOT / "templates" / "xb60-initial.toml").with_mesh(Mesh(**OPTIMUM))
+        design = face_optimum()
     else:
         design = load_design(args.design)
     drive = Drive(design)
