@@ -220,7 +220,11 @@ def spread_lobe(support: Support, gear, geometry) -> SpreadLobe:
     wedge = np.atleast_1d(contact_angle(geometry, module)) - math.atan(support.friction)
     cot = 1.0 / np.tan(np.maximum(wedge, 1e-12))
     rf2 = np.broadcast_to(np.asarray(geometry.rf2, dtype=float), (at.shape[0],))
-    P, Q, cs, fs = ride_over(support, at, share, share * cot[:, None], depth, rf2)
+    # the axis's depth alone: a point near the arc's end whose separation passes its few micrometres has ridden out
+    # with its small share, which leaves the lobe in mesh (the check that none nearer the axis has: the tests)
+    on_axis = np.zeros_like(depth)
+    on_axis[:, 0] = depth[:, 0]
+    P, Q, cs, fs = ride_over(support, at, share, share * cot[:, None], on_axis, rf2)
     with np.errstate(invalid="ignore"):
         torque = np.where(wedge > 0, 2.0 * P * cot * np.atleast_1d(contact_radius(geometry, module)) / 1e3, np.inf)
     return SpreadLobe(torque, P, Q, at, share, cs, fs)
