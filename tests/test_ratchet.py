@@ -470,11 +470,12 @@ def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
 @pytest.mark.slow
 def test_the_estimates_rings_under_the_fes_own_forces_ride_over_where_the_fe_does(three, ccx):
     """The estimate's rings and ride-over (strength.ratcheting.rings_ride_over), loaded with the FE's flank forces at
-    its peak (friction in, fe_rings): the first tooth to reach its depth is the FE's foremost tooth in contact, at
-    the FE's forces within 10 %. What parts the estimate from the FE is then the load's sharing, not the rings."""
+    its peak (friction in, fe_rings): the first tooth to reach its depth is the FE's foremost tooth in contact, and
+    the torque they carry there is the FE's peak within 15 % (the forces read off the meshes carry a part of the
+    spring's torque only: the flanks' share). What parts the estimate from the FE is then the load's sharing."""
     for name, (_, run) in three.items():
         assert run.rings_at_deg == pytest.approx(run.shape.last_deg, abs=0.5), (name, run.rings_at_deg, run.shape)
-        assert 0.9 < run.rings_scale < 1.1, (name, run.rings_scale, run.rings_nm)
+        assert 0.85 < run.rings_nm / run.torque_nm < 1.1, (name, run.rings_scale, run.rings_nm, run.torque_nm)
 
 
 @pytest.mark.slow
