@@ -102,6 +102,14 @@ class PeakShape:
         return {k: getattr(self, k) for k in self.__dataclass_fields__} | {"separation_mm": self.separation_mm}
 
 
+def _resolved(flanks: FlankForces, in_contact: list[int]):
+    """The teeth in contact's polar angles and their flank forces on the circular spline, radial (outwards) and
+    tangential (towards growing angle)."""
+    teeth = np.asarray(in_contact, dtype=int)
+    phi, force = _polar(flanks.acting_at[teeth]), flanks.on_cs[teeth]
+    return phi, np.sin(phi) * force[:, 0] + np.cos(phi) * force[:, 1], np.cos(phi) * force[:, 0] - np.sin(phi) * force[:, 1]
+
+
 def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForces, in_contact: list[int],
                rotation: float, ball_stiffness: float = math.nan) -> PeakShape:  # fmt: skip
     """The peak's PeakShape from its displacements (deck numbering), flank forces and output rotation (rad);
@@ -120,10 +128,8 @@ def peak_shape(drive: Drive, model: _Model, disp: np.ndarray, flanks: FlankForce
     bore_give = float(np.mean(give[on_axis(model.fs_nodes[model.bore])]))
 
     teeth = np.asarray(in_contact, dtype=int)
-    where, force = flanks.acting_at[teeth], flanks.on_cs[teeth]
-    phi = _polar(where)
-    radial = np.sin(phi) * force[:, 0] + np.cos(phi) * force[:, 1]
-    tangential = np.cos(phi) * force[:, 0] - np.sin(phi) * force[:, 1]
+    where = flanks.acting_at[teeth]
+    phi, radial, tangential = _resolved(flanks, in_contact)
     from_axis = np.degrees(_lobe_angle(phi))
 
     fs_r, cs_r = np.hypot(*model.fs_nodes.T), np.hypot(*model.cs_nodes.T)
@@ -195,11 +201,7 @@ def fe_rings(drive: Drive, support: Support, flanks: FlankForces, in_contact: li
     """The estimate's rings (strength.ratcheting.rings_ride_over) under the flank forces of the teeth in contact at
     the FE's peak, both lobes' teeth at their angles from their lobe's axis at half their force, with friction's
     share at the flanks' friction coefficient against the parts' separation (as the estimate's wedge has it)."""
-    teeth = np.asarray(in_contact, dtype=int)
-    phi = _polar(flanks.acting_at[teeth])
-    force = flanks.on_cs[teeth]
-    radial = np.sin(phi) * force[:, 0] + np.cos(phi) * force[:, 1]
-    tangential = np.cos(phi) * force[:, 0] - np.sin(phi) * force[:, 1]
+    phi, radial, tangential = _resolved(flanks, in_contact)
     mu = support.friction  # friction on the circular spline: mu |f| across the normal, inwards
     sense = np.sign(tangential)
     radial, tangential = radial - mu * np.abs(tangential), tangential + mu * sense * radial
