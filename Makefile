@@ -37,7 +37,7 @@ install: $(STAMP)
 # optimum, the optimum that keeps every section's ratcheting torque above the one where the optimum
 # is weakest (its inner end), the seed's two designs), the report and summary.md. The wind-up, the one long
 # step, runs beside the steps that do not need it: CalculiX keeps the two cores busy only part of the time.
-STRENGTH := --min-ratcheting-torque 1550
+STRENGTH := --min-ratcheting-torque 1375
 run: $(STAMP) system
 	mkdir -p $(OUT)
 	$(HD) analyze $(INITIAL) --plot $(OUT)/initial.png > $(OUT)/initial.txt

@@ -27,7 +27,8 @@ from .model.face import evaluate_face
 from .strength.buckling import cup_buckling_torque
 from .strength.fatigue import fatigue_safety, infinite_life_torque, root_load, yield_torque
 from .strength.life import dynamic_rating, l10_hours, load_for_life, lobe_load
-from .strength.ratcheting import contact_angle, contact_radius, spread_lobe, support_of
+from .strength.lobe_contact import lobe_in_contact
+from .strength.ratcheting import contact_angle, contact_radius, support_of
 
 #: Goodman's safety of the rated torque (infinite life).
 RATED_SAFETY = 1.5
@@ -74,6 +75,18 @@ def fe_lobe_loads(stiffness: dict | None) -> tuple[np.ndarray, np.ndarray] | Non
     return torque, load
 
 
+def _estimate_shape(lobe) -> dict:
+    """How the parts stand at the estimate's ratcheting torque (lobe_in_contact, one design), as the FE's peak_shape
+    has them: the teeth in contact, their centre weighted by their tangential forces, the openings on the axis."""
+    force, at = lobe.force_n[0], lobe.at_rad[0]
+    on = np.isfinite(force) & (force > 0)
+    deg = np.degrees(at[on])
+    return {"cs_opening_mm": float(lobe.cs_opening_mm[0]), "bore_give_mm": float(lobe.fs_give_mm[0]),
+            "ball_load_n": float(lobe.ball_load_n[0]), "wind_up_rad": float(lobe.wind_up_rad[0]),
+            "teeth_in_contact": int(on.sum()), "first_deg": float(deg.min()), "last_deg": float(deg.max()),
+            "centre_deg": float(np.sum(deg * force[on]) / np.sum(force[on]))}  # fmt: skip
+
+
 def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = None, stiffness: dict | None = None,
           buckling_fe: bool = True, ratcheting_fe: bool = False) -> dict:  # fmt: skip
     """The datasheet of a drive (its JSON). folder: where the FE models run (None: the closed forms alone);
@@ -97,8 +110,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
     fatigue_source = "FE + analytic" if concentration is not None else "analytic"
 
     support = support_of(design, s)
-    spread = spread_lobe(support, gear, geo)
-    ratchet_analytic = float(spread.torque_nm[0])
+    lobe_at_rat = lobe_in_contact(support, gear, geo)
+    ratchet_analytic = float(lobe_at_rat.torque_nm[0])
     ratchet_run = None
     if folder is not None and ratcheting_fe:
         from .fem.ratchet import fe_ratcheting
@@ -179,7 +192,7 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "rated_torque_nm": rated_limit,
             "repeated_peak_nm": repeated_limit,
             "momentary_peak_nm": momentary_limit,
-            "ratcheting_torque_nm": "the teeth ride over: the lobes' separation reaches the working depth",
+            "ratcheting_torque_nm": "the teeth ride over: wound up, the lobe's teeth ride out one by one",
             "buckling_torque_nm": "torsional buckling of the cup",
             "bearing_l10_h": "rolling fatigue of the wave-generator bearing (ISO 281)",
         },
@@ -207,12 +220,8 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
             "tooth_root_mpa_per_nm": float(roots.lewis_per_nm), "rim_shear_mpa_per_nm": roots.shear_per_nm,
             "fatigue_torque_nm": fatigue_torque, "bearing_torque_nm": bearing_torque, "yield_torque_nm": yielding,
             "contact_angle_deg": math.degrees(alpha_c), "contact_radius_mm": R_c, "working_depth_mm": float(geo.h0) * m,
-            "ride_over_lobe_load_n": float(spread.lobe_load_n[0]),
-            "ratcheting_estimate": {  # how the parts stand at the estimate's ride-over, as the FE's peak_shape has them
-                "cs_opening_mm": float(spread.cs_opening_mm[0, 0]), "bore_give_mm": float(spread.fs_give_mm[0, 0]),
-                "ball_load_n": float(spread.ball_load_n[0]),
-                "last_deg": float(np.degrees(spread.at[0][spread.share[0] > 0].min())),
-                "centre_deg": float(np.degrees(np.sum(spread.share[0] * spread.at[0])))},
+            "ride_over_lobe_load_n": float(lobe_at_rat.lobe_load_n[0]),
+            "ratcheting_estimate": _estimate_shape(lobe_at_rat),
             "bearing_rating_n": rating, "cam_force_n": cam, "lobe_load_at_rated_n": float(lobe(rated)),
             "lobe_load_source": "closed form" if fe is None else "FE (hdcad stiffness) + the race's ring force",
             "closed_form_lobe_load_at_rated_n": float(lobe_load(rated, R_c, alpha_c, cam)),
@@ -231,6 +240,15 @@ def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = No
         st = stiffness["stiffness"]
         sheet["stiffness"] = {key: st[key] for key, _, _ in STIFFNESS_KEYS} | {"source": "FE"}
     return sheet
+
+
+def _along(run: dict) -> str:
+    """The estimate's wind-up at its peak and its torque along the FE's curve, where the run has them."""
+    low, high = run.get("estimate_along") or (math.nan, math.nan)
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return ""
+    return (f" at {run['estimate_rotation_rad'] * 1e3:.2f} mrad; at the FE's rotations up to its peak the estimate"
+            f" carries {low:.2f} to {high:.2f} times its torque")
 
 
 def _figure(value: float | None, unit: str) -> str:
@@ -284,7 +302,7 @@ def lines(sheet: dict) -> list[str]:
                f" share a lobe")
     b = d["buckling_fe"]
     out.append(f"  ratcheting: flank angle {d['contact_angle_deg']:.1f} deg at R_c {d['contact_radius_mm']:.3f} mm, the"
-               f" lobe's ride-over load {d['ride_over_lobe_load_n']:,.0f} N over its engaged arc; bearing C_r"
+               f" lobe's radial push {d['ride_over_lobe_load_n']:,.0f} N at its ride-over; bearing C_r"
                f" {d['bearing_rating_n']:,.0f} N"
                f" (ISO 281), lobe load {d['lobe_load_at_rated_n']:,.0f} N at the rated torque ({d['lobe_load_source']}"
                + (f"; closed form {d['closed_form_lobe_load_at_rated_n']:,.0f} N" if d["lobe_load_source"] != "closed form"
@@ -292,16 +310,17 @@ def lines(sheet: dict) -> list[str]:
                f" {d['buckling_closed_form_nm']:,.0f} N m" + (f", FE {b['fe_nm']:,.0f} N m ({100 * b['agreement']:+.1f} %)"
                                                               if b else ""))  # fmt: skip
     e = d["ratcheting_estimate"]
-    out.append(f"  ratcheting estimate, on the major axis: the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the"
-               f" bore gives {e['bore_give_mm'] * 1e3:.0f} um; the lobe's load spread from 0 to {e['last_deg']:+.0f} deg"
-               f" (centre {e['centre_deg']:+.1f} deg), its most loaded ball {e['ball_load_n']:,.0f} N")  # fmt: skip
+    out.append(f"  ratcheting estimate: at {e['wind_up_rad'] * 1e3:.2f} mrad, {e['teeth_in_contact']} teeth in contact from"
+               f" {e['first_deg']:+.0f} to {e['last_deg']:+.0f} deg (centre {e['centre_deg']:+.1f} deg); on the major axis"
+               f" the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the bore gives"
+               f" {e['bore_give_mm'] * 1e3:.0f} um; the most loaded ball {e['ball_load_n']:,.0f} N")  # fmt: skip
     r = d.get("ratcheting_fe")
     if r is not None:
         how = "its peak" if r["passed_peak"] else "the last converged increment: equilibrium lost"
         out.append(f"  ratcheting by FE: {r['torque_nm']:,.0f} N m at {r['rotation_rad'] * 1e3:.2f} mrad ({how},"
                    f" {r['teeth_in_contact']} teeth in contact, the flanks' normal forces carry"
                    f" {r['flank_torque_nm']:,.0f} N m of it); analytic {d['ratcheting_analytic_nm']:,.0f} N m"
-                   f" ({100 * r['agreement']:+.1f} %)")  # fmt: skip
+                   f" ({100 * r['agreement']:+.1f} %)" + _along(r))  # fmt: skip
         if r.get("beyond_refined"):
             out.append(f"  ratcheting by FE: {r['beyond_refined']} teeth in contact at the peak lie outside the sectors"
                        f" whose tooth tops are meshed at {r['tip_size_mm']:g} mm: their corners are held less closely")

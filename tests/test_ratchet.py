@@ -167,6 +167,12 @@ def test_the_datasheet_prints_the_fe_peaks_shape_beside_its_torque():
     sheet["details"]["ratcheting_fe"] = run.to_json()
     printed = [line for line in datasheet.lines(sheet) if "at the FE's peak" in line]
     assert len(printed) == 1
+    assert not [line for line in datasheet.lines(sheet) if "times its torque" in line]  # no path beside it
+    along = dataclasses.replace(run, estimate_rotation_rad=0.0153, estimate_along=(0.84, 1.11)).to_json()
+    sheet["details"]["ratcheting_fe"] = along
+    by_fe = [line for line in datasheet.lines(sheet) if line.startswith("  ratcheting by FE:")]
+    assert "at 15.30 mrad" in by_fe[0] and "0.84 to 1.11 times its torque" in by_fe[0], by_fe
+    sheet["details"]["ratcheting_fe"] = run.to_json()
     depth = round(float(drive.geometry.h0) * drive.gear.module * 1e3)
     for part in ("opens 270 um", "gives 89 um", f"working depth's {depth} um", "9,350 N out", "19,000 N round",
                  "from -42 to +10 deg", "centre -9.5 deg", "most loaded tooth 41 um", "at the least 12 um"):
@@ -220,12 +226,13 @@ def test_the_ride_over_foundation_gives_each_ball_its_secant_at_the_estimates_lo
     from hdcad.fem.bearing import LAYER_MM, bearing_of, drive_foundation, layer_radius
     from hdcad.fem.ratchet import ride_over_foundation
     from hdcad.model.sizes import cad_sizes
-    from hdcad.strength.ratcheting import spread_lobe, support_of
+    from hdcad.strength.lobe_contact import lobe_in_contact
+    from hdcad.strength.ratcheting import support_of
 
     drive = Drive(_design(0.0))
     support = support_of(drive.design, cad_sizes(drive.design))
     ride, Q = ride_over_foundation(drive)
-    assert Q == pytest.approx(float(spread_lobe(support, drive.gear, drive.geometry).ball_load_n[0]), rel=1e-12)
+    assert Q == pytest.approx(float(lobe_in_contact(support, drive.gear, drive.geometry).ball_load_n[0]), rel=1e-12)
     bearing, b = support.bearing, drive.sizes.face_width
     r = drive.gear.bore_diameter / 2 - drive.gear.bearing_thickness - LAYER_MM / 2
     assert layer_radius(drive, race=True) == pytest.approx(r, rel=1e-12)
@@ -470,18 +477,29 @@ def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
 @pytest.mark.slow
 def test_the_estimates_rings_under_the_fes_own_forces_ride_over_where_the_fe_does(three, ccx):
     """The estimate's rings and ride-over (strength.ratcheting.rings_ride_over), loaded with the FE's flank forces at
-    its peak (friction in, fe_rings): the first tooth to reach its depth is the FE's foremost tooth in contact, and
-    the torque they carry there is the FE's peak within 15 % (the forces read off the meshes carry a part of the
-    spring's torque only: the flanks' share). What parts the estimate from the FE is then the load's sharing."""
+    its peak (friction in, fe_rings) and scaled until a tooth reaches its whole depth: the first is the FE's
+    foremost tooth in contact, at a scale within a sixth of 1 (the FE's tooth stands a few micrometres short of
+    its depth, on its rounds). What parts the estimate from the FE is then the load's sharing at the front."""
     for name, (_, run) in three.items():
         assert run.rings_at_deg == pytest.approx(run.shape.last_deg, abs=0.5), (name, run.rings_at_deg, run.shape)
-        assert 0.85 < run.rings_nm / run.torque_nm < 1.1, (name, run.rings_scale, run.rings_nm, run.torque_nm)
+        assert 0.83 < run.rings_scale < 1.17, (name, run.rings_scale, run.rings_nm, run.torque_nm)
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the estimate shares the load by depth to the end of the loaded side's ride-out;"
-                   " the FE's front tooth pushes on its tip edge and the lobe goes first: it stands above the FE by"
-                   " more than 15 % on all three (hdcad/MODEL.md 12.1)")
+def test_the_estimates_path_follows_the_fes_curve(three, ccx):
+    """The lobe wound up tooth by tooth (lobe_in_contact's path) against the FE's turn: at the FE's rotations, from
+    a fifth of its peak torque up to its peak, the estimate's torque within a fifth of the FE's; the estimate's
+    peak comes at a larger wind-up, its front past the FE's (hdcad/MODEL.md 12.1)."""
+    for name, (_, run) in three.items():
+        low, high = run.estimate_along
+        assert 0.8 < low <= high < 1.2, (name, run.estimate_along)
+        assert run.estimate_rotation_rad > run.rotation_rad, (name, run.estimate_rotation_rad, run.rotation_rad)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the estimate's foremost tooth sheds its load where the tips' rounds meet; the"
+                   " FE's holds on its flattened rounds, pushing the parts apart steeply, and its lobe goes first: the"
+                   " estimate stands above the FE by more than 15 % (hdcad/MODEL.md 12.1)")
 def test_the_estimate_meets_the_fe_within_15_percent(three, ccx):
     for name, (_, run) in three.items():
         assert abs(run.agreement) <= 0.15, (name, run.torque_nm, run.analytic_nm)

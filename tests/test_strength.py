@@ -14,6 +14,7 @@ import pytest
 
 from conftest import ROOT
 from hdcad.drive import Drive
+from hdcad.model.angular import ARCSEC
 from hdcad.model.design import design_from_dict, design_to_dict, load_design
 from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
@@ -131,11 +132,12 @@ def test_a_load_spread_over_balls_solves_hetenyis_beam():
     assert Q < P and Q == pytest.approx(P * beta * s / 2, rel=1e-9)
 
 
-def _free_ring(folder, R: float, t: float, b: float, loads, n: int = 360):
+def _free_ring(folder, R: float, t: float, b: float, loads, n: int = 360, row: int = 1, turns: bool = False):
     """A free thin ring (two rows of CPS8 plane-stress quadrilaterals through t about radius R, face width b) held in
-    the mean only (torque.mean_hold_lines on its middle circle), under point loads on its middle circle: loads is
-    [(angle from x, radial N outwards, tangential N anticlockwise)]. Returns the middle circle's angles and radial
-    displacements."""
+    the mean only (torque.mean_hold_lines on its middle circle), under point loads on one circle of its nodes (row
+    0 its inside, 1 its middle, 2 its outside): loads is [(angle from x, radial N outwards, tangential N
+    anticlockwise)]. Returns that circle's angles and radial displacements (and, with turns, its tangential ones,
+    anticlockwise)."""
     from hdcad.fem.calculix import node_lines, read_dat_nodes, run_ccx, set_lines
     from hdcad.fem.torque import mean_hold_lines
 
@@ -150,20 +152,23 @@ def _free_ring(folder, R: float, t: float, b: float, loads, n: int = 360):
             f"{corner[k, (2 * e + 2) % (2 * n)]}, {middle[k, 2 * e]}, {corner[k + 1, 2 * e + 1]}, "
             f"{middle[k, (2 * e + 2) % (2 * n)]}, {corner[k, 2 * e + 1]}" for k in range(2) for e in range(n)]  # fmt: skip
     mid = np.array([corner[1, i] for i in range(2 * n)])
+    on = np.array([corner[row, i] for i in range(2 * n)])
     lines = ["*NODE, NSET=NALL"] + node_lines(np.array(xy)) + ["*ELEMENT, TYPE=CPS8, ELSET=RING"] + rows
-    lines += set_lines("*NSET, NSET=MIDDLE", mid) + mean_hold_lines(np.array(xy)[mid - 1], mid)
+    lines += set_lines("*NSET, NSET=MIDDLE", mid) + set_lines("*NSET, NSET=LOADED", on)
+    lines += mean_hold_lines(np.array(xy)[mid - 1], mid)
     lines += ["*MATERIAL, NAME=STEEL", "*ELASTIC", "206000, 0.3", "*SOLID SECTION, ELSET=RING, MATERIAL=STEEL", f"{b:g}"]
     lines += ["*STEP", "*STATIC", "*CLOAD"]
     for angle, radial, tangential in loads:
-        node = mid[int(np.argmin(np.abs((theta - angle + np.pi) % (2 * np.pi) - np.pi)))]
+        node = on[int(np.argmin(np.abs((theta - angle + np.pi) % (2 * np.pi) - np.pi)))]
         fx = radial * np.cos(angle) - tangential * np.sin(angle)
         fy = radial * np.sin(angle) + tangential * np.cos(angle)
         lines += [f"{node}, 1, {fx:.9g}", f"{node}, 2, {fy:.9g}"]
-    lines += ["*NODE PRINT, NSET=MIDDLE", "U", "*END STEP", ""]
+    lines += ["*NODE PRINT, NSET=LOADED", "U", "*END STEP", ""]
     (folder / "ring.inp").write_text("\n".join(lines))
     run_ccx(folder, "ring")
-    u = next(iter(read_dat_nodes(folder / "ring.dat", mid, "displacements").values()))[:, :2]
-    return theta, u[:, 0] * np.cos(theta) + u[:, 1] * np.sin(theta)
+    u = next(iter(read_dat_nodes(folder / "ring.dat", on, "displacements").values()))[:, :2]
+    radial = u[:, 0] * np.cos(theta) + u[:, 1] * np.sin(theta)
+    return (theta, radial, u[:, 1] * np.cos(theta) - u[:, 0] * np.sin(theta)) if turns else (theta, radial)
 
 
 @pytest.mark.parametrize("load", ["radial", "tangential"])
@@ -241,13 +246,13 @@ def test_a_lobe_held_on_the_axis_alone_is_the_closed_forms():
     """ride_over with the whole load on the axis and no tangential part is the closed forms' lobe (Roark's ring and
     Hetenyi's rim on the balls, ride_over_load): the lobe's load within 1.5 %, the most loaded ball's within 5 %,
     what the rim's curvature and its hoop's stretch, which the straight beam has not, make of it."""
-    from hdcad.strength.ratcheting import ARC_POINTS, ride_over
+    from hdcad.strength.ratcheting import ride_over
 
     drive = Drive.from_file(FEASIBLE)
     geo, m = drive.geometry, drive.gear.module
     # a rim that spreads the load over the balls (beta s / 2 < 1), as Hetenyi's beam of the closed form has it
     support = replace(support_of(drive.design, drive.sizes), rim_thickness=2.0)
-    at = -np.linspace(0.0, np.pi / 2, ARC_POINTS)[None, :]
+    at = -np.linspace(0.0, np.pi / 2, 96)[None, :]
     share = np.zeros_like(at)
     share[0, 0] = 1.0
     depth = float(geo.h0) * m
@@ -278,108 +283,174 @@ def test_the_engaged_arcs_tips_stand_where_the_drives_kinematics_puts_its_teeth(
     assert overlap[0, np.argmax(cam)] > 0 > overlap[0, np.argmin(cam)]
 
 
-@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
-def test_the_spread_lobe_rides_over_on_the_axis_first(change):
-    """The lobe's load spread over its engaged arc in proportion to each tooth's overlap: the separation reaches
-    the overlap on the axis, and stands under it everywhere else on the arc (so no tooth there has ridden over
-    first); spreading the load takes the torque below the one of the same load on the axis."""
-    from test_ratchet import _design
-    from hdcad.strength.ratcheting import engaged_arc, spread_lobe
+@pytest.mark.parametrize("row", [0, 2], ids=["inside", "outside"])
+def test_a_ring_loaded_off_its_middle_meets_calculix(tmp_path, ccx, row):
+    """The lobe's rings (lobe_contact._add_ring) read and load at the teeth's contact, off the ring's middle radius
+    by z: against CalculiX's free ring (R / t = 9) loaded and read on its inside or its outside, by two opposite
+    radial loads and by two opposite tangential ones, the radial and the tangential displacements all round
+    within 3 % and 6 % of their largest. Read at the middle instead (z = 0), the tangential displacement under the
+    tangential loads misses by more than a fifth: the loads' and the points' offsets each bring 1 - (n^2 - 1) z/R
+    to mode n."""
+    from hdcad.strength.lobe_contact import _add_ring, _mode_tables
 
-    drive = Drive(_design(change))
-    support = support_of(drive.design, drive.sizes)
-    lobe = spread_lobe(support, drive.gear, drive.geometry)
-    _, depth = engaged_arc(drive.gear, drive.geometry)
-    separation_ = lobe.cs_opening_mm + lobe.fs_give_mm
-    engaged = depth > 0
-    assert separation_[0, 0] == pytest.approx(depth[0, 0], rel=1e-9)
-    assert depth[0, 0] == pytest.approx(float(drive.geometry.h0) * drive.gear.module, abs=2e-3)
-    assert np.all(separation_[engaged] <= depth[engaged] + 1e-9)
-    assert 8 < engaged.sum() < 60 and lobe.share[0, 0] == pytest.approx(depth[0, 0] / depth.sum())
-    assert float(lobe.torque_nm[0]) < 0.9 * float(axis_load_torque(support, drive.geometry, drive.gear.module))
+    R, t, E = 36.0, 4.0, 206000.0
+    b, z, at = t / 10, (row - 1) * t / 2, np.pi / 2
+    for radial_load in (True, False):
+        F_r, F_t = (0.1, 0.0) if radial_load else (0.0, 0.1)
+        theta, radial, turn = _free_ring(tmp_path, R, t, b, [(at, F_r, F_t), (at + np.pi, F_r, F_t)], row=row,
+                                         turns=True)  # fmt: skip
+        points = np.concatenate([[at], theta])
+        cos_t, sin_t = _mode_tables(points, points.size, 48)
+
+        def series(offset):  # the displacements all round under the unit load at the first point, both lobes
+            out = []
+            for wedge in (0.0, 1.0):
+                S, T = np.zeros((points.size,) * 2), np.zeros((points.size,) * 2)
+                _add_ring(cos_t, sin_t, points.size, R, E * b * t**3 / 12, 0.0, E * b * t, offset, wedge, S, T)
+                out.append((S[1:, 0], -T[1:, 0]))  # T is the other ring's less this one's
+            (w0, v0), (w1, v1) = out
+            return (F_r * (w1 - w0), F_r * (v1 - v0)) if radial_load else (F_t * w0, F_t * v0)
+
+        w, v = series(z)
+        assert np.max(np.abs(radial - w)) < 0.03 * np.max(np.abs(w)), radial_load
+        assert np.max(np.abs(turn - v)) < 0.06 * np.max(np.abs(v)), radial_load
+        if not radial_load:
+            assert np.max(np.abs(turn - series(0.0)[1])) > 0.2 * np.max(np.abs(v))
 
 
-@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
-def test_the_loaded_side_rides_out_from_its_far_end_and_leaves_the_estimates_arc(change):
-    """hdcad/MODEL.md 12.1's account of why the lobe ends on the estimate's arc: the load shared by depth over both
-    sides of the axis, every tangential load in the torque's sense (away from the axis on the loaded side, where
-    the working flanks close at no load: the engaged arc's mirror). Taking the loaded side's teeth out from the far
-    end in, the first tooth in mesh to reach its depth is always the foremost, at a lobe load that rises as the
-    front moves in (to within 0.2 % at its end); with the front on the axis the teeth left are the engaged arc's,
-    at spread_lobe's load."""
-    from test_ratchet import _design
-    from hdcad.strength.ratcheting import RingLoads, engaged_arc, spread_lobe
+def test_the_lobes_teeth_stand_where_the_kinematics_puts_them_and_close_at_their_gaps():
+    """The lobe's teeth (angular.lobe_teeth, compiled) against the drive's own placements: each tip where
+    tip_overlaps puts the teeth of CamKinematics.tooth_cam_angles, and each tooth's working flank closed by its turn
+    (its profile clearance turned by it is 0, just short of it still open); the smallest turn is the no-load
+    angular backlash's turn towards growing cam angle (MODEL.md 4)."""
+    from hdcad.model import _kernels as kern
+    from hdcad.model.angular import angular_backlash, lobe_teeth
+    from hdcad.model.meshing import pack, tip_overlaps
 
-    drive = Drive(_design(change))
-    support, g = support_of(drive.design, drive.sizes), drive.geometry
-    behind, depth = engaged_arc(drive.gear, g)
-    keep = depth[0] > 0
-    behind, depth = behind[0, keep], depth[0, keep]
-    at, d = np.concatenate([behind, -behind[:0:-1]]), np.concatenate([depth, depth[:0:-1]])  # the axis once
-    cot = 1.0 / math.tan(float(contact_angle(g, drive.gear.module)) - math.atan(support.friction))
-    E, b = support.E_mpa, support.face_width
-    cs_outer, rf2 = support.cs_outer_radius, float(g.rf2)
-    t, R = cs_outer - rf2, 0.5 * support.bore_diameter
-    c, s, EI = support.approach_constant, support.ball_spacing, support.bending_stiffness
-    rim = support.rim_thickness + support.bearing.race_thickness
-    ahead = np.flatnonzero(at > 0)  # the loaded side, from its far end in (at runs down to the axis there)
-    loads = []
-    for k in range(len(ahead) + 1):
-        in_mesh = np.ones(len(at), bool)
-        in_mesh[ahead[:k]] = False
-        share = np.where(in_mesh, d, 0.0) / d[in_mesh].sum()
-        ring = RingLoads(at[None], at[None], share[None], share[None] * cot)
-        cs = ring.opening(0.5 * (cs_outer + rf2), E * b * t**3 / 12, 0.0, E * b * t)[0]
-        Q = 1e3
-        for _ in range(60):  # the balls' secant at the most loaded ball, to its fixed point
-            k_w = Q ** (1 / 3) / (c * s)
-            fs = ring.opening(R, EI, k_w, E * b * rim)[0]
-            sep = cs + fs
-            ratio = np.where(in_mesh & (sep > 0), d / np.where(sep > 0, sep, 1.0), np.inf)
-            P = ratio.min()
-            Q, last = min(k_w * s * fs.max() * P, P), Q
-            if abs(Q / last - 1) < 1e-9:
+    drive = Drive.from_file(FEASIBLE)
+    gear, geo = drive.gear, drive.geometry
+    teeth = lobe_teeth(gear, drive._geometry)
+    count = int(teeth.count[0])
+    at, depth, turn = teeth.at_rad[0, :count], teeth.depth_mm[0, :count], teeth.turn_rad[0, :count]
+    assert np.all(np.isnan(teeth.at_rad[0, count:]))
+    cam = drive.kinematics.tooth_cam_angles(0.0)
+    cam = cam[(cam >= -np.pi / 2) & (cam < np.pi / 2)]
+    assert count == cam.size
+    angle, overlap = tip_overlaps(gear, geo, np.sort(cam))
+    order = np.argsort(at)
+    assert at[order] == pytest.approx(angle[0], abs=1e-9) and depth[order] == pytest.approx(overlap[0], abs=1e-9)
+    closing = np.isfinite(turn)
+    assert 10 < closing.sum() < count
+    p = np.ascontiguousarray(pack(gear, drive._geometry)[0])
+    turns = [u for u in 2 * np.pi * np.arange(-gear.z1, gear.z1) / gear.z1 if -np.pi / 2 <= u < np.pi / 2]
+    for k in np.flatnonzero(closing):
+        u, space = turns[k], gear.z1 * turns[k] / gear.z2
+        assert abs(kern.turned_clearance(p, u, space, turn[k])) < 1e-6
+        assert kern.turned_clearance(p, u, space, 0.99 * turn[k]) > 0
+    backlash = angular_backlash(drive.design, [0.0], drive._geometry)
+    assert float(turn.min()) * ARCSEC == pytest.approx(float(backlash.plus_arcsec[0]), rel=1e-9)
+    # a reach leaves the turns of the teeth within it unsought
+    within = lobe_teeth(gear, drive._geometry, [0.05])
+    shallow = depth <= 0.05
+    assert np.all(np.isinf(within.turn_rad[0, :count][shallow]))
+    assert within.turn_rad[0, :count][~shallow] == pytest.approx(turn[~shallow], rel=1e-12)
+
+
+def _stepped_lobe(M, S, gap, limit, Rc, steps):
+    """The lobe's path by brute force: at each wind-up of a fine grid, the teeth in contact found by trying (a
+    tooth with a negative force leaves, one whose closure is positive joins), a tooth past its limit out for good;
+    the largest force sum and its wind-up."""
+    m = len(gap)
+    out = np.zeros(m, bool)
+    active = np.zeros(m, bool)
+    best = (0.0, 0.0)
+    for phi in steps:
+        rhs = Rc * (phi - np.where(np.isfinite(gap), gap, np.inf))
+        for _ in range(4 * m):
+            F = np.zeros(m)
+            idx = np.flatnonzero(active)
+            if idx.size:
+                F[idx] = np.linalg.solve(M[np.ix_(idx, idx)], rhs[idx])
+            closure = rhs - M @ F
+            new = ~out & (np.isfinite(gap) & (limit > 0)) & ((active & (F > 0)) | (~active & (closure > 0)))
+            if np.array_equal(new, active):
                 break
-        foremost = at[in_mesh].max()
-        assert at[np.argmin(ratio)] == pytest.approx(foremost), (k, np.degrees(at[np.argmin(ratio)]), np.degrees(foremost))
-        loads.append(P)
-    # the rise: to its last step, where the one tooth left on the loaded side's axis goes (its load within 0.2 %)
-    assert np.all(np.diff(loads[:-1]) > 0) and loads[-1] > 0.998 * max(loads) and loads[-1] > 3 * loads[1], loads
-    assert loads[-1] == pytest.approx(float(spread_lobe(support, drive.gear, g).lobe_load_n[0]), rel=1e-4)
+            active = new
+        best = max(best, (F.sum(), phi))
+        gone = active & (S @ F >= limit)
+        out |= gone
+        active &= ~gone
+    return best
 
 
-@pytest.mark.parametrize("change", [-0.2, 0.2], ids=["shallow", "deep"])
+def test_the_lobes_path_is_the_brute_forces():
+    """lobe_contact._path finds the lobe's path event by event (a tooth closes, opens, rides out); a brute-force
+    solve on a grid of wind-ups 0.0025 mrad apart, on the same teeth and rings, finds the same largest torque
+    within 0.2 % and at the same wind-up within 0.01 mrad."""
+    from hdcad.model.angular import lipschitz
+    from hdcad.model.meshing import pack
+    from hdcad.strength.lobe_contact import _lobe_system, _path, lobe_in_contact
+
+    drive = Drive.from_file(FEASIBLE)
+    support = support_of(drive.design, drive.sizes)
+    lobe = lobe_in_contact(support, drive.gear, drive.geometry)
+    M, S, gap, limit, Rc = _lobe_system(support, drive.gear, drive.geometry, float(lobe.ball_load_n[0]))
+    force = np.zeros(len(gap))
+    total, phi = _path(M, S, gap, limit, Rc, len(gap), force, np.zeros((0, 2)))
+    assert 2 * total * Rc / 1e3 == pytest.approx(float(lobe.torque_nm[0]), rel=1e-3)
+    steps = np.arange(0.0, 1.3 * phi, 2.5e-6)
+    brute, at = _stepped_lobe(M, S, gap, limit, Rc, steps)
+    assert brute == pytest.approx(total, rel=2e-3) and at == pytest.approx(phi, abs=1e-5)
+
+
+@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
 def test_the_rings_under_the_estimates_own_forces_ride_over_at_its_torque(change):
-    """rings_ride_over, given the estimate's own tooth forces at its ride-over (spread_lobe's shares times its P, the
-    tangential ones by the wedge), finds them at scale 1, on the axis, at the estimate's torque; moved to the other
-    side of the axis with their tangential sense kept, the same forces push the circular spline away from the axis,
-    and a tooth off the axis there rides over at a fraction of them."""
+    """rings_ride_over (the rings' numpy series, ride_over's own fixed point on the balls) given the lobe's tooth
+    forces at its ratcheting torque (the compiled path's) finds them at scale 1 (to the balls' fixed point), at
+    the foremost tooth in contact,
+    at the estimate's torque: the tooth whose ride-out ends the peak. Taking the rings' tangential loads at their
+    middle radius instead moves the scale by more than 5 %."""
     from test_ratchet import _design
-    from hdcad.strength.ratcheting import rings_ride_over, spread_lobe
+    from hdcad.strength import ratcheting
+    from hdcad.strength.lobe_contact import lobe_in_contact
+    from hdcad.strength.ratcheting import rings_ride_over
 
     drive = Drive(_design(change))
     support, g, m = support_of(drive.design, drive.sizes), drive.geometry, drive.gear.module
-    lobe = spread_lobe(support, drive.gear, g)
-    P = float(lobe.lobe_load_n[0])
-    cot = 1.0 / math.tan(float(contact_angle(g, m)) - math.atan(support.friction))
-    at, radial = lobe.at[0], lobe.share[0] * P
-    found = rings_ride_over(support, drive.gear, g, at, radial, radial * cot)
-    assert found.scale == pytest.approx(1.0, rel=1e-4) and found.at_rad == 0.0
-    assert found.torque_nm == pytest.approx(float(lobe.torque_nm[0]), rel=1e-4)
-    ahead = rings_ride_over(support, drive.gear, g, -at, radial, radial * cot)
-    assert ahead.scale < 0.5 and ahead.at_rad > math.radians(5), ahead
+    lobe = lobe_in_contact(support, drive.gear, g)
+    force, at = lobe.force_n[0], lobe.at_rad[0]
+    on = np.isfinite(force) & (force > 0)
+    wedge = math.tan(float(contact_angle(g, m)) - math.atan(support.friction))
+    found = rings_ride_over(support, drive.gear, g, at[on], wedge * force[on], force[on])
+    # to the balls' fixed points: the two are solved to 1 % in the most loaded ball, within 0.05 % in the torque
+    assert found.scale == pytest.approx(1.0, abs=5e-4) and found.at_rad == pytest.approx(float(lobe.front_rad[0]))
+    assert found.torque_nm == pytest.approx(float(lobe.torque_nm[0]), rel=5e-4)
+    ride_over = ratcheting.ride_over
+    middle = lambda *args: ride_over(*args[:6])  # noqa: E731
+    try:
+        ratcheting.ride_over = middle
+        unmoved = rings_ride_over(support, drive.gear, g, at[on], wedge * force[on], force[on])
+    finally:
+        ratcheting.ride_over = ride_over
+    assert abs(unmoved.scale - 1.0) > 0.05, unmoved
 
 
-def test_the_spread_lobe_is_converged_in_its_modes_and_points(monkeypatch):
+def test_the_lobe_is_converged_in_its_modes_and_its_mesh_stiffness_matters_little(monkeypatch):
+    """Doubling the rings' modes moves the torque by under 0.1 %; halving the teeth's mesh stiffness by under 3 %,
+    as MESH_STIFFNESS's comment has it; sharp tips (no rounds) carry more."""
+    import hdcad.strength.lobe_contact as lobe_contact
     import hdcad.strength.ratcheting as ratcheting
 
     drive = Drive.from_file(FEASIBLE)
     support = support_of(drive.design, drive.sizes)
     base = float(ratcheting_torque(support, drive.gear, drive.geometry))
-    monkeypatch.setattr(ratcheting, "RING_MODES", 2 * ratcheting.RING_MODES)
-    assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=1e-3)
-    monkeypatch.setattr(ratcheting, "ARC_POINTS", 2 * ratcheting.ARC_POINTS)
-    assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=2e-3)
+    sharp = float(lobe_contact.lobe_in_contact(support, drive.gear, drive.geometry, tip_round=0.0).torque_nm[0])
+    assert sharp > base
+    with monkeypatch.context() as patch:
+        patch.setattr(ratcheting, "RING_MODES", 2 * ratcheting.RING_MODES)
+        assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=1e-3)
+    monkeypatch.setattr(lobe_contact, "MESH_STIFFNESS", 0.5 * lobe_contact.MESH_STIFFNESS)
+    assert float(ratcheting_torque(support, drive.gear, drive.geometry)) == pytest.approx(base, rel=0.03)
 
 
 def test_a_deeper_tooth_ratchets_later_and_friction_holds_the_teeth_in():
@@ -530,12 +601,14 @@ def test_the_datasheet_of_the_closed_forms(tmp_path):
     curve = sheet["fatigue_safety"]["curve"]
     assert all(a[1] > b[1] for a, b in zip(curve, curve[1:]))  # more torque, less safety
     assert sheet["anchor"]["ratcheting_torque_nm"] == [880.0, 680.0]
-    # the estimate's ride-over: the two rings' parts of the working depth on the axis, the load's spread
+    # the estimate's lobe at its ratcheting torque: the rings' openings on the axis, under the working depth there
+    # (the foremost tooth, not the axis, rides out), the teeth in contact and where their load lies
     from hdcad.datasheet import lines
 
     e, d = sheet["details"]["ratcheting_estimate"], sheet["details"]
-    assert e["cs_opening_mm"] + e["bore_give_mm"] == pytest.approx(d["working_depth_mm"], abs=2e-3)
-    assert e["cs_opening_mm"] > e["bore_give_mm"] > 0 and e["last_deg"] < e["centre_deg"] < 0
+    assert 0.5 * d["working_depth_mm"] < e["cs_opening_mm"] + e["bore_give_mm"] < d["working_depth_mm"]
+    assert e["cs_opening_mm"] > e["bore_give_mm"] > 0 and e["first_deg"] < e["centre_deg"] < e["last_deg"]
+    assert e["teeth_in_contact"] > 5 and e["wind_up_rad"] > 0
     text = "\n".join(lines(sheet))
     opens = f"the circular spline opens {e['cs_opening_mm'] * 1e3:.0f} um, the bore gives {e['bore_give_mm'] * 1e3:.0f} um"
     assert opens in text

@@ -27,7 +27,8 @@ import numpy as np
 
 from ..drive import Drive
 from ..model.design import DesignError
-from ..strength.ratcheting import Support, ratcheting_torque, rings_ride_over, spread_lobe, support_of
+from ..strength.lobe_contact import TIP_ROUND, lobe_in_contact
+from ..strength.ratcheting import Support, rings_ride_over, support_of
 from .calculix import read_dat_node_values, read_frd_steps, run_ccx
 from .bearing import layer_radius
 from .cam import bore_position
@@ -41,13 +42,13 @@ RATCHET_MESH_SIZE_MM = 0.6
 #: face-to-face contact at the flexspline's integration points, so with faces of RATCHET_MESH_SIZE_MM a tip corner
 #: meeting a flank sinks micrometres into it unresisted; faces of a tenth of a millimetre hold it.
 RATCHET_TIP_SIZE_MM = 0.1
-#: Radius of the tips' corners of both parts, in modules: an arc tangent to the flank and the tip circle. Where
-#: the teeth ride over, their tips meet corner to corner; sharp, the corners of face-to-face contact cross each
-#: other by micrometres, and the flexspline's flank points inside the circular spline's corner are pushed along
-#: its tip land's normal, radially (MODEL.md 12.1). Rounded, the contact's normal turns from the flank's to the
-#: tip's over the round, as on a real tooth's tip edge. The round takes the flanks' last twentieth of a module
-#: or so from each tip.
-RATCHET_TIP_ROUND = 0.05
+#: Radius of the tips' corners of both parts, in modules: the estimate's (lobe_contact.TIP_ROUND), an arc tangent
+#: to the flank and the tip circle. Where the teeth ride over, their tips meet corner to corner; sharp, the corners
+#: of face-to-face contact cross each other by micrometres, and the flexspline's flank points inside the circular
+#: spline's corner are pushed along its tip land's normal, radially (MODEL.md 12.1). Rounded, the contact's normal
+#: turns from the flank's to the tip's over the round, as on a real tooth's tip edge. The round takes the flanks'
+#: last twentieth of a module or so from each tip.
+RATCHET_TIP_ROUND = TIP_ROUND
 #: Half-width (deg) of the sectors about the major axis where the teeth's tops are refined: the loaded teeth at the
 #: peak lie within about 55 deg of the axis on the designs run (the datasheet prints their span); a tooth in contact
 #: beyond it is counted and printed.
@@ -172,6 +173,8 @@ class FeRatchet:
     rings_nm: float = math.nan  # the estimate's rings under the FE's flank forces at the peak ride over there (fe_rings)
     rings_at_deg: float = math.nan  # at that tooth, from the lobe's axis
     rings_scale: float = math.nan  # at that multiple of the FE's forces (1: where the FE's peak is)
+    estimate_rotation_rad: float = math.nan  # the estimate's wind-up at its peak
+    estimate_along: tuple = (math.nan, math.nan)  # the estimate's torque over the FE's along its curve (estimate_along)
 
     @property
     def flank_share(self) -> float:
@@ -194,6 +197,7 @@ class FeRatchet:
                 "fine_from_rad": self.fine_from_rad, "peak_before_fine": self.peak_before_fine,
                 "foundation_ball_load_n": self.foundation_ball_load_n, "rings_nm": self.rings_nm,
                 "rings_at_deg": self.rings_at_deg, "rings_scale": self.rings_scale,
+                "estimate_rotation_rad": self.estimate_rotation_rad, "estimate_along": list(self.estimate_along),
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
@@ -205,17 +209,36 @@ def fe_rings(drive: Drive, support: Support, flanks: FlankForces, in_contact: li
     mu = support.friction  # friction on the circular spline: mu |f| across the normal, inwards
     sense = np.sign(tangential)
     radial, tangential = radial - mu * np.abs(tangential), tangential + mu * sense * radial
-    return rings_ride_over(support, drive.gear, drive.geometry, _lobe_angle(phi), radial / 2, tangential / 2)
+    return rings_ride_over(support, drive.gear, drive.geometry, _lobe_angle(phi), radial / 2, tangential / 2, 0.0)
+
+
+#: The FE's curve is compared with the estimate's from this share of its peak torque on (below it the FE's first
+#: increments are the contact's settling).
+ALONG_FROM = 0.2
+
+
+def estimate_along(lobe, rotation: np.ndarray, torque: np.ndarray) -> tuple[float, float]:
+    """The smallest and the largest ratio of the estimate's torque (lobe_in_contact's path, with_curve) to the FE's
+    at the FE's rotations, from ALONG_FROM of the FE's peak torque up to its peak."""
+    path = lobe.curve[0]
+    path = path[np.isfinite(path[:, 0])]
+    peak = int(np.argmax(torque))
+    upto = np.arange(len(torque)) <= peak
+    on = upto & (torque > ALONG_FROM * torque[peak])
+    if not on.any() or len(path) < 2:
+        return math.nan, math.nan
+    ratio = np.interp(rotation[on], path[:, 0], path[:, 1]) / torque[on]
+    return float(ratio.min()), float(ratio.max())
 
 
 def ride_over_foundation(drive: Drive, support=None) -> tuple[float, float]:
     """The balls' foundation (N/mm^3) of the ratcheting run and the ball load Q (N) it is taken at: the secant
-    stiffness Q/(c Q^(2/3)) of the most loaded ball where the estimate finds the ride-over (spread_lobe's Q), Z
+    stiffness Q/(c Q^(2/3)) of the most loaded ball at the estimate's ratcheting torque (lobe_in_contact's Q), Z
     balls over the circle of the layer under the race (bearing.layer_radius) and the face width, so that each
     ball's share of the layer is its secant."""
     design = drive.design
     support = support_of(design, drive.sizes) if support is None else support
-    Q = float(spread_lobe(support, design.gear, drive.geometry).ball_load_n[0])
+    Q = float(lobe_in_contact(support, design.gear, drive.geometry).ball_load_n[0])
     bearing = support.bearing
     secant = Q / bearing.approach(Q)
     return bearing.spread(secant, layer_radius(drive, race=True), drive.sizes.face_width), Q
@@ -323,11 +346,13 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     flanks, in_contact = flanks_in_contact(drive, model, disp)
     per_ball = foundation / support.bearing.spread(1.0, layer_radius(drive, race=True), drive.sizes.face_width)
     shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]), per_ball)
-    analytic = float(ratcheting_torque(support, design.gear, drive.geometry))
+    lobe = lobe_in_contact(support, design.gear, drive.geometry, with_curve=True)
+    analytic = float(lobe.torque_nm[0])
     rings = fe_rings(drive, replace(support, friction=friction), flanks, in_contact)
     return FeRatchet(float(torque[peak]), float(rotation[peak]), passed, analytic,
                      tuple(zip(rotation.tolist(), torque.tolist())), len(in_contact), friction, foundation, n_nodes,
                      mesh_size, time.perf_counter() - start, flanks.torque_nm, shape,
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
                     deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), deck.ball_load, folder,
-                    rings.torque_nm, math.degrees(rings.at_rad), rings.scale)  # fmt: skip
+                    rings.torque_nm, math.degrees(rings.at_rad), rings.scale, float(lobe.wind_up_rad[0]),
+                    estimate_along(lobe, rotation, torque))  # fmt: skip

@@ -1206,3 +1206,50 @@ def angular_backlash_population(params, lipschitz, wg_angles, out):
     for i in nb.prange(params.shape[0]):
         for j in range(wg_angles.size):
             angular_backlash(params[i], wg_angles[j], lipschitz[i], out[i, j])
+
+
+@nb.njit(cache=True)
+def lobe_teeth(p, lip, reach, at, depth, gap):
+    """One lobe's teeth at wave-generator angle 0 (tooth 0 on the major axis, the others within a quarter turn of
+    it): their tips' polar angles (rad, the wave generator's frame), how far each tip stands over the circular
+    spline's effective tip circle (mm), and the flexspline turn (rad) that closes its working flank (inf: none
+    within half a pitch; not sought for a tooth whose tip stands no more than `reach` mm over). Returns their
+    count."""
+    z1 = int(p[Z1])
+    limit = math.pi / p[Z1]
+    R = p[RA1E]
+    over = min(p[RA2], p[RA2E])
+    count = 0
+    for tooth in range(-(z1 // 4) - 1, z1 // 4 + 2):
+        u = 2.0 * math.pi * tooth / p[Z1]
+        if not -0.5 * math.pi <= u < 0.5 * math.pi:
+            continue
+        k = count
+        count += 1
+        theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * u)
+        st, ct = math.sin(theta), math.cos(theta)
+        arc = cam_arc_length(p, st, ct)
+        mu = _neutral_point(p, st, ct)[0]
+        phi = p[Z1] * (arc + p[H] * mu) / (p[Z2] * p[R_NEUTRAL])
+        psi, _, _, tx, ty = placement_arc(p, st, ct, arc)
+        x, y = R * math.sin(psi) + tx, R * math.cos(psi) + ty
+        at[k] = phi + math.atan2(x, y)
+        depth[k] = math.hypot(x, y) - over
+        space = p[Z1] * u / p[Z2]
+        if depth[k] <= reach:
+            gap[k] = math.inf
+            continue
+        g0 = turned_clearance(p, u, space, 0.0)
+        if g0 <= 0.0:
+            gap[k] = 0.0  # in contact at rest
+        else:
+            turn = _first_contact(p, u, space, 1.0, g0, lip, limit)
+            gap[k] = math.inf if turn >= limit else turn
+    return count
+
+
+@nb.njit(cache=True, parallel=True)
+def lobe_teeth_population(params, lipschitz, reach, at, depth, gap, count):
+    """lobe_teeth of every design (rows of params) into rows of at, depth, gap; count[i] their number."""
+    for i in nb.prange(params.shape[0]):
+        count[i] = lobe_teeth(params[i], lipschitz[i], reach[i], at[i], depth[i], gap[i])

@@ -114,6 +114,38 @@ def angular_backlash(design: Design, wg_angles_deg=None, geometry: Geometry | No
     )
 
 
+class LobeTeeth(NamedTuple):
+    """One lobe's flexspline teeth at no load, wave-generator angle 0 (tooth 0 on the major axis, the others within
+    a quarter turn of it), for n designs: rows (n, m), NaN past a design's count."""
+
+    at_rad: np.ndarray  # the tip's polar angle in the wave generator's frame (tip_overlaps's)
+    depth_mm: np.ndarray  # how far the tip, at its effective radius, stands over the CS's effective tip circle
+    turn_rad: np.ndarray  # the flexspline turn towards growing cam angle that closes the tooth's profile clearance
+    count: np.ndarray  # (n,) the teeth of each design's lobe; -1 where its outline cannot exist
+
+
+def lobe_teeth(gear, geometry: Geometry, reach=None) -> LobeTeeth:
+    """The teeth of one lobe of designs (Geometry arrays) at no load, each with the turn that closes it (MODEL.md
+    4: the turn of the angular backlash, tooth by tooth; 0 where it touches at rest, inf where no turn of half a
+    pitch closes it). reach (n,) mm: a tooth whose tip stands no more than that over has no turn sought (inf)."""
+    params = np.ascontiguousarray(pack(gear, geometry))
+    n = params.shape[0]
+    m = int(gear.z1) // 2 + 2
+    at, depth, turn = (np.full((n, m), np.nan) for _ in range(3))
+    count = np.full(n, -1, dtype=np.int64)
+    lip = np.broadcast_to(lipschitz(geometry, gear.z1), (n,)).astype(float)
+    reach = np.broadcast_to(-np.inf if reach is None else np.asarray(reach, dtype=float), (n,)).astype(float)
+    valid = np.all(np.isfinite(params), axis=1)
+    rows = np.flatnonzero(valid)
+    if rows.size:
+        sub = [np.ascontiguousarray(v[rows]) for v in (at, depth, turn, count)]
+        kern.lobe_teeth_population(params[rows], np.ascontiguousarray(lip[rows]), np.ascontiguousarray(reach[rows]),
+                                   *sub)  # fmt: skip
+        for full, part in zip((at, depth, turn, count), sub):
+            full[rows] = part
+    return LobeTeeth(at, depth, turn, count)
+
+
 def angular_lines(figures: dict) -> list[str]:
     """The angular backlash of AngularBacklash.to_json as text lines."""
     points = figures["points"]

@@ -1,26 +1,22 @@
 """Ratcheting: the output torque at which the flexspline's teeth ride over the circular spline's
-(hdcad/MODEL.md 12.1).
+(hdcad/MODEL.md 12.1). What holds a lobe's teeth in mesh, and how the parts give under the teeth's forces.
 
-Under torque each lobe's teeth push the two parts apart with the radial component of their flank
-forces, P = F_t tan(alpha_c - rho) with rho = atan(mu), T = 2 F_t R_c (R_c the middle of the working
-depth on the flexspline tooth, alpha_c the involute's pressure angle there). The flexspline's rim and
-the bearing's outer race give way inwards on the balls, the circular spline's ring opens outwards;
-the lobe is lost when the separation on the major axis, where the teeth overlap deepest, reaches the
-working depth h0 m.
-
-The lobe's load is spread over its engaged arc, the teeth on its loaded side whose tips stand over
-the circular spline's tip circle at no load, each tooth's share in proportion to that overlap. Its
-radial parts and the tangential parts F_t = P / tan(alpha_c - rho), which open the circular spline's
-ring ahead of themselves, deform the two rings by their Fourier series (spread_separation):
+Under torque each tooth's flank force pushes the two parts apart by its radial component, F_t tan(alpha_c - rho)
+with rho = atan(mu), alpha_c the involute's pressure angle at R_c (the middle of the working depth on the
+flexspline tooth). The flexspline's rim and the bearing's outer race give way inwards on the balls, the circular
+spline's ring opens outwards:
 
 - the circular spline: a free ring from its root circle to [cad] cs_outer_diameter over the face width;
-- the flexspline: the rim and the outer race bending together (E b (delta^3 + Sb^3) / 12) on the
-  balls' secant foundation k_w = Q^(1/3) / (c s), Q the most loaded ball and c Q^(2/3) the Hertz
-  approach of its two contacts (hdcad.strength.hertz), s the balls' spacing along the bore.
+- the flexspline: the rim and the outer race bending together (E b (delta^3 + Sb^3) / 12) on the balls' secant
+  foundation k_w = Q^(1/3) / (c s), Q the most loaded ball and c Q^(2/3) the Hertz approach of its two contacts
+  (hdcad.strength.hertz), s the balls' spacing along the bore.
 
-axis_load_torque is the same lobe with all its load at one point of the axis: the closed forms of
-Roark's ring under two opposite loads (table 9.2 case 1) with its hoop's stretch, and Hetenyi's beam
-on an elastic foundation for the rim on the balls. It checks the series.
+Both deform by the thin ring's Fourier series (ring_opening). The estimate (ratcheting_torque) winds the lobe
+up tooth by tooth on these rings (hdcad.strength.lobe_contact). ride_over asks where given tooth forces, scaled,
+bring a tooth to its depth: the check of the rings on the FE's own forces (rings_ride_over). axis_load_torque is
+the lobe with all its load at one point of the axis: the closed forms of Roark's ring under two opposite loads
+(table 9.2 case 1) with its hoop's stretch, and Hetenyi's beam on an elastic foundation for the rim on the
+balls, the series' check.
 """
 
 from __future__ import annotations
@@ -136,9 +132,9 @@ def axis_load_torque(support: Support, geometry, module: float) -> np.ndarray:
     return 2.0 * F_t * contact_radius(geometry, module) / 1e3
 
 
-#: Cam angles over the quarter turn from the major axis on which each lobe's load is spread (its engaged arc,
-#: where the teeth overlap at no load, is part of it), 0.95 deg apart, under half the teeth's pitch.
-ARC_POINTS = 96
+#: Cam angles over the half turn about the major axis at which rings_ride_over reads the teeth's depths at no
+#: load, 0.47 deg apart, under a fifth of the teeth's pitch.
+DEPTH_POINTS = 385
 #: The rings' even Fourier modes n = 2, 4, ... 2 RING_MODES: a mode's share falls as n^-4, and doubling them
 #: moves the torque by under 0.1 % (tests/test_strength.py).
 RING_MODES = 48
@@ -148,7 +144,7 @@ RING_MODES = 48
 BALL_LOAD_TOLERANCE = 1e-6
 
 
-def ring_opening(at, load_at, radial, tangential, R, EI, k, EA) -> np.ndarray:
+def ring_opening(at, load_at, radial, tangential, R, EI, k, EA, offset=0.0) -> np.ndarray:
     """Radial displacement (mm, away from the other part) at polar angles `at` (n, m) of n thin rings of radius R
     (mm), bending stiffness EI (N mm^2) and stretching stiffness EA (N) on a Winkler foundation k (N/mm^2; 0: a
     free ring), under loads at polar angles `load_at` (n, j): `radial` N pressing the ring away from the other part
@@ -156,8 +152,10 @@ def ring_opening(at, load_at, radial, tangential, R, EI, k, EA) -> np.ndarray:
     inextensional ring's Fourier series over the even modes: mode n of a radial load opens it by
     R^3 / (pi (E I (n^2 - 1)^2 + k R^4)) of the load's cosine, a tangential load's by 1/n of that, turned a quarter
     period; plus the hoop's uniform stretch under the two lobes' mean radial load. It gives Roark's ring under two
-    opposite loads and, on a stiff foundation, Hetenyi's beam (tests/test_strength.py)."""
-    return RingLoads(at, load_at, radial, tangential).opening(R, EI, k, EA)
+    opposite loads and, on a stiff foundation, Hetenyi's beam (tests/test_strength.py). The tangential loads act
+    `offset` mm outside the ring's middle radius (the teeth's contact): that moves mode n's share of them by
+    1 - (n^2 - 1) offset / R, the moment they bring."""
+    return RingLoads(at, load_at, radial, tangential).opening(R, EI, k, EA, offset)
 
 
 class RingLoads:
@@ -171,86 +169,51 @@ class RingLoads:
         cos_load, sin_load = np.cos(load_at[..., None] * n), np.sin(load_at[..., None] * n)
         A, B = np.einsum("ij,ijn->in", radial, cos_load), np.einsum("ij,ijn->in", radial, sin_load)
         At, Bt = np.einsum("ij,ijn->in", tangential, cos_load), np.einsum("ij,ijn->in", tangential, sin_load)
-        self.cosine, self.sine = A - Bt / n, B + At / n  # of each mode's opening, per unit compliance
+        self.radial_modes, self.tangential_modes = (A, B), (At, Bt)
         if same:
             self.cos_at, self.sin_at = cos_load, sin_load
         else:
             self.cos_at, self.sin_at = np.cos(at[..., None] * n), np.sin(at[..., None] * n)
         self.mean = radial.sum(axis=1, keepdims=True)
 
-    def opening(self, R, EI, k, EA) -> np.ndarray:
-        """The rings' radial displacements (mm, away from the other part) at the angles, (n, m)."""
-        R, EI, k, EA = (np.asarray(v, dtype=float)[..., None] for v in np.broadcast_arrays(R, EI, k, EA))
+    def opening(self, R, EI, k, EA, offset=0.0) -> np.ndarray:
+        """The rings' radial displacements (mm, away from the other part) at the angles, (n, m), the tangential
+        loads `offset` mm outside the middle radius R (ring_opening)."""
+        R, EI, k, EA, offset = (np.asarray(v, dtype=float)[..., None]
+                                for v in np.broadcast_arrays(R, EI, k, EA, offset))  # fmt: skip
         n = self.modes
         C = 2.0 * R**3 / (math.pi * (EI * (n**2 - 1.0) ** 2 + k * R**4))  # both lobes: even modes double
-        w = np.einsum("in,imn->im", C * self.cosine, self.cos_at) + np.einsum("in,imn->im", C * self.sine, self.sin_at)
+        lever = (1.0 - (n**2 - 1.0) * offset / R) / n
+        (A, B), (At, Bt) = self.radial_modes, self.tangential_modes
+        cosine, sine = A - lever * Bt, B + lever * At  # of each mode's opening, per unit compliance
+        w = np.einsum("in,imn->im", C * cosine, self.cos_at) + np.einsum("in,imn->im", C * sine, self.sin_at)
         return w + self.mean / (math.pi * R * (EA / R**2 + k))
 
 
-def engaged_arc(gear, geometry) -> tuple[np.ndarray, np.ndarray]:
-    """The polar angles (rad) of ARC_POINTS teeth tips from the major axis over the lobe's loaded side and the depth
-    (mm) each stands over the circular spline's effective tip circle at no load, 0 where it stands clear; (n, m)
-    for designs of Geometry arrays, (1, m) for Geometry.at floats."""
-    from ..model.meshing import tip_overlaps
-
-    angle, depth = tip_overlaps(gear, geometry, -np.linspace(0.0, 0.5 * math.pi, ARC_POINTS))
-    return angle, np.maximum(depth, 0.0)
-
-
-@dataclass(frozen=True)
-class SpreadLobe:
-    """One lobe at its ride-over, spread over its engaged arc (arrays over designs, (n,) or (n, m))."""
-
-    torque_nm: np.ndarray
-    lobe_load_n: np.ndarray  # the lobe's radial load, P
-    ball_load_n: np.ndarray  # the most loaded ball, Q
-    at: np.ndarray  # the tips' polar angles, rad
-    share: np.ndarray  # each point's share of P
-    cs_opening_mm: np.ndarray  # the circular spline's ring, outwards, at each point
-    fs_give_mm: np.ndarray  # the rim and race on the balls, inwards, at each point
-
-
-def spread_lobe(support: Support, gear, geometry) -> SpreadLobe:
-    """The lobes of designs (Geometry arrays or Geometry.at floats) at their ride-over, the load spread over each
-    engaged arc (hdcad/MODEL.md 12.1)."""
-    module = gear.module
-    at, depth = engaged_arc(gear, geometry)
-    total = depth.sum(axis=1, keepdims=True)
-    share = np.divide(depth, total, out=np.zeros_like(depth), where=total > 0)
-    wedge = np.atleast_1d(contact_angle(geometry, module)) - math.atan(support.friction)
-    cot = 1.0 / np.tan(np.maximum(wedge, 1e-12))
-    rf2 = np.broadcast_to(np.asarray(geometry.rf2, dtype=float), (at.shape[0],))
-    # the axis's depth alone: a point near the arc's end whose separation passes its few micrometres has ridden out
-    # with its small share, which leaves the lobe in mesh (the check that none nearer the axis has: the tests)
-    on_axis = np.zeros_like(depth)
-    on_axis[:, 0] = depth[:, 0]
-    P, Q, cs, fs = ride_over(support, at, share, share * cot[:, None], on_axis, rf2)
-    with np.errstate(invalid="ignore"):
-        torque = np.where(wedge > 0, 2.0 * P * cot * np.atleast_1d(contact_radius(geometry, module)) / 1e3, np.inf)
-    return SpreadLobe(torque, P, Q, at, share, cs, fs)
-
-
-def ride_over(support: Support, at, radial, tangential, depth, rf2):
+def ride_over(support: Support, at, radial, tangential, depth, rf2, contact=None):
     """(P, Q, CS opening, FS give) of lobes whose radial load P (N) is spread in the shares `radial` (n, m; summing
     to 1) over the polar angles `at` (n, m), with tangential loads `tangential` (n, m) times P in the sense of
     growing angle, at the P where the first point's separation reaches its depth `depth` (n, m; mm, 0 where a
     point stands clear at no load): the CS ring from its root circle rf2 (n,) out, the rim and race on the
-    balls' secant foundation at the most loaded ball's load Q."""
+    balls' secant foundation at the most loaded ball's load Q; the tangential loads act at the radius `contact`
+    (n,; None: each ring's middle)."""
     n = at.shape[0]
     E, b = support.E_mpa, support.face_width
     cs_outer = np.broadcast_to(np.asarray(support.cs_outer_radius, dtype=float), (n,))
     t = np.maximum(cs_outer - rf2, 1e-6)
     loads = RingLoads(at, at, radial, tangential)
-    cs = loads.opening(0.5 * (cs_outer + rf2), E * b * t**3 / 12.0, 0.0, E * b * t)
+    R_cs = 0.5 * (cs_outer + rf2)
+    R = 0.5 * support.bore_diameter
+    cs_offset, fs_offset = (0.0, 0.0) if contact is None else (contact - R_cs, contact - R)
+    cs = loads.opening(R_cs, E * b * t**3 / 12.0, 0.0, E * b * t, cs_offset)
     rim = support.rim_thickness + support.bearing.race_thickness
     c, s, EI = support.approach_constant, support.ball_spacing, support.bending_stiffness
-    R = 0.5 * support.bore_diameter
     engaged = depth > 0
     loaded = engaged.any(axis=1)
     Q = np.full(n, 1e3)
     for _ in range(40):  # the balls' secant foundation and the most loaded ball's load, to their fixed point
         k_w = Q ** (1.0 / 3.0) / (c * s)
-        fs = loads.opening(R, EI, k_w, E * b * rim)
+        fs = loads.opening(R, EI, k_w, E * b * rim, fs_offset)
         separation = cs + fs
         opening = engaged & (separation > 0)
         ratio = np.divide(depth, separation, out=np.full(depth.shape, np.inf), where=opening)
@@ -276,23 +239,30 @@ class RingsRideOver:
     torque_nm: float
 
 
-def rings_ride_over(support: Support, gear, geometry, at, radial_n, tangential_n) -> RingsRideOver:
+def rings_ride_over(support: Support, gear, geometry, at, radial_n, tangential_n,
+                    tip_round: float | None = None) -> RingsRideOver:  # fmt: skip
     """Where the estimate's rings (ride_over) let a lobe's given tooth forces ride over: forces on the circular
     spline at polar angles `at` (rad, from the lobe's axis), `radial_n` outwards and `tangential_n` in the sense of
-    growing angle (N; each tooth's force, friction in), scaled until the first tooth's separation reaches its
-    depth at no load (its tip over the circular spline's effective tip circle, on either side of the axis); the
-    torque is the scaled tangential forces' at R_c on both lobes, as the estimate's. The check of the rings on a
-    loaded model's own forces: the FE's at its peak (hdcad.fem.ratchet)."""
+    growing angle (N; each tooth's force, friction in, acting at R_c), scaled until the first tooth's separation
+    reaches its depth at no load (its tip over the circular spline's effective tip circle, on either side of the
+    axis) less the reach of the tips' rounds (tip_round modules, the estimate's by default), as the estimate's
+    teeth ride out; the torque is the scaled tangential forces' at R_c on both lobes, as the estimate's. The check
+    of the rings on a loaded model's own forces: the FE's at its peak (hdcad.fem.ratchet)."""
     from ..model.meshing import tip_overlaps
+    from .lobe_contact import TIP_ROUND, round_reach
+
+    tip_round = TIP_ROUND if tip_round is None else tip_round
 
     at, radial, tangential = (np.asarray(v, dtype=float) for v in (at, radial_n, tangential_n))
-    theta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, 4 * ARC_POINTS + 1)
+    theta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, DEPTH_POINTS)
     angle, depth = tip_overlaps(gear, geometry, theta)
     order = np.argsort(angle[0])
-    depth_at = np.maximum(np.interp(at, angle[0][order], depth[0][order]), 0.0)
+    reach = float(round_reach(tip_round, gear.module, contact_angle(geometry, gear.module)))
+    depth_at = np.maximum(np.interp(at, angle[0][order], depth[0][order]) - reach, 0.0)
     P0 = float(radial.sum())
+    Rc = np.atleast_1d(contact_radius(geometry, gear.module)).astype(float)
     P, _, cs, fs = ride_over(support, at[None], radial[None] / P0, tangential[None] / P0, depth_at[None],
-                             np.atleast_1d(np.asarray(geometry.rf2, dtype=float)))  # fmt: skip
+                             np.atleast_1d(np.asarray(geometry.rf2, dtype=float)), Rc)  # fmt: skip
     scale = float(P[0]) / P0
     left = np.where(depth_at > 0, depth_at - (cs + fs)[0], np.inf)  # the depth each tooth has left at that load
     first = int(np.argmin(left))
@@ -302,7 +272,9 @@ def rings_ride_over(support: Support, gear, geometry, at, radial_n, tangential_n
 
 def ratcheting_torque(support: Support, gear, geometry) -> np.ndarray:
     """The ratcheting torque (N m) of designs (Geometry arrays, (n,); Geometry.at floats, a float array of shape
-    ()), the lobes' loads spread over their engaged arcs; inf where the flanks' friction angle reaches their
-    pressure angle (the teeth cannot be wedged apart)."""
-    torque = spread_lobe(support, gear, geometry).torque_nm
+    ()), each lobe wound up tooth by tooth until its teeth ride over (hdcad.strength.lobe_contact); inf where the
+    flanks' friction angle reaches their pressure angle (the teeth cannot be wedged apart)."""
+    from .lobe_contact import lobe_in_contact
+
+    torque = lobe_in_contact(support, gear, geometry).torque_nm
     return torque if isinstance(geometry.a, np.ndarray) else torque[0]

@@ -22,7 +22,7 @@ For XB60 case III (alpha 1, beta 1.5) and a ratio-50 and a ratio-160 drive
   line, start-up included, and the default's time as a ratio of it.
 
 With --objective strength it runs the XB60 alone over the face, under the strength
-constraints as `make run` sets them (g9: a ratcheting torque of at least 1,550 N m
+constraints as `make run` sets them (g9: a ratcheting torque of at least 1,375 N m
 at every section) and g10 (Goodman's safety of at least STRENGTH_SAFETY at the rated
 torque, with the roots' notch factor STRENGTH_NOTCH_FACTOR given instead of the rim
 model's, so that the benchmark needs no FE), against the same reference.
@@ -57,7 +57,7 @@ DRIVES = {
 }
 ALPHA, BETA = 1.0, 1.5
 #: --objective strength: make run's g9 limit (N m), a g10 limit and the roots' fatigue notch factor it is taken at.
-STRENGTH_RATCHETING_NM = 1550.0
+STRENGTH_RATCHETING_NM = 1375.0
 STRENGTH_SAFETY = 1.2
 STRENGTH_NOTCH_FACTOR = 1.3
 

@@ -4,7 +4,8 @@ Run: .venv/bin/python tests/benchmarks/bench_ratchet.py [shallow] [optimum] [dee
 The designs: the XB60's face optimum (bench_stiffness.py's) and its teeth 0.2 module shallower and deeper at both
 tips, as tests/test_ratchet.py's `three` has them. Each runs `fe_ratcheting` (hdcad/MODEL.md 12.1: about a hundred
 increments, most of them short; an hour or more each here); --jobs 2 runs two at once, each solver on one thread.
-Prints, per design, the FE's peak beside the estimate (ratcheting_torque) and their difference, the flanks' share
+Prints, per design, the FE's peak beside the estimate (ratcheting_torque) and their difference, the estimate's
+torque at the FE's rotations over the FE's (its path against the FE's curve, up to the FE's peak), the flanks' share
 of the FE's torque, how the parts stand at the peak, and the most loaded ball's load there beside the load the
 FE's foundation is taken at; then whether the FE's torque rises with the working depth and the largest
 difference against the 15 % the estimate is held to.
@@ -45,7 +46,9 @@ def main() -> None:
         print(f"{name} (h0 {h0:.3f}): FE {run.torque_nm:,.0f} N m at {run.rotation_rad * 1e3:.2f} mrad"
               f" ({'past its peak' if run.passed_peak else 'equilibrium lost'}"
               f"{', the peak before the short increments' if run.peak_before_fine else ''}), estimate"
-              f" {run.analytic_nm:,.0f} N m ({run.agreement:+.1%}); the flanks carry {run.flank_share:.0%} of it,"
+              f" {run.analytic_nm:,.0f} N m ({run.agreement:+.1%}) at {run.estimate_rotation_rad * 1e3:.2f} mrad, at the"
+              f" FE's rotations up to its peak {run.estimate_along[0]:.2f} to {run.estimate_along[1]:.2f} times the FE's"
+              f" torque; the flanks carry {run.flank_share:.0%} of it,"
               f" {run.teeth_in_contact} teeth in contact ({run.beyond_refined} beyond the refined tops); on the axis the"
               f" circular spline opens {s.cs_opening_mm * 1e3:.0f} um and the bore gives {s.bore_give_mm * 1e3:.0f} um of"
               f" {h0 * drives[name].gear.module * 1e3:.0f} um; the most loaded ball {s.ball_load_n:,.0f} N, the"

@@ -1,0 +1,359 @@
+"""Ratcheting by the lobe in contact: each tooth's load from its own closure as the output winds up (hdcad/MODEL.md
+12.1).
+
+The flexspline turns against the held circular spline by the wind-up phi. Each tooth of a lobe closes its
+working flank when phi passes its no-load gap (the turn that closes its profile clearance, MODEL.md 4), and then
+carries the tangential force
+
+    F_i = k_m (R_c (phi - gap_i) + t_i - s_i tan alpha_c)
+
+with k_m the tooth pair's mesh stiffness, s_i the two rings' radial separation at the tooth (which opens its
+flank by s tan alpha_c) and t_i their relative tangential displacement there (the flexspline's less the
+circular spline's, in the torque's sense), both linear in every tooth's force through the rings' Fourier series
+of hdcad.strength.ratcheting. Each tooth pushes the parts apart by F_i tan(alpha_c - rho). A tooth rides out when
+its separation reaches its no-load depth less the reach of the two tips' rounds; its load passes to the others.
+The path is piecewise linear in phi between events (a tooth closes, opens, or rides out), which are found
+exactly; the ratcheting torque is the largest torque 2 R_c sum F_i on the path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from ..model.angular import lobe_teeth
+from . import ratcheting
+from .ratcheting import Support, contact_angle, contact_radius
+
+#: The tips' rounds, in modules: an arc tangent to the flank and the tip circle at each tip corner of both parts
+#: (a broken tip edge). Where the two rounds meet, the contact's normal turns from the flanks' towards radial and
+#: a tooth can no longer hold its load: it rides out when the overlap left is their reach (lobe_in_contact).
+TIP_ROUND = 0.05
+#: The tooth pair's mesh stiffness per face width along the line of action, N/(mm um): ISO 6336-1's single
+#: stiffness c' of solid steel spur gears of a standard basic rack. Halving it moves the torque by under 3 %.
+MESH_STIFFNESS = 14.0
+#: Events (a tooth closes, opens or rides out) on a lobe's path, at most, per tooth.
+EVENTS_PER_TOOTH = 20
+#: The foundation's fixed point: the most loaded ball's relative change on the last pass. The torque goes as about
+#: Q^(1/20), so it is then within 0.05 %; each pass cuts Q's error about tenfold (ratcheting.BALL_LOAD_TOLERANCE).
+BALL_LOAD_TOLERANCE = 1e-2
+#: Passes of that fixed point, at most.
+PASSES = 30
+
+
+@nb.njit(cache=True)
+def _mode_tables(at, m, modes):
+    """cos and sin of n (psi_i - psi_j) for the even modes n = 2, 4, ... 2 modes, by the angle-sum recurrence."""
+    cos_t = np.empty((m, m, modes))
+    sin_t = np.empty((m, m, modes))
+    for i in range(m):
+        for j in range(m):
+            c1, s1 = math.cos(2.0 * (at[i] - at[j])), math.sin(2.0 * (at[i] - at[j]))
+            c, s = c1, s1
+            for q in range(modes):
+                cos_t[i, j, q] = c
+                sin_t[i, j, q] = s
+                c, s = c * c1 - s * s1, s * c1 + c * s1
+    return cos_t, sin_t
+
+
+@nb.njit(cache=True)
+def _add_ring(cos_t, sin_t, m, R, EI, k, EA, z, wedge, S, T):
+    """Add one ring's separation S and relative tangential displacement T at the teeth (mm per N of tangential
+    force at each tooth, with its radial push wedge times it) to S and T: the Fourier series of
+    hdcad.strength.ratcheting.ring_opening over the even modes, the displacement read at the contact radius z off
+    the ring's middle radius R and the loads acting there (each brings 1 - (n^2 - 1) z / R to mode n)."""
+    modes = cos_t.shape[2]
+    hoop = 1.0 / (math.pi * R * (EA / R**2 + k))
+    bend = np.empty(modes)  # each mode's coefficient of the radial load's opening, C_n
+    cross = np.empty(modes)  # of the tangential load's opening and the radial load's turn, C_n f_n / n
+    turn = np.empty(modes)  # of the tangential load's turn, C_n f_n^2 / n^2
+    for q in range(modes):
+        n = 2.0 * (q + 1)
+        bend[q] = 2.0 * R**3 / (math.pi * (EI * (n * n - 1.0) ** 2 + k * R**4))
+        f = 1.0 - (n * n - 1.0) * z / R
+        cross[q] = bend[q] * f / n
+        turn[q] = cross[q] * f / n
+    for i in range(m):
+        for j in range(i, m):  # the cosines are even in psi_i - psi_j, the sines odd
+            wr, wt, vt = hoop, 0.0, 0.0
+            for q in range(modes):
+                c = cos_t[i, j, q]
+                wr += bend[q] * c
+                wt += cross[q] * sin_t[i, j, q]
+                vt += turn[q] * c
+            # the radial load's turn is minus the tangential load's opening (Maxwell); T is the flexspline's
+            # displacement less the circular spline's: each ring's own enters with a minus
+            S[i, j] += wr * wedge + wt
+            T[i, j] -= vt - wt * wedge
+            if j > i:
+                S[j, i] += wr * wedge - wt
+                T[j, i] -= vt + wt * wedge
+
+
+@nb.njit(cache=True)
+def _path(M, S, gap, limit, Rc, m, force, curve):
+    """The lobe's path in the wind-up: the largest torque's sum of tangential forces (N), its wind-up (rad), the
+    forces then (into force); curve (k, 2), if it has rows, takes the (wind-up, force sum) just after and just
+    before each event, NaN after the last."""
+    active = np.zeros(m, dtype=np.bool_)
+    out = np.zeros(m, dtype=np.bool_)
+    eligible = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        eligible[i] = np.isfinite(gap[i]) and limit[i] > 0.0
+    phi = 0.0
+    best, best_phi = 0.0, 0.0
+    a = np.zeros(m)
+    b = np.zeros(m)
+    curve[:, :] = np.nan
+    step = 0
+    for _ in range(EVENTS_PER_TOOTH * m):
+        idx = np.flatnonzero(active)
+        k = idx.size
+        a[:] = 0.0
+        b[:] = 0.0
+        if k:
+            sub = np.empty((k, k))
+            rhs = np.empty((k, 2))
+            for r in range(k):
+                for c in range(k):
+                    sub[r, c] = M[idx[r], idx[c]]
+                rhs[r, 0] = Rc
+                rhs[r, 1] = Rc * gap[idx[r]]
+            sol = np.linalg.solve(sub, rhs)
+            for r in range(k):
+                a[idx[r]] = sol[r, 0]
+                b[idx[r]] = sol[r, 1]
+        if step < curve.shape[0]:  # the stretch's start: the torque just after the last event
+            curve[step, 0] = phi
+            curve[step, 1] = 0.0
+            for i in idx:
+                curve[step, 1] += phi * a[i] - b[i]
+        step += 1
+        # on this stretch F = phi a - b, a closed tooth's closure phi ca - cb, the separation phi sa - sb
+        nxt, kind, who = math.inf, -1, -1
+        for i in range(m):
+            if active[i]:
+                if a[i] < 0.0:
+                    t = b[i] / a[i]
+                    if phi < t < nxt:
+                        nxt, kind, who = t, 1, i
+                sa, sb = 0.0, 0.0
+                for j in idx:
+                    sa += S[i, j] * a[j]
+                    sb += S[i, j] * b[j]
+                if sa > 0.0:
+                    t = max((limit[i] + sb) / sa, phi)
+                    if t < nxt:
+                        nxt, kind, who = t, 2, i
+            elif eligible[i] and not out[i]:
+                ca, cb = Rc, Rc * gap[i]
+                for j in idx:
+                    ca -= M[i, j] * a[j]
+                    cb -= M[i, j] * b[j]
+                if ca > 0.0:
+                    t = max(cb / ca, phi)
+                    if t < nxt:
+                        nxt, kind, who = t, 0, i
+        if kind < 0:
+            break
+        total = 0.0
+        for i in idx:
+            total += nxt * a[i] - b[i]
+        if step < curve.shape[0]:
+            curve[step, 0] = nxt
+            curve[step, 1] = total
+        step += 1
+        if total > best:
+            best, best_phi = total, nxt
+            for i in range(m):
+                force[i] = nxt * a[i] - b[i] if active[i] else 0.0
+        phi = nxt
+        if kind == 0:
+            active[who] = True
+        else:
+            active[who] = False
+            out[who] = kind == 2
+        if total < 0.3 * best:  # the lobe has ridden over: what stays in mesh carries a fraction of the peak
+            break
+    return best, best_phi
+
+
+#: The columns of a design's row of lobe_in_contact's kernel (_ring_rows).
+(ROW_RC, ROW_ALPHA, ROW_FRICTION, ROW_REACH, ROW_KM, ROW_CS_R, ROW_CS_EI, ROW_CS_EA, ROW_FS_R, ROW_FS_EI, ROW_FS_EA,
+ ROW_APPROACH, ROW_SPACING) = range(13)  # fmt: skip
+
+
+@nb.njit(cache=True)
+def _kept_teeth(at, depth, gap, count, reach):
+    """The lobe's teeth that can carry load (their flanks close within half a pitch, their tips reach past the
+    rounds): polar angles, gaps and the separations (mm) at which they ride out."""
+    keep = np.flatnonzero(np.isfinite(gap[:count]) & (depth[:count] > reach))
+    return at[keep], gap[keep], depth[keep] - reach
+
+
+@nb.njit(cache=True)
+def _rings(cos_t, sin_t, m, row, Q):
+    """The circular spline's and the rim's (S, T) at the teeth (_add_ring), the rim on the balls' secant foundation
+    at the most loaded ball's load Q (N)."""
+    wedge = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION])
+    S_cs, T_cs, S_fs, T_fs = np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, m))
+    Rc = row[ROW_RC]
+    _add_ring(cos_t, sin_t, m, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA], Rc - row[ROW_CS_R], wedge, S_cs, T_cs)
+    k_w = Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
+    _add_ring(cos_t, sin_t, m, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA], Rc - row[ROW_FS_R], wedge, S_fs, T_fs)
+    return S_cs, T_cs, S_fs, T_fs, k_w
+
+
+@nb.njit(cache=True)
+def _system(S, T, row):
+    """M of the teeth's closures, M F = R_c (phi - gap) on the teeth in contact: the teeth's own compliance 1/k_m,
+    the flanks opened by the separation (tan alpha_c S), less the rings' tangential displacement T."""
+    M = math.tan(row[ROW_ALPHA]) * S - T
+    for i in range(S.shape[0]):
+        M[i, i] += 1.0 / row[ROW_KM]
+    return M
+
+
+@nb.njit(cache=True, parallel=True)
+def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scalars, out_at, out_force, out_curve):
+    """lobe_in_contact's kernel over designs: their lobes' teeth at no load (angular.lobe_teeth's arrays), ring
+    (n, 13) their rows (ROW_*); out_scalars (n, 7): the peak's force
+    sum (N), wind-up (rad), ball load Q (N), the lobe's radial load (N), the foremost tooth's angle (rad), and at
+    the tooth nearest the axis the circular spline's opening and the rim's give (mm); out_curve (n, k, 2): each
+    design's path (_path; k = 0 leaves it out); modes: the rings' even modes."""
+    for d in nb.prange(ring.shape[0]):
+        row = ring[d]
+        if teeth_count[d] < 0 or not np.all(np.isfinite(row)) or row[ROW_ALPHA] <= row[ROW_FRICTION]:
+            out_scalars[d, :] = np.nan  # no outline, or teeth that cannot be wedged apart
+            continue
+        at, gap, limit = _kept_teeth(teeth_at[d], teeth_depth[d], teeth_gap[d], teeth_count[d], row[ROW_REACH])
+        m = at.size
+        cos_t, sin_t = _mode_tables(at, m, modes)
+        Q = 5e3
+        force = np.zeros(m)
+        best, phi = 0.0, 0.0
+        S_cs, S_fs = np.zeros((m, m)), np.zeros((m, m))
+        for _ in range(PASSES):  # the balls' secant foundation at the most loaded ball's load, to its fixed point
+            S_cs, T_cs, S_fs, T_fs, k_w = _rings(cos_t, sin_t, m, row, Q)
+            S = S_cs + S_fs
+            best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
+            give = np.max(S_fs @ force) if m else 0.0  # the rim's largest give under the peak's loads
+            # at most the lobe's load: where the balls' foundation is stiffer than the rim spreads, the ball under the
+            # load takes it alone (ratcheting.ride_over)
+            lobe_load = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]) * best
+            Q_new = min(max(k_w * row[ROW_SPACING] * give, 1e-9), max(lobe_load, 1e-9))
+            done = abs(Q_new / Q - 1.0) < BALL_LOAD_TOLERANCE
+            Q = Q_new
+            if done:
+                break
+        front = -math.inf
+        axis = 0
+        for i in range(m):
+            if force[i] > 0.0:
+                front = max(front, at[i])
+            if abs(at[i]) < abs(at[axis]):
+                axis = i
+        out_scalars[d, 0] = best
+        out_scalars[d, 1] = phi
+        out_scalars[d, 2] = Q
+        out_scalars[d, 3] = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]) * best
+        out_scalars[d, 4] = front
+        out_scalars[d, 5] = np.dot(S_cs[axis], force) if m else 0.0
+        out_scalars[d, 6] = np.dot(S_fs[axis], force) if m else 0.0
+        out_at[d, :m] = at
+        out_force[d, :m] = force
+
+
+@dataclass(frozen=True)
+class LobeInContact:
+    """The lobes of designs at their ratcheting torque (arrays over designs, (n,); the teeth (n, m), NaN past a
+    design's own teeth)."""
+
+    torque_nm: np.ndarray
+    wind_up_rad: np.ndarray  # the output's turn against the circular spline there
+    ball_load_n: np.ndarray  # the most loaded ball, Q
+    lobe_load_n: np.ndarray  # the teeth's radial push on one lobe, P
+    front_rad: np.ndarray  # the foremost tooth in contact, polar angle from the lobe's axis
+    cs_opening_mm: np.ndarray  # on the major axis (the tooth nearest it): the circular spline's ring, outwards
+    fs_give_mm: np.ndarray  # and the rim and race on the balls, inwards
+    at_rad: np.ndarray  # the teeth's tips' polar angles
+    force_n: np.ndarray  # each tooth's tangential force (0 out of contact)
+    curve: np.ndarray  # (n, k, 2) the path's (wind-up rad, torque N m) at each event, after and before (with_curve)
+
+
+def round_reach(tip_round: float, module: float, alpha_c) -> np.ndarray:
+    """How deep (mm) the two tips' rounds (tip_round modules each) reach where they meet: each round is tangent to
+    its flank at rho (1 - sin alpha_c) below its tip, and below the two together the contact's normal passes
+    through both rounds' centres, steeper than the flanks' (hdcad/MODEL.md 12.1)."""
+    return 2.0 * tip_round * module * (1.0 - np.sin(alpha_c))
+
+
+def mesh_stiffness(face_width: float, alpha_c) -> np.ndarray:
+    """k_m (N/mm): a tooth pair's tangential stiffness, MESH_STIFFNESS over the face width, turned from the line
+    of action to the tangent (cos^2 alpha_c: the force and the approach each project by cos alpha_c)."""
+    return MESH_STIFFNESS * 1e3 * face_width * np.cos(alpha_c) ** 2
+
+
+def _geometry_arrays(geometry):
+    """Geometry arrays of designs given as Geometry arrays or Geometry.at floats."""
+    if isinstance(geometry.a, np.ndarray):
+        return geometry
+    return type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
+
+
+def _ring_rows(support: Support, gear, geometry, tip_round: float):
+    """The designs' lobes' teeth at no load (angular.lobe_teeth, those within the rounds' reach left out) and
+    their rows of the lobe's constants (ROW_*)."""
+    geometry = _geometry_arrays(geometry)
+    n = np.atleast_1d(geometry.a).shape[0]
+    module = gear.module
+    Rc = np.broadcast_to(contact_radius(geometry, module), (n,))
+    alpha = np.broadcast_to(contact_angle(geometry, module), (n,))
+    E, b = support.E_mpa, support.face_width
+    rf2 = np.broadcast_to(np.asarray(geometry.rf2, dtype=float), (n,))
+    cs_outer = np.broadcast_to(np.asarray(support.cs_outer_radius, dtype=float), (n,))
+    t = np.maximum(cs_outer - rf2, 1e-6)
+    rim = support.rim_thickness + support.bearing.race_thickness
+    ring = np.column_stack(np.broadcast_arrays(
+        Rc, alpha, math.atan(support.friction), round_reach(tip_round, module, alpha), mesh_stiffness(b, alpha),
+        0.5 * (cs_outer + rf2), E * b * t**3 / 12.0, E * b * t, 0.5 * support.bore_diameter,
+        support.bending_stiffness, E * b * rim, support.approach_constant, support.ball_spacing)).astype(float)  # fmt: skip
+    return lobe_teeth(gear, geometry, ring[:, ROW_REACH]), np.ascontiguousarray(ring)
+
+
+def _lobe_system(support: Support, gear, geometry, ball_load: float, tip_round: float = TIP_ROUND):
+    """One design's lobe as the kernel solves it, the balls' foundation at ball_load (N): (M, S, gaps, ride-out
+    separations, R_c), for the checks of the path (tests/test_strength.py)."""
+    teeth, ring = _ring_rows(support, gear, geometry, tip_round)
+    at, gap, limit = _kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], ring[0, ROW_REACH])
+    cos_t, sin_t = _mode_tables(at, at.size, int(ratcheting.RING_MODES))
+    S_cs, T_cs, S_fs, T_fs, _ = _rings(cos_t, sin_t, at.size, ring[0], ball_load)
+    S = S_cs + S_fs
+    return _system(S, T_cs + T_fs, ring[0]), S, gap, limit, float(ring[0, ROW_RC])
+
+
+def lobe_in_contact(support: Support, gear, geometry, tip_round: float = TIP_ROUND,
+                    with_curve: bool = False) -> LobeInContact:  # fmt: skip
+    """The lobes of designs (Geometry arrays or Geometry.at floats) wound up to their ratcheting torque, each
+    tooth loaded by its own closure (hdcad/MODEL.md 12.1); tip_round in modules (0: sharp tips); with_curve keeps
+    each design's path."""
+    teeth, ring = _ring_rows(support, gear, geometry, tip_round)
+    n = ring.shape[0]
+    Rc, alpha, rho = ring[:, ROW_RC], ring[:, ROW_ALPHA], ring[:, ROW_FRICTION]
+    m = teeth.at_rad.shape[1]
+    scalars = np.zeros((n, 7))
+    at = np.full((n, m), np.nan)
+    force = np.full((n, m), np.nan)
+    curve = np.full((n, 2 * EVENTS_PER_TOOTH * m if with_curve else 0, 2), np.nan)
+    _lobes(teeth.at_rad, teeth.depth_mm, teeth.turn_rad, teeth.count, ring, int(ratcheting.RING_MODES), scalars, at,
+           force, curve)
+    curve[..., 1] *= 2.0 * Rc[:, None] / 1e3
+    wedge = alpha - rho
+    with np.errstate(invalid="ignore"):
+        torque = np.where(wedge > 0, 2.0 * scalars[:, 0] * Rc / 1e3, np.inf)  # NaN where the outline cannot exist
+    return LobeInContact(torque, scalars[:, 1], scalars[:, 2], scalars[:, 3], scalars[:, 4], scalars[:, 5],
+                         scalars[:, 6], at, force, curve)
