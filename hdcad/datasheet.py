@@ -81,10 +81,11 @@ def _estimate_shape(lobe) -> dict:
     force, at = lobe.force_n[0], lobe.at_rad[0]
     on = np.isfinite(force) & (force > 0)
     deg = np.degrees(at[on])
+    first, last, centre = ((float(deg.min()), float(deg.max()), float(np.sum(deg * force[on]) / np.sum(force[on])))
+                           if on.any() else (math.nan,) * 3)  # fmt: skip
     return {"cs_opening_mm": float(lobe.cs_opening_mm[0]), "bore_give_mm": float(lobe.fs_give_mm[0]),
             "ball_load_n": float(lobe.ball_load_n[0]), "wind_up_rad": float(lobe.wind_up_rad[0]),
-            "teeth_in_contact": int(on.sum()), "first_deg": float(deg.min()), "last_deg": float(deg.max()),
-            "centre_deg": float(np.sum(deg * force[on]) / np.sum(force[on]))}  # fmt: skip
+            "teeth_in_contact": int(on.sum()), "first_deg": first, "last_deg": last, "centre_deg": centre}
 
 
 def build(drive: Drive, folder: Path | None = None, mesh_size: float | None = None, stiffness: dict | None = None,

@@ -494,6 +494,7 @@ def test_the_estimates_path_follows_the_fes_curve(three, ccx):
         low, high = run.estimate_along
         assert 0.8 < low <= high < 1.2, (name, run.estimate_along)
         assert run.estimate_rotation_rad > run.rotation_rad, (name, run.estimate_rotation_rad, run.rotation_rad)
+        assert run.estimate_front_deg < run.shape.last_deg, (name, run.estimate_front_deg, run.shape.last_deg)
 
 
 @pytest.mark.slow

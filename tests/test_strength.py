@@ -265,7 +265,7 @@ def test_a_lobe_held_on_the_axis_alone_is_the_closed_forms():
     assert float(Q[0]) == pytest.approx(float(ball_load(support, P[0])), rel=0.05)
 
 
-def test_the_engaged_arcs_tips_stand_where_the_drives_kinematics_puts_its_teeth():
+def test_the_tips_stand_where_the_drives_kinematics_puts_its_teeth():
     """tip_overlaps (the compiled kernel) against CamKinematics.tooth_placements (the drive's teeth in the fixed
     frame): each tooth's tip at its effective radius at the same polar angle and radius."""
     from hdcad.model.meshing import tip_overlaps
@@ -343,64 +343,79 @@ def test_the_lobes_teeth_stand_where_the_kinematics_puts_them_and_close_at_their
     assert 10 < closing.sum() < count
     p = np.ascontiguousarray(pack(gear, drive._geometry)[0])
     turns = [u for u in 2 * np.pi * np.arange(-gear.z1, gear.z1) / gear.z1 if -np.pi / 2 <= u < np.pi / 2]
+    assert np.all(turn[closing] > 0)  # no tooth touches at rest on this design
     for k in np.flatnonzero(closing):
         u, space = turns[k], gear.z1 * turns[k] / gear.z2
         assert abs(kern.turned_clearance(p, u, space, turn[k])) < 1e-6
         assert kern.turned_clearance(p, u, space, 0.99 * turn[k]) > 0
     backlash = angular_backlash(drive.design, [0.0], drive._geometry)
     assert float(turn.min()) * ARCSEC == pytest.approx(float(backlash.plus_arcsec[0]), rel=1e-9)
-    # a reach leaves the turns of the teeth within it unsought
-    within = lobe_teeth(gear, drive._geometry, [0.05])
-    shallow = depth <= 0.05
+    # a reach leaves the turns of the teeth within it unsought: half of those that close
+    reach = float(np.median(depth[closing]))
+    within = lobe_teeth(gear, drive._geometry, [reach])
+    shallow = depth <= reach
+    assert (shallow & closing).sum() > 3 and (~shallow & closing).sum() > 3
     assert np.all(np.isinf(within.turn_rad[0, :count][shallow]))
     assert within.turn_rad[0, :count][~shallow] == pytest.approx(turn[~shallow], rel=1e-12)
 
 
 def _stepped_lobe(M, S, gap, limit, Rc, steps):
     """The lobe's path by brute force: at each wind-up of a fine grid, the teeth in contact found by trying (a
-    tooth with a negative force leaves, one whose closure is positive joins), a tooth past its limit out for good;
-    the largest force sum and its wind-up."""
+    tooth with a negative force leaves, one whose closure is positive joins, a tooth past its limit rides out for
+    good) until none changes; the force sum at each wind-up, and the smallest force of a tooth in contact."""
     m = len(gap)
     out = np.zeros(m, bool)
     active = np.zeros(m, bool)
-    best = (0.0, 0.0)
+    totals, least = [], np.inf
+    can = np.isfinite(gap) & (limit > 0)
     for phi in steps:
-        rhs = Rc * (phi - np.where(np.isfinite(gap), gap, np.inf))
-        for _ in range(4 * m):
+        rhs = Rc * (phi - np.where(can, gap, np.inf))
+        for _ in range(8 * m):
             F = np.zeros(m)
             idx = np.flatnonzero(active)
             if idx.size:
                 F[idx] = np.linalg.solve(M[np.ix_(idx, idx)], rhs[idx])
-            closure = rhs - M @ F
-            new = ~out & (np.isfinite(gap) & (limit > 0)) & ((active & (F > 0)) | (~active & (closure > 0)))
+            gone = active & (S @ F > limit + 1e-12)
+            if gone.any():
+                out |= gone
+                active &= ~gone
+                continue
+            closure = np.where(can & ~out & ~active, rhs - M @ F, -np.inf)
+            new = (active & (F > 0)) | (closure > 1e-12)
             if np.array_equal(new, active):
                 break
             active = new
-        best = max(best, (F.sum(), phi))
-        gone = active & (S @ F >= limit)
-        out |= gone
-        active &= ~gone
-    return best
+        totals.append(F.sum())
+        least = min(least, F[active].min(initial=np.inf))
+    return np.array(totals), least
 
 
 def test_the_lobes_path_is_the_brute_forces():
     """lobe_contact._path finds the lobe's path event by event (a tooth closes, opens, rides out); a brute-force
-    solve on a grid of wind-ups 0.0025 mrad apart, on the same teeth and rings, finds the same largest torque
-    within 0.2 % and at the same wind-up within 0.01 mrad."""
-    from hdcad.model.angular import lipschitz
-    from hdcad.model.meshing import pack
+    solve on a grid of wind-ups 0.0025 mrad apart, on the same teeth and rings, finds the same torque all along it
+    (within 0.2 % of the peak, the path's largest torque within 0.2 % at the same wind-up) with no tooth in
+    contact pulling. The path's peak is lobe_in_contact's torque."""
     from hdcad.strength.lobe_contact import _lobe_system, _path, lobe_in_contact
 
     drive = Drive.from_file(FEASIBLE)
     support = support_of(drive.design, drive.sizes)
-    lobe = lobe_in_contact(support, drive.gear, drive.geometry)
+    lobe = lobe_in_contact(support, drive.gear, drive.geometry, with_curve=True)
     M, S, gap, limit, Rc = _lobe_system(support, drive.gear, drive.geometry, float(lobe.ball_load_n[0]))
     force = np.zeros(len(gap))
-    total, phi = _path(M, S, gap, limit, Rc, len(gap), force, np.zeros((0, 2)))
-    assert 2 * total * Rc / 1e3 == pytest.approx(float(lobe.torque_nm[0]), rel=1e-3)
-    steps = np.arange(0.0, 1.3 * phi, 2.5e-6)
-    brute, at = _stepped_lobe(M, S, gap, limit, Rc, steps)
-    assert brute == pytest.approx(total, rel=2e-3) and at == pytest.approx(phi, abs=1e-5)
+    curve = np.full((40 * len(gap), 2), np.nan)
+    total, phi = _path(M, S, gap, limit, Rc, len(gap), force, curve)
+    assert 2 * total * Rc / 1e3 == pytest.approx(float(lobe.torque_nm[0]), rel=1e-6)
+    assert force.min() >= 0 and force.max() > 0
+    curve = curve[np.isfinite(curve[:, 0])]
+    steps = np.arange(0.0, 1.1 * phi, 2.5e-6)
+    brute, least = _stepped_lobe(M, S, gap, limit, Rc, steps)
+    assert least > -1e-6
+    assert brute.max() == pytest.approx(total, rel=2e-3) and steps[np.argmax(brute)] == pytest.approx(phi, abs=1e-5)
+    # between events the path is linear: its torque at the grid's wind-ups, off the events' own wind-ups
+    events = np.unique(curve[:, 0])
+    clear = np.min(np.abs(steps[:, None] - events[None, :]), axis=1) > 2.5e-6
+    along = np.interp(steps[clear], curve[:, 0], curve[:, 1])
+    assert np.max(np.abs(along - brute[clear])) < 2e-3 * total
 
 
 @pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
@@ -755,6 +770,24 @@ def test_a_population_carries_each_designs_own_ratcheting_torque(sized):
             assert g9[i, k] != pytest.approx(float(ratcheting_torque(file_ring, one.gear, one.geometry)) - 1000.0, rel=1e-4)
     assert len(outer) == (1 if sized else 3)
     assert np.all(np.diff(g9[:, k]) > 0)
+
+
+def test_a_design_without_an_outline_has_no_ratcheting_torque_and_leaves_the_others():
+    """In one population call, a design whose flexspline tooth has no flank (its root circle above its tip) gets a
+    NaN torque, and the design beside it the torque it has alone."""
+    from hdcad.model.geometry import derive
+    from hdcad.strength.lobe_contact import lobe_in_contact
+
+    design = load_design(FEASIBLE)
+    support = support_of(design, Drive(design).sizes)
+    x = design.mesh.planar()
+    X = np.array([x, x])
+    X[1, 0] *= 3.0  # x1 three times the file's: the FS root closes above its tip
+    geometry = derive(design.gear, X)
+    assert geometry.invalid[0] is None and "no flank" in geometry.invalid[1]
+    torque = lobe_in_contact(support, design.gear, geometry).torque_nm
+    alone = float(ratcheting_torque(support, design.gear, Drive(design).geometry))
+    assert math.isnan(torque[1]) and torque[0] == pytest.approx(alone, rel=1e-12)
 
 
 def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):

@@ -174,6 +174,7 @@ class FeRatchet:
     rings_at_deg: float = math.nan  # at that tooth, from the lobe's axis
     rings_scale: float = math.nan  # at that multiple of the FE's forces (1: where the FE's peak is)
     estimate_rotation_rad: float = math.nan  # the estimate's wind-up at its peak
+    estimate_front_deg: float = math.nan  # and its foremost tooth in contact there, from the lobe's axis
     estimate_along: tuple = (math.nan, math.nan)  # the estimate's torque over the FE's along its curve (estimate_along)
 
     @property
@@ -197,7 +198,8 @@ class FeRatchet:
                 "fine_from_rad": self.fine_from_rad, "peak_before_fine": self.peak_before_fine,
                 "foundation_ball_load_n": self.foundation_ball_load_n, "rings_nm": self.rings_nm,
                 "rings_at_deg": self.rings_at_deg, "rings_scale": self.rings_scale,
-                "estimate_rotation_rad": self.estimate_rotation_rad, "estimate_along": list(self.estimate_along),
+                "estimate_rotation_rad": self.estimate_rotation_rad, "estimate_front_deg": self.estimate_front_deg,
+                "estimate_along": list(self.estimate_along),
                 "peak_shape": None if self.shape is None else self.shape.to_json()}  # fmt: skip
 
 
@@ -355,4 +357,4 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
                      math.nan if tip_size is None else float(tip_size), len(set(in_contact) - set(deck.refined.tolist())),
                     deck.fine_from, bool(turned[peak] < deck.fine_from - 1e-12), deck.ball_load, folder,
                     rings.torque_nm, math.degrees(rings.at_rad), rings.scale, float(lobe.wind_up_rad[0]),
-                    estimate_along(lobe, rotation, torque))  # fmt: skip
+                    math.degrees(float(lobe.front_rad[0])), estimate_along(lobe, rotation, torque))  # fmt: skip

@@ -136,6 +136,8 @@ def lobe_teeth(gear, geometry: Geometry, reach=None) -> LobeTeeth:
     lip = np.broadcast_to(lipschitz(geometry, gear.z1), (n,)).astype(float)
     reach = np.broadcast_to(-np.inf if reach is None else np.asarray(reach, dtype=float), (n,)).astype(float)
     valid = np.all(np.isfinite(params), axis=1)
+    if getattr(geometry, "invalid", None) is not None:
+        valid &= np.array([reason is None for reason in geometry.invalid], dtype=bool)
     rows = np.flatnonzero(valid)
     if rows.size:
         sub = [np.ascontiguousarray(v[rows]) for v in (at, depth, turn, count)]

@@ -94,11 +94,42 @@ def _add_ring(cos_t, sin_t, m, R, EI, k, EA, z, wedge, S, T):
                 T[j, i] -= vt + wt * wedge
 
 
+#: A tooth's force (N), closure and separation past its limit (mm) counted as 0 when the contact is made consistent.
+FORCE_TOLERANCE_N, GAP_TOLERANCE_MM = 1e-9, 1e-12
+
+
+@nb.njit(cache=True)
+def _stretch(M, gap, Rc, active, a, b):
+    """The forces on the teeth in contact as phi a - b: M_AA a = R_c, M_AA b = R_c gap_A (zero off the set)."""
+    idx = np.flatnonzero(active)
+    k = idx.size
+    a[:] = 0.0
+    b[:] = 0.0
+    if k:
+        sub = np.empty((k, k))
+        rhs = np.empty((k, 2))
+        for r in range(k):
+            for c in range(k):
+                sub[r, c] = M[idx[r], idx[c]]
+            rhs[r, 0] = Rc
+            rhs[r, 1] = Rc * gap[idx[r]]
+        sol = np.linalg.solve(sub, rhs)
+        for r in range(k):
+            a[idx[r]] = sol[r, 0]
+            b[idx[r]] = sol[r, 1]
+    return idx
+
+
 @nb.njit(cache=True)
 def _path(M, S, gap, limit, Rc, m, force, curve):
     """The lobe's path in the wind-up: the largest torque's sum of tangential forces (N), its wind-up (rad), the
     forces then (into force); curve (k, 2), if it has rows, takes the (wind-up, force sum) just after and just
-    before each event, NaN after the last."""
+    before each event, NaN after the last. NaN where the events run out before the lobe rides over.
+
+    At each wind-up the contact is made consistent first (a ride-out moves every other tooth's force at once):
+    a tooth in contact whose force is negative opens, one past its limit rides out, one out of contact whose
+    closure is positive closes, one change at a time, until none is left; then the stretch to the next event is
+    linear in phi."""
     active = np.zeros(m, dtype=np.bool_)
     out = np.zeros(m, dtype=np.bool_)
     eligible = np.zeros(m, dtype=np.bool_)
@@ -110,29 +141,51 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
     b = np.zeros(m)
     curve[:, :] = np.nan
     step = 0
-    for _ in range(EVENTS_PER_TOOTH * m):
-        idx = np.flatnonzero(active)
-        k = idx.size
-        a[:] = 0.0
-        b[:] = 0.0
-        if k:
-            sub = np.empty((k, k))
-            rhs = np.empty((k, 2))
-            for r in range(k):
-                for c in range(k):
-                    sub[r, c] = M[idx[r], idx[c]]
-                rhs[r, 0] = Rc
-                rhs[r, 1] = Rc * gap[idx[r]]
-            sol = np.linalg.solve(sub, rhs)
-            for r in range(k):
-                a[idx[r]] = sol[r, 0]
-                b[idx[r]] = sol[r, 1]
+    ended = False
+    for _ in range(EVENTS_PER_TOOTH * m + 1):
+        idx = _stretch(M, gap, Rc, active, a, b)
+        # consistency at this phi: the most negative force opens, else the first past its limit rides out, else the
+        # most closed tooth out of contact closes
+        worst, worst_f = -1, -FORCE_TOLERANCE_N
+        rider = -1
+        for i in idx:
+            f = phi * a[i] - b[i]
+            if f < worst_f:
+                worst, worst_f = i, f
+            if rider < 0:
+                sep = 0.0
+                for j in idx:
+                    sep += S[i, j] * (phi * a[j] - b[j])
+                if sep > limit[i] + GAP_TOLERANCE_MM:
+                    rider = i
+        if worst >= 0:
+            active[worst] = False
+            continue
+        if rider >= 0:
+            active[rider] = False
+            out[rider] = True
+            continue
+        joiner, most = -1, GAP_TOLERANCE_MM
+        for i in range(m):
+            if eligible[i] and not active[i] and not out[i]:
+                closure = Rc * (phi - gap[i])
+                for j in idx:
+                    closure -= M[i, j] * (phi * a[j] - b[j])
+                if closure > most:
+                    joiner, most = i, closure
+        if joiner >= 0:
+            active[joiner] = True
+            continue
+        total = 0.0
+        for i in idx:
+            total += phi * a[i] - b[i]
         if step < curve.shape[0]:  # the stretch's start: the torque just after the last event
             curve[step, 0] = phi
-            curve[step, 1] = 0.0
-            for i in idx:
-                curve[step, 1] += phi * a[i] - b[i]
+            curve[step, 1] = total
         step += 1
+        if best > 0.0 and total < 0.3 * best:  # the lobe has ridden over: what stays in mesh carries a fraction
+            ended = True
+            break
         # on this stretch F = phi a - b, a closed tooth's closure phi ca - cb, the separation phi sa - sb
         nxt, kind, who = math.inf, -1, -1
         for i in range(m):
@@ -159,6 +212,7 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
                     if t < nxt:
                         nxt, kind, who = t, 0, i
         if kind < 0:
+            ended = True  # nothing more closes, opens or rides out
             break
         total = 0.0
         for i in idx:
@@ -177,8 +231,8 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
         else:
             active[who] = False
             out[who] = kind == 2
-        if total < 0.3 * best:  # the lobe has ridden over: what stays in mesh carries a fraction of the peak
-            break
+    if not ended:
+        return math.nan, math.nan
     return best, best_phi
 
 
@@ -234,6 +288,7 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
         m = at.size
         cos_t, sin_t = _mode_tables(at, m, modes)
         Q = 5e3
+        used = Q
         force = np.zeros(m)
         best, phi = 0.0, 0.0
         S_cs, S_fs = np.zeros((m, m)), np.zeros((m, m))
@@ -241,15 +296,17 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
             S_cs, T_cs, S_fs, T_fs, k_w = _rings(cos_t, sin_t, m, row, Q)
             S = S_cs + S_fs
             best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
+            used = Q
             give = np.max(S_fs @ force) if m else 0.0  # the rim's largest give under the peak's loads
             # at most the lobe's load: where the balls' foundation is stiffer than the rim spreads, the ball under the
             # load takes it alone (ratcheting.ride_over)
             lobe_load = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]) * best
             Q_new = min(max(k_w * row[ROW_SPACING] * give, 1e-9), max(lobe_load, 1e-9))
-            done = abs(Q_new / Q - 1.0) < BALL_LOAD_TOLERANCE
+            done = not np.isfinite(best) or abs(Q_new / Q - 1.0) < BALL_LOAD_TOLERANCE
             Q = Q_new
             if done:
                 break
+        Q = used  # the load whose secant the path was solved on
         front = -math.inf
         axis = 0
         for i in range(m):
@@ -354,6 +411,7 @@ def lobe_in_contact(support: Support, gear, geometry, tip_round: float = TIP_ROU
     curve[..., 1] *= 2.0 * Rc[:, None] / 1e3
     wedge = alpha - rho
     with np.errstate(invalid="ignore"):
-        torque = np.where(wedge > 0, 2.0 * scalars[:, 0] * Rc / 1e3, np.inf)  # NaN where the outline cannot exist
+        torque = np.where(wedge > 0, 2.0 * scalars[:, 0] * Rc / 1e3, np.inf)
+    torque = np.where((teeth.count < 0) | np.isnan(wedge), np.nan, torque)  # no outline: no torque either way
     return LobeInContact(torque, scalars[:, 1], scalars[:, 2], scalars[:, 3], scalars[:, 4], scalars[:, 5],
                          scalars[:, 6], at, force, curve)
