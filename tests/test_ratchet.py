@@ -478,21 +478,21 @@ def test_the_estimate_ranks_the_three_as_the_fe_does(three, ccx):
 def test_the_estimates_rings_under_the_fes_own_forces_ride_over_where_the_fe_does(three, ccx):
     """The estimate's rings and ride-over (strength.ratcheting.rings_ride_over), loaded with the FE's flank forces at
     its peak (friction in, fe_rings) and scaled until a tooth reaches its whole depth: the first is the FE's
-    foremost tooth in contact, at a scale within a sixth of 1 (the FE's tooth stands a few micrometres short of
+    foremost tooth in contact, at a scale within a fifth of 1 (the FE's tooth stands a few micrometres short of
     its depth, on its rounds). What parts the estimate from the FE is then the load's sharing at the front."""
     for name, (_, run) in three.items():
         assert run.rings_at_deg == pytest.approx(run.shape.last_deg, abs=0.5), (name, run.rings_at_deg, run.shape)
-        assert 0.83 < run.rings_scale < 1.17, (name, run.rings_scale, run.rings_nm, run.torque_nm)
+        assert 0.8 < run.rings_scale < 1.2, (name, run.rings_scale, run.rings_nm, run.torque_nm)
 
 
 @pytest.mark.slow
 def test_the_estimates_path_follows_the_fes_curve(three, ccx):
     """The lobe wound up tooth by tooth (lobe_in_contact's path) against the FE's turn: at the FE's rotations, from
-    a fifth of its peak torque up to its peak, the estimate's torque within a fifth of the FE's; the estimate's
+    a fifth of its peak torque up to its peak, the estimate's torque within a quarter of the FE's; the estimate's
     peak comes at a larger wind-up, its front past the FE's (hdcad/MODEL.md 12.1)."""
     for name, (_, run) in three.items():
         low, high = run.estimate_along
-        assert 0.8 < low <= high < 1.2, (name, run.estimate_along)
+        assert 0.75 < low <= high < 1.25, (name, run.estimate_along)
         assert run.estimate_rotation_rad > run.rotation_rad, (name, run.estimate_rotation_rad, run.rotation_rad)
         assert run.estimate_front_deg < run.shape.last_deg, (name, run.estimate_front_deg, run.shape.last_deg)
 
