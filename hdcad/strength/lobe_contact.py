@@ -38,7 +38,8 @@ MESH_STIFFNESS = 14.0
 #: Events (a tooth closes, opens or rides out) on a lobe's path, at most, per tooth.
 EVENTS_PER_TOOTH = 20
 #: The foundation's fixed point: the most loaded ball's relative change on the last pass. The torque goes as about
-#: Q^(1/20), so it is then within 0.05 %; each pass cuts Q's error about tenfold (ratcheting.BALL_LOAD_TOLERANCE).
+#: Q^(1/20), so it is then within 0.05 %; each pass, stepping to the fixed point of the next pass's power law in Q,
+#: cuts Q's error by far more than the tenfold of a plain pass.
 BALL_LOAD_TOLERANCE = 1e-2
 #: Passes of that fixed point, at most.
 PASSES = 30
@@ -250,16 +251,23 @@ def _kept_teeth(at, depth, gap, count, reach):
 
 
 @nb.njit(cache=True)
-def _rings(cos_t, sin_t, m, row, Q):
-    """The circular spline's and the rim's (S, T) at the teeth (_add_ring), the rim on the balls' secant foundation
-    at the most loaded ball's load Q (N)."""
+def _cs_ring(cos_t, sin_t, m, row):
+    """The circular spline's (S, T) at the teeth (_add_ring): a free ring."""
     wedge = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION])
-    S_cs, T_cs, S_fs, T_fs = np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, m)), np.zeros((m, m))
-    Rc = row[ROW_RC]
-    _add_ring(cos_t, sin_t, m, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA], Rc - row[ROW_CS_R], wedge, S_cs, T_cs)
+    S, T = np.zeros((m, m)), np.zeros((m, m))
+    _add_ring(cos_t, sin_t, m, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA], row[ROW_RC] - row[ROW_CS_R], wedge, S, T)
+    return S, T
+
+
+@nb.njit(cache=True)
+def _fs_ring(cos_t, sin_t, m, row, Q):
+    """The rim's (S, T) at the teeth (_add_ring), on the balls' secant foundation k_w at the most loaded ball's
+    load Q (N); and k_w."""
+    wedge = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION])
+    S, T = np.zeros((m, m)), np.zeros((m, m))
     k_w = Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
-    _add_ring(cos_t, sin_t, m, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA], Rc - row[ROW_FS_R], wedge, S_fs, T_fs)
-    return S_cs, T_cs, S_fs, T_fs, k_w
+    _add_ring(cos_t, sin_t, m, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA], row[ROW_RC] - row[ROW_FS_R], wedge, S, T)
+    return S, T, k_w
 
 
 @nb.njit(cache=True)
@@ -291,9 +299,10 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
         used = Q
         force = np.zeros(m)
         best, phi = 0.0, 0.0
-        S_cs, S_fs = np.zeros((m, m)), np.zeros((m, m))
+        S_cs, T_cs = _cs_ring(cos_t, sin_t, m, row)
+        S_fs = np.zeros((m, m))
         for _ in range(PASSES):  # the balls' secant foundation at the most loaded ball's load, to its fixed point
-            S_cs, T_cs, S_fs, T_fs, k_w = _rings(cos_t, sin_t, m, row, Q)
+            S_fs, T_fs, k_w = _fs_ring(cos_t, sin_t, m, row, Q)
             S = S_cs + S_fs
             best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
             used = Q
@@ -303,7 +312,9 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
             lobe_load = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]) * best
             Q_new = min(max(k_w * row[ROW_SPACING] * give, 1e-9), max(lobe_load, 1e-9))
             done = not np.isfinite(best) or abs(Q_new / Q - 1.0) < BALL_LOAD_TOLERANCE
-            Q = Q_new
+            # the next pass's load goes as about Q^(1/12) (ratcheting.BALL_LOAD_TOLERANCE): step to that law's fixed
+            # point, Q_new (Q_new / Q)^(1/11), rather than to Q_new
+            Q = Q_new * (Q_new / Q) ** (1.0 / 11.0)
             if done:
                 break
         Q = used  # the load whose secant the path was solved on
@@ -388,7 +399,8 @@ def _lobe_system(support: Support, gear, geometry, ball_load: float, tip_round: 
     teeth, ring = _ring_rows(support, gear, geometry, tip_round)
     at, gap, limit = _kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], ring[0, ROW_REACH])
     cos_t, sin_t = _mode_tables(at, at.size, int(ratcheting.RING_MODES))
-    S_cs, T_cs, S_fs, T_fs, _ = _rings(cos_t, sin_t, at.size, ring[0], ball_load)
+    S_cs, T_cs = _cs_ring(cos_t, sin_t, at.size, ring[0])
+    S_fs, T_fs, _ = _fs_ring(cos_t, sin_t, at.size, ring[0], ball_load)
     S = S_cs + S_fs
     return _system(S, T_cs + T_fs, ring[0]), S, gap, limit, float(ring[0, ROW_RC])
 
