@@ -128,6 +128,7 @@ def lobe_teeth(gear, geometry: Geometry, reach=None) -> LobeTeeth:
     """The teeth of one lobe of designs (Geometry arrays) at no load, each with the turn that closes it (MODEL.md
     4: the turn of the angular backlash, tooth by tooth; 0 where it touches at rest, inf where no turn of half a
     pitch closes it). reach (n,) mm: a tooth whose tip stands no more than that over has no turn sought (inf)."""
+    geometry = geometry.as_population()
     params = np.ascontiguousarray(pack(gear, geometry))
     n = params.shape[0]
     m = int(gear.z1) // 2 + 2
@@ -135,9 +136,7 @@ def lobe_teeth(gear, geometry: Geometry, reach=None) -> LobeTeeth:
     count = np.full(n, -1, dtype=np.int64)
     lip = np.broadcast_to(lipschitz(geometry, gear.z1), (n,)).astype(float)
     reach = np.broadcast_to(-np.inf if reach is None else np.asarray(reach, dtype=float), (n,)).astype(float)
-    valid = np.all(np.isfinite(params), axis=1)
-    if getattr(geometry, "invalid", None) is not None:
-        valid &= np.array([reason is None for reason in geometry.invalid], dtype=bool)
+    valid = np.all(np.isfinite(params), axis=1) & np.array([reason is None for reason in geometry.invalid], dtype=bool)
     rows = np.flatnonzero(valid)
     if rows.size:
         sub = [np.ascontiguousarray(v[rows]) for v in (at, depth, turn, count)]

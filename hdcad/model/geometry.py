@@ -129,6 +129,20 @@ class Geometry(NamedTuple):
 
         return Geometry(*(pick(v) for v in self))
 
+    def as_population(self) -> "Geometry":
+        """These designs with every field an array over them: Geometry.at's one design as arrays of one."""
+        if isinstance(self.a, np.ndarray):
+            return self
+
+        def lift(value):
+            if isinstance(value, (str, type(None))):
+                reasons = np.empty(1, dtype=object)
+                reasons[0] = value
+                return reasons
+            return np.atleast_1d(value)
+
+        return Geometry(*(lift(v) for v in self))
+
 
 def derive(gear: Gear, X, rim_thickness=None) -> Geometry:
     """Derived geometry of MODEL.md section 2 for the designs in X (n, 6).

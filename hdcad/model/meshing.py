@@ -260,8 +260,7 @@ def tip_overlaps(gear: Gear, geometry: Geometry, theta_rad) -> tuple[np.ndarray,
     frame (MODEL.md 3: the CS space's phi and the tip's angle within it) and how far (mm) each tip, at its effective
     radius, stands over the CS's effective tip circle (negative: clear of it); (n, m) for geometry's n designs
     (Geometry arrays, or Geometry.at floats: n = 1)."""
-    if not isinstance(geometry.a, np.ndarray):
-        geometry = type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
+    geometry = geometry.as_population()
     params = pack(gear, geometry)
     theta_rad = np.asarray(theta_rad, dtype=float)
     thetas = np.ascontiguousarray(np.broadcast_to(theta_rad, (params.shape[0], theta_rad.size)))

@@ -251,23 +251,18 @@ def _kept_teeth(at, depth, gap, count, reach):
 
 
 @nb.njit(cache=True)
-def _cs_ring(cos_t, sin_t, m, row):
-    """The circular spline's (S, T) at the teeth (_add_ring): a free ring."""
-    wedge = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION])
+def _ring(cos_t, sin_t, m, row, R, EI, k, EA):
+    """One ring's (S, T) at the teeth (_add_ring): middle radius R, E I, foundation k (0: free), E A; the teeth's
+    contact at R_c, the radial pushes by the row's wedge."""
     S, T = np.zeros((m, m)), np.zeros((m, m))
-    _add_ring(cos_t, sin_t, m, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA], row[ROW_RC] - row[ROW_CS_R], wedge, S, T)
+    _add_ring(cos_t, sin_t, m, R, EI, k, EA, row[ROW_RC] - R, math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]), S, T)
     return S, T
 
 
 @nb.njit(cache=True)
-def _fs_ring(cos_t, sin_t, m, row, Q):
-    """The rim's (S, T) at the teeth (_add_ring), on the balls' secant foundation k_w at the most loaded ball's
-    load Q (N); and k_w."""
-    wedge = math.tan(row[ROW_ALPHA] - row[ROW_FRICTION])
-    S, T = np.zeros((m, m)), np.zeros((m, m))
-    k_w = Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
-    _add_ring(cos_t, sin_t, m, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA], row[ROW_RC] - row[ROW_FS_R], wedge, S, T)
-    return S, T, k_w
+def _foundation(row, Q):
+    """k_w (N/mm^2): the balls' secant foundation at the most loaded ball's load Q (N)."""
+    return Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
 
 
 @nb.njit(cache=True)
@@ -299,10 +294,11 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
         used = Q
         force = np.zeros(m)
         best, phi = 0.0, 0.0
-        S_cs, T_cs = _cs_ring(cos_t, sin_t, m, row)
+        S_cs, T_cs = _ring(cos_t, sin_t, m, row, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA])
         S_fs = np.zeros((m, m))
         for _ in range(PASSES):  # the balls' secant foundation at the most loaded ball's load, to its fixed point
-            S_fs, T_fs, k_w = _fs_ring(cos_t, sin_t, m, row, Q)
+            k_w = _foundation(row, Q)
+            S_fs, T_fs = _ring(cos_t, sin_t, m, row, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA])
             S = S_cs + S_fs
             best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
             used = Q
@@ -366,18 +362,11 @@ def mesh_stiffness(face_width: float, alpha_c) -> np.ndarray:
     return MESH_STIFFNESS * 1e3 * face_width * np.cos(alpha_c) ** 2
 
 
-def _geometry_arrays(geometry):
-    """Geometry arrays of designs given as Geometry arrays or Geometry.at floats."""
-    if isinstance(geometry.a, np.ndarray):
-        return geometry
-    return type(geometry)(*(v if isinstance(v, (str, type(None))) else np.atleast_1d(v) for v in geometry))
-
-
 def _ring_rows(support: Support, gear, geometry, tip_round: float):
     """The designs' lobes' teeth at no load (angular.lobe_teeth, those within the rounds' reach left out) and
     their rows of the lobe's constants (ROW_*)."""
-    geometry = _geometry_arrays(geometry)
-    n = np.atleast_1d(geometry.a).shape[0]
+    geometry = geometry.as_population()
+    n = geometry.a.shape[0]
     module = gear.module
     Rc = np.broadcast_to(contact_radius(geometry, module), (n,))
     alpha = np.broadcast_to(contact_angle(geometry, module), (n,))
@@ -397,12 +386,14 @@ def _lobe_system(support: Support, gear, geometry, ball_load: float, tip_round: 
     """One design's lobe as the kernel solves it, the balls' foundation at ball_load (N): (M, S, gaps, ride-out
     separations, R_c), for the checks of the path (tests/test_strength.py)."""
     teeth, ring = _ring_rows(support, gear, geometry, tip_round)
-    at, gap, limit = _kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], ring[0, ROW_REACH])
+    row = ring[0]
+    at, gap, limit = _kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], row[ROW_REACH])
     cos_t, sin_t = _mode_tables(at, at.size, int(ratcheting.RING_MODES))
-    S_cs, T_cs = _cs_ring(cos_t, sin_t, at.size, ring[0])
-    S_fs, T_fs, _ = _fs_ring(cos_t, sin_t, at.size, ring[0], ball_load)
+    S_cs, T_cs = _ring(cos_t, sin_t, at.size, row, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA])
+    S_fs, T_fs = _ring(cos_t, sin_t, at.size, row, row[ROW_FS_R], row[ROW_FS_EI], _foundation(row, ball_load),
+                       row[ROW_FS_EA])  # fmt: skip
     S = S_cs + S_fs
-    return _system(S, T_cs + T_fs, ring[0]), S, gap, limit, float(ring[0, ROW_RC])
+    return _system(S, T_cs + T_fs, row), S, gap, limit, float(row[ROW_RC])
 
 
 def lobe_in_contact(support: Support, gear, geometry, tip_round: float = TIP_ROUND,
