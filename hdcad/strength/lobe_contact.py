@@ -47,17 +47,17 @@ PASSES = 30
 
 @nb.njit(cache=True)
 def _mode_tables(at, m, modes):
-    """cos and sin of n (psi_i - psi_j) for the even modes n = 2, 4, ... 2 modes, by the angle-sum recurrence."""
-    cos_t = np.empty((m, m, modes))
-    sin_t = np.empty((m, m, modes))
+    """cos and sin of n psi_i for the even modes n = 2, 4, ... 2 modes, (m, modes) each, by the angle-sum
+    recurrence: the rings' tables of cos n (psi_i - psi_j) are their products (_add_ring)."""
+    cos_t = np.empty((m, modes))
+    sin_t = np.empty((m, modes))
     for i in range(m):
-        for j in range(m):
-            c1, s1 = math.cos(2.0 * (at[i] - at[j])), math.sin(2.0 * (at[i] - at[j]))
-            c, s = c1, s1
-            for q in range(modes):
-                cos_t[i, j, q] = c
-                sin_t[i, j, q] = s
-                c, s = c * c1 - s * s1, s * c1 + c * s1
+        c1, s1 = math.cos(2.0 * at[i]), math.sin(2.0 * at[i])
+        c, s = c1, s1
+        for q in range(modes):
+            cos_t[i, q] = c
+            sin_t[i, q] = s
+            c, s = c * c1 - s * s1, s * c1 + c * s1
     return cos_t, sin_t
 
 
@@ -66,8 +66,11 @@ def _add_ring(cos_t, sin_t, m, R, EI, k, EA, z, wedge, S, T):
     """Add one ring's separation S and relative tangential displacement T at the teeth (mm per N of tangential
     force at each tooth, with its radial push wedge times it) to S and T: the Fourier series of
     hdcad.strength.ratcheting.ring_opening over the even modes, the displacement read at the contact radius z off
-    the ring's middle radius R and the loads acting there (each brings 1 - (n^2 - 1) z / R to mode n)."""
-    modes = cos_t.shape[2]
+    the ring's middle radius R and the loads acting there (each brings 1 - (n^2 - 1) z / R to mode n).
+
+    Mode n's terms in cos n (psi_i - psi_j) and sin n (psi_i - psi_j) split into products of the teeth's own
+    cos n psi and sin n psi, so each sum over the modes is a matrix product."""
+    modes = cos_t.shape[1]
     hoop = 1.0 / (math.pi * R * (EA / R**2 + k))
     bend = np.empty(modes)  # each mode's coefficient of the radial load's opening, C_n
     cross = np.empty(modes)  # of the tangential load's opening and the radial load's turn, C_n f_n / n
@@ -78,47 +81,81 @@ def _add_ring(cos_t, sin_t, m, R, EI, k, EA, z, wedge, S, T):
         f = 1.0 - (n * n - 1.0) * z / R
         cross[q] = bend[q] * f / n
         turn[q] = cross[q] * f / n
+    c, s = cos_t[:m], sin_t[:m]
+    ct, st = np.ascontiguousarray(c.T), np.ascontiguousarray(s.T)
+    # sum_n C_n cos n (psi_i - psi_j), sum_n c_n sin n (psi_i - psi_j), the turn's like the first
+    wr = (c * bend) @ ct + (s * bend) @ st
+    wt = (s * cross) @ ct - (c * cross) @ st
+    vt = (c * turn) @ ct + (s * turn) @ st
+    # the radial load's turn is minus the tangential load's opening (Maxwell); T is the flexspline's displacement
+    # less the circular spline's: each ring's own enters with a minus
     for i in range(m):
-        for j in range(i, m):  # the cosines are even in psi_i - psi_j, the sines odd
-            wr, wt, vt = hoop, 0.0, 0.0
-            for q in range(modes):
-                c = cos_t[i, j, q]
-                wr += bend[q] * c
-                wt += cross[q] * sin_t[i, j, q]
-                vt += turn[q] * c
-            # the radial load's turn is minus the tangential load's opening (Maxwell); T is the flexspline's
-            # displacement less the circular spline's: each ring's own enters with a minus
-            S[i, j] += wr * wedge + wt
-            T[i, j] -= vt - wt * wedge
-            if j > i:
-                S[j, i] += wr * wedge - wt
-                T[j, i] -= vt + wt * wedge
+        for j in range(m):
+            S[i, j] += (hoop + wr[i, j]) * wedge + wt[i, j]
+            T[i, j] -= vt[i, j] - wt[i, j] * wedge
 
 
 #: A tooth's force (N), closure and separation past its limit (mm) counted as 0 when the contact is made consistent.
 FORCE_TOLERANCE_N, GAP_TOLERANCE_MM = 1e-9, 1e-12
+#: Changes of the teeth in contact that update the inverse of their closures' matrix before it is formed afresh.
+REFRESH = 32
 
 
 @nb.njit(cache=True)
-def _stretch(M, gap, Rc, active, a, b):
-    """The forces on the teeth in contact as phi a - b: M_AA a = R_c, M_AA b = R_c gap_A (zero off the set)."""
-    idx = np.flatnonzero(active)
-    k = idx.size
-    a[:] = 0.0
-    b[:] = 0.0
-    if k:
-        sub = np.empty((k, k))
-        rhs = np.empty((k, 2))
+def _invert(MT, idx, k, G):
+    """G[:k, :k]: the inverse of M on the teeth idx[:k] (MT = M transposed)."""
+    sub = np.empty((k, k))
+    for r in range(k):
+        for c in range(k):
+            sub[r, c] = MT[idx[c], idx[r]]
+    G[:k, :k] = np.linalg.inv(sub)
+
+
+@nb.njit(cache=True)
+def _join(MT, ST, idx, k, G, MA, SA, j):
+    """Tooth j joins the k teeth idx[:k] in contact: G, their matrix's inverse, bordered by its row and column
+    (MT, ST: M and S transposed; MA, SA: their columns of the teeth in contact, a row each)."""
+    gu = np.zeros(k)  # G M[A, j]
+    vg = np.zeros(k)  # M[j, A] G
+    for r in range(k):
+        mj = MT[j, idx[r]]  # M[idx[r], j]
+        for c in range(k):
+            vg[c] += MA[r, j] * G[r, c]
+        for c in range(k):
+            gu[c] += G[c, r] * mj
+    s = MT[j, j]
+    for r in range(k):
+        s -= MA[r, j] * gu[r]
+    for r in range(k):
+        g = gu[r] / s
+        for c in range(k):
+            G[r, c] += g * vg[c]
+        G[r, k] = -g
+        G[k, r] = -vg[r] / s
+    G[k, k] = 1.0 / s
+    idx[k] = j
+    MA[k, :] = MT[j, :]
+    SA[k, :] = ST[j, :]
+
+
+@nb.njit(cache=True)
+def _leave(idx, k, G, MA, SA, p):
+    """The tooth at position p of the k in contact leaves: moved to the last position, then cut from G."""
+    last = k - 1
+    if p != last:
+        idx[p], idx[last] = idx[last], idx[p]
         for r in range(k):
-            for c in range(k):
-                sub[r, c] = M[idx[r], idx[c]]
-            rhs[r, 0] = Rc
-            rhs[r, 1] = Rc * gap[idx[r]]
-        sol = np.linalg.solve(sub, rhs)
-        for r in range(k):
-            a[idx[r]] = sol[r, 0]
-            b[idx[r]] = sol[r, 1]
-    return idx
+            G[r, p], G[r, last] = G[r, last], G[r, p]
+        for c in range(k):
+            G[p, c], G[last, c] = G[last, c], G[p, c]
+        for c in range(MA.shape[1]):
+            MA[p, c], MA[last, c] = MA[last, c], MA[p, c]
+            SA[p, c], SA[last, c] = SA[last, c], SA[p, c]
+    pivot = G[last, last]
+    for r in range(last):
+        g = G[r, last] / pivot
+        for c in range(last):
+            G[r, c] -= g * G[last, c]
 
 
 @nb.njit(cache=True)
@@ -130,56 +167,90 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
     At each wind-up the contact is made consistent first (a ride-out moves every other tooth's force at once):
     a tooth in contact whose force is negative opens, one past its limit rides out, one out of contact whose
     closure is positive closes, one change at a time, until none is left; then the stretch to the next event is
-    linear in phi."""
+    linear in phi. The forces on the teeth in contact A are phi a - b, M_AA a = R_c, M_AA b = R_c gap_A, with the
+    inverse of M_AA updated as each tooth joins or leaves; every tooth's separation and closure follow from
+    M and S times a and b."""
     active = np.zeros(m, dtype=np.bool_)
     out = np.zeros(m, dtype=np.bool_)
     eligible = np.zeros(m, dtype=np.bool_)
     for i in range(m):
         eligible[i] = np.isfinite(gap[i]) and limit[i] > 0.0
+    MT, ST = np.ascontiguousarray(M.T), np.ascontiguousarray(S.T)
+    idx = np.zeros(m, dtype=np.int64)  # the teeth in contact, idx[:k], in the order of G's rows
+    where = np.full(m, -1)  # each tooth's row of G, -1 out of contact
+    G = np.zeros((m, m))
+    MA, SA = np.zeros((m, m)), np.zeros((m, m))  # row r: the column of M, of S, of tooth idx[r]
+    k, changes = 0, 0
     phi = 0.0
     best, best_phi = 0.0, 0.0
-    a = np.zeros(m)
-    b = np.zeros(m)
+    a, b = np.zeros(m), np.zeros(m)  # every tooth's force phi a - b (0 out of contact)
+    a_in, b_in = np.zeros(m), np.zeros(m)  # the same on idx[:k]
+    Ma, Mb, Sa, Sb = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)  # M a, M b, S a, S b
     curve[:, :] = np.nan
     step = 0
     ended = False
     for _ in range(EVENTS_PER_TOOTH * m + 1):
-        idx = _stretch(M, gap, Rc, active, a, b)
+        if changes >= REFRESH:
+            _invert(MT, idx, k, G)
+            changes = 0
+        a[:] = 0.0
+        b[:] = 0.0
+        for r in range(k):
+            sa, sb = 0.0, 0.0
+            for c in range(k):
+                sa += G[r, c]
+                sb += G[r, c] * gap[idx[c]]
+            a_in[r], b_in[r] = Rc * sa, Rc * sb
+            a[idx[r]], b[idx[r]] = a_in[r], b_in[r]
+        Ma[:] = 0.0
+        Mb[:] = 0.0
+        Sa[:] = 0.0
+        Sb[:] = 0.0
+        for r in range(k):
+            ar, br = a_in[r], b_in[r]
+            for i in range(m):
+                Ma[i] += MA[r, i] * ar
+                Mb[i] += MA[r, i] * br
+                Sa[i] += SA[r, i] * ar
+                Sb[i] += SA[r, i] * br
         # consistency at this phi: the most negative force opens, else the first past its limit rides out, else the
         # most closed tooth out of contact closes
         worst, worst_f = -1, -FORCE_TOLERANCE_N
         rider = -1
-        for i in idx:
-            f = phi * a[i] - b[i]
-            if f < worst_f:
-                worst, worst_f = i, f
-            if rider < 0:
-                sep = 0.0
-                for j in idx:
-                    sep += S[i, j] * (phi * a[j] - b[j])
-                if sep > limit[i] + GAP_TOLERANCE_MM:
+        for i in range(m):
+            if active[i]:
+                f = phi * a[i] - b[i]
+                if f < worst_f:
+                    worst, worst_f = i, f
+                if rider < 0 and phi * Sa[i] - Sb[i] > limit[i] + GAP_TOLERANCE_MM:
                     rider = i
-        if worst >= 0:
-            active[worst] = False
-            continue
-        if rider >= 0:
-            active[rider] = False
-            out[rider] = True
+        change = worst if worst >= 0 else rider
+        if change >= 0:
+            active[change] = False
+            out[change] = worst < 0
+            p = where[change]
+            _leave(idx, k, G, MA, SA, p)
+            where[idx[p]] = p
+            where[change] = -1
+            k -= 1
+            changes += 1
             continue
         joiner, most = -1, GAP_TOLERANCE_MM
         for i in range(m):
             if eligible[i] and not active[i] and not out[i]:
-                closure = Rc * (phi - gap[i])
-                for j in idx:
-                    closure -= M[i, j] * (phi * a[j] - b[j])
+                closure = Rc * (phi - gap[i]) - (phi * Ma[i] - Mb[i])
                 if closure > most:
                     joiner, most = i, closure
         if joiner >= 0:
             active[joiner] = True
+            _join(MT, ST, idx, k, G, MA, SA, joiner)
+            where[joiner] = k
+            k += 1
+            changes += 1
             continue
         total = 0.0
-        for i in idx:
-            total += phi * a[i] - b[i]
+        for r in range(k):
+            total += phi * a_in[r] - b_in[r]
         if step < curve.shape[0]:  # the stretch's start: the torque just after the last event
             curve[step, 0] = phi
             curve[step, 1] = total
@@ -195,19 +266,12 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
                     t = b[i] / a[i]
                     if phi < t < nxt:
                         nxt, kind, who = t, 1, i
-                sa, sb = 0.0, 0.0
-                for j in idx:
-                    sa += S[i, j] * a[j]
-                    sb += S[i, j] * b[j]
-                if sa > 0.0:
-                    t = max((limit[i] + sb) / sa, phi)
+                if Sa[i] > 0.0:
+                    t = max((limit[i] + Sb[i]) / Sa[i], phi)
                     if t < nxt:
                         nxt, kind, who = t, 2, i
             elif eligible[i] and not out[i]:
-                ca, cb = Rc, Rc * gap[i]
-                for j in idx:
-                    ca -= M[i, j] * a[j]
-                    cb -= M[i, j] * b[j]
+                ca, cb = Rc - Ma[i], Rc * gap[i] - Mb[i]
                 if ca > 0.0:
                     t = max(cb / ca, phi)
                     if t < nxt:
@@ -216,8 +280,8 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
             ended = True  # nothing more closes, opens or rides out
             break
         total = 0.0
-        for i in idx:
-            total += nxt * a[i] - b[i]
+        for r in range(k):
+            total += nxt * a_in[r] - b_in[r]
         if step < curve.shape[0]:
             curve[step, 0] = nxt
             curve[step, 1] = total
@@ -229,9 +293,18 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
         phi = nxt
         if kind == 0:
             active[who] = True
+            _join(MT, ST, idx, k, G, MA, SA, who)
+            where[who] = k
+            k += 1
         else:
             active[who] = False
             out[who] = kind == 2
+            p = where[who]
+            _leave(idx, k, G, MA, SA, p)
+            where[idx[p]] = p
+            where[who] = -1
+            k -= 1
+        changes += 1
     if not ended:
         return math.nan, math.nan
     return best, best_phi
