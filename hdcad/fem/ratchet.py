@@ -346,7 +346,7 @@ def fe_ratcheting(drive: Drive, folder: Path, mesh_size: float = RATCHET_MESH_SI
     if disp is None:
         raise RuntimeError(f"CalculiX left out the displacements of the peak's increment in {folder / job}.frd")
     flanks, in_contact = flanks_in_contact(drive, model, disp)
-    per_ball = foundation / support.bearing.spread(1.0, layer_radius(drive, race=True), drive.sizes.face_width)
+    per_ball = deck.ball_load / support.bearing.approach(deck.ball_load)  # the most loaded ball's secant, N/mm
     shape = peak_shape(drive, model, disp, flanks, in_contact, float(rotation[peak]), per_ball)
     lobe = lobe_in_contact(support, design.gear, drive.geometry, with_curve=True)
     analytic = float(lobe.torque_nm[0])
