@@ -156,9 +156,10 @@ class Coning:
 
 #: The GA's population and generations by default: the seed's; and for the default algorithm over a face, where
 #: every design costs a section evaluation per section and the refinement climbs from the GA's basins. Under the
-#: strength constraints (g9, g10) the feasible set over a face falls into basins far apart (in h1 and c), and a
-#: population of 100 finds the best of them on some seeds only (tests/benchmarks/bench_optimizer.py --objective
-#: strength); one of 200 finds it on every seed.
+#: strength constraints (g9, g10) the feasible set over a face falls into basins far apart (in h1 and c). With g9
+#: the lobe's ratcheting torque (MODEL.md 12.1) a population of 200 reaches the best of them on some seeds only
+#: (tests/benchmarks/bench_optimizer.py --objective strength: F 8.87 on two seeds of four, 6.85 and 7.23 on the
+#: others), and 400 on one more of two; a search that reaches them on every seed is still to be found.
 GA_SIZE = (400, 100)
 FACE_GA_SIZE = (200, 40)
 
