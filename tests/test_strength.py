@@ -418,6 +418,89 @@ def test_the_lobes_path_is_the_brute_forces():
     assert np.max(np.abs(along - brute[clear])) < 2e-3 * total
 
 
+def _lobe_on_rigid_rounds(support, gear, geometry, ball_load):
+    """The lobe's largest torque (N m) with its teeth held on rigid tip rounds: every tooth that overlaps at rest
+    is kept, and one past the point where the two rounds meet keeps contact along them (circles of TIP_ROUND
+    modules: its tangential closure rises by tan theta per unit of separation, theta the normal's angle through
+    both centres, and it pushes the parts apart by tan(theta - rho)); each tooth keeps its own tangential
+    stiffness k_m (stiff along its axis, compliant in bending) and rides out once no overlap is left. Stepped in
+    the wind-up, the separations to their fixed point at each step, the balls' foundation at ball_load."""
+    from hdcad.strength import lobe_contact as lc
+
+    teeth, ring = lc._ring_rows(support, gear, geometry, 0.0)  # every tooth whose tip overlaps at rest
+    row = ring[0]
+    at, gap, depth = lc._kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], 0.0)
+    m = at.size
+    cos_t, sin_t = lc._mode_tables(at, m, 48)
+    # the wedge is each tooth's own here: the rings' opening per radial load WR, per tangential load WT (Maxwell:
+    # minus the turn per radial load) and turn per tangential load VT, from _add_ring at wedges 0 and 1
+    WR = WT = VT = 0.0
+    for R, EI, k, EA in ((row[lc.ROW_CS_R], row[lc.ROW_CS_EI], 0.0, row[lc.ROW_CS_EA]),
+                         (row[lc.ROW_FS_R], row[lc.ROW_FS_EI], lc._foundation(row, ball_load), row[lc.ROW_FS_EA])):
+        pair = []
+        for wedge in (0.0, 1.0):
+            S, T = np.zeros((m, m)), np.zeros((m, m))
+            lc._add_ring(cos_t, sin_t, m, R, EI, k, EA, row[lc.ROW_RC] - R, wedge, S, T)
+            pair.append((S, T))
+        (S0, T0), (S1, _) = pair
+        WR, WT, VT = WR + S1 - S0, WT + S0, VT - T0
+    Rc, alpha, rho = row[lc.ROW_RC], row[lc.ROW_ALPHA], row[lc.ROW_FRICTION]
+    km = row[lc.ROW_KM]
+    r2 = 2 * lc.TIP_ROUND * gear.module  # the two rounds' radii
+    reach = r2 * (1 - math.sin(alpha))
+    meet = depth - reach
+    across = lambda u: np.sqrt(np.maximum(r2**2 - (r2 - u) ** 2, 0.0))  # noqa: E731  the centres' tangential offset
+    out, F, s, best = np.zeros(m, bool), np.zeros(m), np.zeros(m), 0.0
+    for phi in np.arange(2e-5, 0.03, 2e-5):
+        for _ in range(400):
+            u = np.clip(depth - s, 0.0, None)
+            on = s > meet
+            X = np.where(on, meet * math.tan(alpha) + across(reach) - across(np.minimum(u, reach)), s * math.tan(alpha))
+            theta = np.minimum(np.where(on, np.arcsin(np.clip(1 - u / r2, -1, 1)), alpha), math.radians(89.5))
+            wedge, slope = np.tan(np.maximum(theta - rho, 0.0)), np.tan(theta)
+            S = WR * wedge[None, :] + WT
+            A = slope[:, None] * S - (-VT + WT * wedge[None, :]) + np.eye(m) / km
+            rhs = Rc * (phi - gap) - X + slope * s
+            active = ((F > 0) | (rhs > 0)) & ~out
+            for _ in range(100):
+                F = np.zeros(m)
+                idx = np.flatnonzero(active)
+                if idx.size:
+                    F[idx] = np.linalg.solve(A[np.ix_(idx, idx)], rhs[idx])
+                new = ~out & ((active & (F > 0)) | (~active & (rhs - A @ F > 0)))
+                if np.array_equal(new, active):
+                    break
+                active = new
+            s_new = S @ F
+            change = np.abs(s_new - s).max()
+            s = s + 0.5 * (s_new - s) if change > 1e-4 else s_new
+            if change < 1e-8:
+                break
+        total = 2 * F.sum() * Rc / 1e3
+        best = max(best, total)
+        out |= ~out & (s >= depth)
+        if total < 0.3 * best:
+            return best
+    return best
+
+
+@pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
+def test_the_ride_out_rule_is_the_rigid_rounds_limit(change):
+    """The estimate's rule that a tooth sheds its load where the two tips' rounds meet against a tooth held on
+    them (_lobe_on_rigid_rounds: every tooth that overlaps at rest, contact along rigid rounds of TIP_ROUND, the
+    steep normal's push): the peak torques agree within 1.5 % on the three working depths. Past the rounds' meeting
+    point the steepening normal unloads a held tooth within a few micrometres more of separation, so holding it on
+    rigid rounds moves the peak little (MODEL.md 12.1)."""
+    from test_ratchet import _design
+    from hdcad.strength.lobe_contact import lobe_in_contact
+
+    drive = Drive(_design(change))
+    support = support_of(drive.design, drive.sizes)
+    lobe = lobe_in_contact(support, drive.gear, drive.geometry)
+    held = _lobe_on_rigid_rounds(support, drive.gear, drive.geometry, float(lobe.ball_load_n[0]))
+    assert held == pytest.approx(float(lobe.torque_nm[0]), rel=0.015)
+
+
 @pytest.mark.parametrize("change", [-0.2, 0.0, 0.2], ids=["shallow", "optimum", "deep"])
 def test_the_rings_under_the_estimates_own_forces_ride_over_at_its_torque(change):
     """rings_ride_over (the rings' numpy series, ride_over's own fixed point on the balls) given the lobe's tooth
