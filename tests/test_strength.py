@@ -435,8 +435,7 @@ def _lobe_on_rigid_rounds(support, gear, geometry, ball_load):
     # the wedge is each tooth's own here: the rings' opening per radial load WR, per tangential load WT (Maxwell:
     # minus the turn per radial load) and turn per tangential load VT, from _add_ring at wedges 0 and 1
     WR = WT = VT = 0.0
-    for R, EI, k, EA in ((row[lc.ROW_CS_R], row[lc.ROW_CS_EI], 0.0, row[lc.ROW_CS_EA]),
-                         (row[lc.ROW_FS_R], row[lc.ROW_FS_EI], lc._foundation(row, ball_load), row[lc.ROW_FS_EA])):
+    for R, EI, k, EA in lc._ring_constants(row, ball_load):
         pair = []
         for wedge in (0.0, 1.0):
             S, T = np.zeros((m, m)), np.zeros((m, m))

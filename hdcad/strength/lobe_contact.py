@@ -112,9 +112,10 @@ def _invert(MT, idx, k, G):
 
 
 @nb.njit(cache=True)
-def _join(MT, ST, idx, k, G, MA, SA, j):
+def _join(MT, ST, idx, k, G, MA, SA, active, where, j):
     """Tooth j joins the k teeth idx[:k] in contact: G, their matrix's inverse, bordered by its row and column
-    (MT, ST: M and S transposed; MA, SA: their columns of the teeth in contact, a row each)."""
+    (MT, ST: M and S transposed; MA, SA: their columns of the teeth in contact, a row each; active, where: each
+    tooth's contact and row). Returns the new count."""
     gu = np.zeros(k)  # G M[A, j]
     vg = np.zeros(k)  # M[j, A] G
     for r in range(k):
@@ -136,11 +137,16 @@ def _join(MT, ST, idx, k, G, MA, SA, j):
     idx[k] = j
     MA[k, :] = MT[j, :]
     SA[k, :] = ST[j, :]
+    active[j] = True
+    where[j] = k
+    return k + 1
 
 
 @nb.njit(cache=True)
-def _leave(idx, k, G, MA, SA, p):
-    """The tooth at position p of the k in contact leaves: moved to the last position, then cut from G."""
+def _leave(idx, k, G, MA, SA, active, where, j):
+    """Tooth j leaves the k teeth in contact: moved to the last row, then cut from G (_join's arrays). Returns the
+    new count."""
+    p = where[j]
     last = k - 1
     if p != last:
         idx[p], idx[last] = idx[last], idx[p]
@@ -151,11 +157,15 @@ def _leave(idx, k, G, MA, SA, p):
         for c in range(MA.shape[1]):
             MA[p, c], MA[last, c] = MA[last, c], MA[p, c]
             SA[p, c], SA[last, c] = SA[last, c], SA[p, c]
+        where[idx[p]] = p
     pivot = G[last, last]
     for r in range(last):
         g = G[r, last] / pivot
         for c in range(last):
             G[r, c] -= g * G[last, c]
+    active[j] = False
+    where[j] = -1
+    return last
 
 
 @nb.njit(cache=True)
@@ -226,13 +236,8 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
                     rider = i
         change = worst if worst >= 0 else rider
         if change >= 0:
-            active[change] = False
             out[change] = worst < 0
-            p = where[change]
-            _leave(idx, k, G, MA, SA, p)
-            where[idx[p]] = p
-            where[change] = -1
-            k -= 1
+            k = _leave(idx, k, G, MA, SA, active, where, change)
             changes += 1
             continue
         joiner, most = -1, GAP_TOLERANCE_MM
@@ -242,10 +247,7 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
                 if closure > most:
                     joiner, most = i, closure
         if joiner >= 0:
-            active[joiner] = True
-            _join(MT, ST, idx, k, G, MA, SA, joiner)
-            where[joiner] = k
-            k += 1
+            k = _join(MT, ST, idx, k, G, MA, SA, active, where, joiner)
             changes += 1
             continue
         total = 0.0
@@ -292,18 +294,10 @@ def _path(M, S, gap, limit, Rc, m, force, curve):
                 force[i] = nxt * a[i] - b[i] if active[i] else 0.0
         phi = nxt
         if kind == 0:
-            active[who] = True
-            _join(MT, ST, idx, k, G, MA, SA, who)
-            where[who] = k
-            k += 1
+            k = _join(MT, ST, idx, k, G, MA, SA, active, where, who)
         else:
-            active[who] = False
             out[who] = kind == 2
-            p = where[who]
-            _leave(idx, k, G, MA, SA, p)
-            where[idx[p]] = p
-            where[who] = -1
-            k -= 1
+            k = _leave(idx, k, G, MA, SA, active, where, who)
         changes += 1
     if not ended:
         return math.nan, math.nan
@@ -324,18 +318,21 @@ def _kept_teeth(at, depth, gap, count, reach):
 
 
 @nb.njit(cache=True)
-def _ring(cos_t, sin_t, m, row, R, EI, k, EA):
-    """One ring's (S, T) at the teeth (_add_ring): middle radius R, E I, foundation k (0: free), E A; the teeth's
-    contact at R_c, the radial pushes by the row's wedge."""
+def _ring(cos_t, sin_t, m, row, ring):
+    """One ring's (S, T) at the teeth (_add_ring): ring = (middle radius R, E I, foundation k (0: free), E A) of
+    _ring_constants; the teeth's contact at R_c, the radial pushes by the row's wedge."""
+    R, EI, k, EA = ring
     S, T = np.zeros((m, m)), np.zeros((m, m))
     _add_ring(cos_t, sin_t, m, R, EI, k, EA, row[ROW_RC] - R, math.tan(row[ROW_ALPHA] - row[ROW_FRICTION]), S, T)
     return S, T
 
 
 @nb.njit(cache=True)
-def _foundation(row, Q):
-    """k_w (N/mm^2): the balls' secant foundation at the most loaded ball's load Q (N)."""
-    return Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
+def _ring_constants(row, Q):
+    """The two rings' (R, E I, foundation, E A): the circular spline's, free, and the rim's with the race on the
+    balls' secant foundation k_w (N/mm^2) at the most loaded ball's load Q (N)."""
+    k_w = Q ** (1.0 / 3.0) / (row[ROW_APPROACH] * row[ROW_SPACING])
+    return (row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA]), (row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA])
 
 
 @nb.njit(cache=True)
@@ -367,11 +364,12 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
         used = Q
         force = np.zeros(m)
         best, phi = 0.0, 0.0
-        S_cs, T_cs = _ring(cos_t, sin_t, m, row, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA])
+        S_cs, T_cs = _ring(cos_t, sin_t, m, row, _ring_constants(row, Q)[0])
         S_fs = np.zeros((m, m))
         for _ in range(PASSES):  # the balls' secant foundation at the most loaded ball's load, to its fixed point
-            k_w = _foundation(row, Q)
-            S_fs, T_fs = _ring(cos_t, sin_t, m, row, row[ROW_FS_R], row[ROW_FS_EI], k_w, row[ROW_FS_EA])
+            rim = _ring_constants(row, Q)[1]
+            k_w = rim[2]
+            S_fs, T_fs = _ring(cos_t, sin_t, m, row, rim)
             S = S_cs + S_fs
             best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
             used = Q
@@ -462,9 +460,7 @@ def _lobe_system(support: Support, gear, geometry, ball_load: float, tip_round: 
     row = ring[0]
     at, gap, limit = _kept_teeth(teeth.at_rad[0], teeth.depth_mm[0], teeth.turn_rad[0], teeth.count[0], row[ROW_REACH])
     cos_t, sin_t = _mode_tables(at, at.size, int(ratcheting.RING_MODES))
-    S_cs, T_cs = _ring(cos_t, sin_t, at.size, row, row[ROW_CS_R], row[ROW_CS_EI], 0.0, row[ROW_CS_EA])
-    S_fs, T_fs = _ring(cos_t, sin_t, at.size, row, row[ROW_FS_R], row[ROW_FS_EI], _foundation(row, ball_load),
-                       row[ROW_FS_EA])  # fmt: skip
+    (S_cs, T_cs), (S_fs, T_fs) = (_ring(cos_t, sin_t, at.size, row, ring) for ring in _ring_constants(row, ball_load))
     S = S_cs + S_fs
     return _system(S, T_cs + T_fs, row), S, gap, limit, float(row[ROW_RC])
 
