@@ -16,6 +16,7 @@ from conftest import ROOT
 from hdcad.drive import Drive
 from hdcad.model.angular import ARCSEC
 from hdcad.model.design import design_from_dict, design_to_dict, load_design
+from hdcad.model.optimize import optimize
 from hdcad.strength.buckling import buckling_stress, buckling_torque
 from hdcad.strength.fatigue import (RootLoad, fatigue_safety, goodman_safety, infinite_life_torque,
                                     notch_sensitivity, ring_root_stresses, yield_torque)  # fmt: skip
@@ -896,6 +897,23 @@ def test_the_optimizer_keeps_a_ratcheting_torque_it_is_asked_for(tmp_path):
     assert float(ratcheting_torque(support_of(after_design, after.sizes), after.gear, after.geometry)) >= asked - 1e-6
     assert json.loads(kept.stdout)["report"]["feasible"] if "report" in json.loads(kept.stdout) else True
     assert after.geometry.h0 > drive.geometry.h0
+
+
+def test_under_the_strength_constraints_the_search_also_climbs_from_the_meshing_optimum():
+    """g9 asked for just under the meshing optimum's own ratcheting torque: that optimum is feasible under it, so the
+    constrained search (which also starts from it) ends at least as high, though its GA, steered by g9, goes
+    elsewhere."""
+    design = load_design(ROOT / "templates" / "xb60-initial.toml")
+    design = replace(design, criteria=replace(design.criteria, objective="section"),
+                     optimizer=replace(design.optimizer, population=30, generations=6, local_starts=2))  # fmt: skip
+    plain = optimize(design, progress=False)
+    drive = Drive(design.with_mesh(plain.mesh))
+    torque = float(ratcheting_torque(support_of(drive.design, drive.sizes), drive.gear, drive.geometry))
+    strict = replace(design, criteria=replace(design.criteria, min_ratcheting_torque=0.999 * torque))
+    kept = optimize(strict, progress=False)
+    assert plain.feasible and kept.feasible
+    assert kept.F >= plain.F - 1e-9
+    assert kept.evaluations > plain.evaluations  # the meshing problem's search is part of the run
 
 
 def test_the_report_and_summary_show_the_datasheets_side_by_side(tmp_path):

@@ -132,6 +132,15 @@ class Criteria:
     min_ratcheting_torque: float = 0.0  # N m; 0: off (g9, hdcad/MODEL.md 12.1)
     min_fatigue_safety: float = 0.0  # Goodman's safety of the roots at the rated torque; 0: off (g10, MODEL.md 12.2)
 
+    @property
+    def strength(self) -> bool:
+        """Whether the strength constraints (g9, g10) are on."""
+        return self.min_ratcheting_torque > 0 or self.min_fatigue_safety > 0
+
+    def without_strength(self) -> "Criteria":
+        """The same criteria with g9 and g10 off."""
+        return replace(self, min_ratcheting_torque=0.0, min_fatigue_safety=0.0)
+
 
 #: What the optimizers maximise: F_face over the sections of the face, or the design section's F (the seed's).
 OBJECTIVES = ("face", "section")
@@ -156,10 +165,10 @@ class Coning:
 
 #: The GA's population and generations by default: the seed's; and for the default algorithm over a face, where
 #: every design costs a section evaluation per section and the refinement climbs from the GA's basins. Under the
-#: strength constraints (g9, g10) the feasible set over a face falls into basins far apart (in h1 and c). With g9
-#: the lobe's ratcheting torque (MODEL.md 12.1) a population of 200 reaches the best of them on some seeds only
-#: (tests/benchmarks/bench_optimizer.py --objective strength: F 8.87 on two seeds of four, 6.85 and 7.23 on the
-#: others), and 400 on one more of two; a search that reaches them on every seed is still to be found.
+#: strength constraints (g9, g10) the feasible set over a face falls into basins far apart (in h1 and c), and a
+#: population of 200 does not reach the best of them on every seed; the default's refinement therefore also climbs
+#: from the optimum of the same problem without them (hdcad.model.optimize; tests/benchmarks/bench_optimizer.py
+#: --objective strength prints each seed's F).
 GA_SIZE = (400, 100)
 FACE_GA_SIZE = (200, 40)
 

@@ -205,7 +205,7 @@ def evaluate(
     root_clearance = np.minimum(geometry.rf2 - geometry.ra1_eff - geometry.w0,
                                 geometry.ra2_eff - geometry.rf1 - geometry.w0) / gear.module  # fmt: skip
     if strength is None:
-        if criteria.min_ratcheting_torque > 0 or criteria.min_fatigue_safety > 0:
+        if criteria.strength:
             raise ValueError("criteria set g9 or g10: evaluate needs their strength columns")
         ratchet = safety = np.full(n, np.nan)
     else:

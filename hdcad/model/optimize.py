@@ -18,7 +18,9 @@ Two algorithms (design file `[optimizer] algorithm`, `hdcad optimize --algorithm
   climbs each of the ``local_starts`` best distinct designs of the last population
   to the apex of its feasible wedge (on the GA's grid, then on the analysis grid).
   The GA alone converges to the wedge's edge, at a distance from the apex that
-  depends on its seed; the refinement removes that dependence.
+  depends on its seed; the refinement removes that dependence. Under the
+  strength constraints (g9, g10) the refinement also climbs from the optimum of
+  the same problem without them (the meshing optimum's basin).
 
 Over a face (hdcad.model.problem: coning, taper and crowning), a plateau of
 feasible designs surrounds the optimum where some section has no meshing run at
@@ -216,6 +218,15 @@ def optimize(
     if algorithm == "default":
         ga = dict(ga_mesh=search.mesh(x), ga_F=F, ga_feasible=feasible)
         starts = distinct_best(search, res.algorithm.pop, local_starts)
+        if design.criteria.strength:
+            # g9 and g10 cut the meshing problem's feasible set into basins far apart (in h1 and c), and a GA of
+            # FACE_GA_SIZE reaches the best of them on some seeds only; where they cut the meshing optimum's own
+            # basin mildly, the constrained optimum lies in it. So the refinement also climbs from the optimum of
+            # the same problem without them (a few per cent of the run: g9 is most of a design's cost).
+            plain = optimize(replace(design, criteria=design.criteria.without_strength()), alpha, beta, seed,
+                             population, generations, False, algorithm, local_starts, objective, variables)  # fmt: skip
+            starts = np.vstack([starts, search.free(plain.mesh.vector())])
+            evaluations += plain.evaluations
         x_local, F_local, feasible_local, spent = local_optimum(search, starts, alpha, beta)
         evaluations += spent
         if (feasible_local, F_local) > (feasible, F):

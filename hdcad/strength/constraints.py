@@ -17,7 +17,7 @@ def strength_columns(design: Design):
     g10 needs the roots' fatigue notch factor ([material] root_fatigue_factor, which hdcad.fem.roots fills in from
     the rim model of the design file: the population's designs share it)."""
     crit = design.criteria
-    if not (crit.min_ratcheting_torque > 0 or crit.min_fatigue_safety > 0):
+    if not crit.strength:
         return None
     from dataclasses import replace
 
