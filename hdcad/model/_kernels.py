@@ -1044,32 +1044,49 @@ def cam_angle_at_neutral_arc(p, s):
     evaluations.
     """
     r = p[R_NEUTRAL]
-    t0 = s / r
+    return cam_angle_near(p, s, s / r, r)[0]
+
+
+@nb.njit(cache=True)
+def cam_angle_near(p, s, t0, slope):
+    """cam_angle_at_neutral_arc from the guess t0, the secant's first step at the slope ds/dtheta `slope`: a guess
+    from a neighbouring angle and its slope saves about half the evaluations. Returns the angle and the secant's
+    last slope over a step of more than 1e-9 mm (the next guess's)."""
     f0 = neutral_arc(p, t0) - s
-    t1 = t0 - f0 / r
+    t1 = t0 - f0 / slope
     for _ in range(50):
         if t1 == t0:
             break
         f1 = neutral_arc(p, t1) - s
         if f1 == 0.0 or f1 == f0:
             break
+        if abs(f1 - f0) > 1e-9:
+            slope = (f1 - f0) / (t1 - t0)
         t2 = t1 - f1 * (t1 - t0) / (f1 - f0)
         t0, f0, t1 = t1, f1, t2
         if abs(t1 - t0) <= 1e-15:
             break
-    return t1
+    return t1, slope
 
 
 @nb.njit(cache=True)
 def turned_clearance(p, u, phi, delta):
     """g of the FS tooth of undeformed angle u (rad, relative to the cam) with the flexspline turned by delta,
     against the CS space frame phi it sits in at delta = 0 (hdcad/MODEL.md 4, angular backlash)."""
-    theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * (u + delta))
+    r = p[R_NEUTRAL]
+    return _turned(p, u, phi, delta, u + delta, r)[0]
+
+
+@nb.njit(cache=True)
+def _turned(p, u, phi, delta, guess, slope):
+    """turned_clearance, its cam angle sought from guess with the slope ds/dtheta there (cam_angle_near);
+    returns g, the cam angle and the slope."""
+    theta, slope = cam_angle_near(p, p[R_NEUTRAL] * (u + delta), guess, slope)
     st = math.sin(theta)
     ct = math.cos(theta)
     mu, smu, cmu, nx, ny = _neutral_point(p, st, ct)
     psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, phi)
-    return clearance_placed(p, psi, cpsi, spsi, tx, ty)
+    return clearance_placed(p, psi, cpsi, spsi, tx, ty), theta, slope
 
 
 # Layout of the angular backlash results: the turn closing a clearance in each
@@ -1082,8 +1099,9 @@ CONTACT_MM = 1e-8
 
 
 @nb.njit(cache=True)
-def _first_contact(p, u, phi, sign, g0, lipschitz, limit):
-    """The smallest turn d in (0, limit) with g(sign d) = 0, or limit if there is none.
+def _first_contact(p, u, phi, sign, g0, lipschitz, limit, theta0, slope0):
+    """The smallest turn d in (0, limit) with g(sign d) = 0, or limit if there is none; theta0 the cam angle of
+    the tooth at rest and slope0 ds/dtheta there (cam_angle_near), each turn's cam angle sought from the last one's.
 
     Sphere tracing: |dg/d delta| <= lipschitz, so a step of g / lipschitz cannot
     pass the first root; a secant step that lands beyond the root is kept as the
@@ -1093,6 +1111,8 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit):
     g = g0
     d_prev = -1.0
     g_prev = 0.0
+    r = p[R_NEUTRAL]
+    last, theta, slope = 0.0, theta0, slope0  # the last turn evaluated, its cam angle and slope
     for _ in range(400):
         if g <= CONTACT_MM:
             return d
@@ -1103,7 +1123,8 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit):
                 nxt = min(secant, limit)
         if nxt >= limit:
             nxt = limit
-        g_nxt = turned_clearance(p, u, phi, sign * nxt)
+        g_nxt, theta, slope = _turned(p, u, phi, sign * nxt, theta + r * sign * (nxt - last) / slope, slope)
+        last = nxt
         if g_nxt < 0.0:
             # bracket [d, nxt]: Illinois regula falsi on g
             lo, hi, f_lo, f_hi = d, nxt, g, g_nxt
@@ -1112,7 +1133,8 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit):
                 mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
                 if not (lo < mid < hi):
                     mid = 0.5 * (lo + hi)
-                f_mid = turned_clearance(p, u, phi, sign * mid)
+                f_mid, theta, slope = _turned(p, u, phi, sign * mid, theta + r * sign * (mid - last) / slope, slope)
+                last = mid
                 if f_mid < 0.0:
                     hi, f_hi = mid, f_mid
                     if side == -1:
@@ -1154,12 +1176,15 @@ def angular_backlash(p, wg, lipschitz, out):
     phi = np.empty(z1)
     place = np.empty((z1, 5))
     bound = np.empty(z1)  # a lower bound of each tooth's clearance at rest
+    rest_angle = np.empty((z1, 2))  # each tooth's cam angle at rest and ds/dtheta there (_first_contact's start)
+    r = p[R_NEUTRAL]
     for k in range(z1):
         uk = 2.0 * math.pi * k / p[Z1] - (1.0 + 2.0 / p[Z1]) * wg
         uk -= math.pi * math.floor(uk / math.pi + 0.5)
         u[k] = uk
         phi[k] = p[Z1] * uk / p[Z2]
-        theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * uk)
+        theta, rest_angle[k, 1] = cam_angle_near(p, r * uk, r * uk / r, r)
+        rest_angle[k, 0] = theta
         mu, smu, cmu, nx, ny = _neutral_point(p, math.sin(theta), math.cos(theta))
         psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, phi[k])
         place[k, 0], place[k, 1], place[k, 2], place[k, 3], place[k, 4] = psi, cpsi, spsi, tx, ty
@@ -1192,7 +1217,7 @@ def angular_backlash(p, wg, lipschitz, out):
                 g0[k] = clearance_placed(p, place[k, 0], place[k, 1], place[k, 2], place[k, 3], place[k, 4])
             if g0[k] >= lipschitz * best:
                 continue
-            d = _first_contact(p, u[k], phi[k], sign, g0[k], lipschitz, best)
+            d = _first_contact(p, u[k], phi[k], sign, g0[k], lipschitz, best, rest_angle[k, 0], rest_angle[k, 1])
             if d < best:
                 best = d
                 tooth = k
@@ -1220,17 +1245,21 @@ def lobe_teeth(p, lip, reach, at, depth, gap):
     R = p[RA1E]
     over = min(p[RA2], p[RA2E])
     count = 0
+    r = p[R_NEUTRAL]
+    u_last, theta, slope = NAN, NAN, r  # the last tooth's u and cam angle, and ds/dtheta there: the next one's guess
     for tooth in range(-(z1 // 4) - 1, z1 // 4 + 2):
         u = 2.0 * math.pi * tooth / p[Z1]
         if not -0.5 * math.pi <= u < 0.5 * math.pi:
             continue
         k = count
         count += 1
-        theta = cam_angle_at_neutral_arc(p, p[R_NEUTRAL] * u)
+        guess = u if u_last != u_last else theta + r * (u - u_last) / slope
+        theta, slope = cam_angle_near(p, r * u, guess, slope)
+        u_last = u
         st, ct = math.sin(theta), math.cos(theta)
         arc = cam_arc_length(p, st, ct)
-        mu = _neutral_point(p, st, ct)[0]
-        phi = p[Z1] * (arc + p[H] * mu) / (p[Z2] * p[R_NEUTRAL])
+        mu, smu, cmu, nx, ny = _neutral_point(p, st, ct)
+        phi = p[Z1] * (arc + p[H] * mu) / (p[Z2] * r)
         psi, _, _, tx, ty = placement_arc(p, st, ct, arc)
         x, y = R * math.sin(psi) + tx, R * math.cos(psi) + ty
         at[k] = phi + math.atan2(x, y)
@@ -1239,11 +1268,13 @@ def lobe_teeth(p, lip, reach, at, depth, gap):
         if depth[k] <= reach:
             gap[k] = math.inf
             continue
-        g0 = turned_clearance(p, u, space, 0.0)
+        # its clearance at rest, from the same placement (turned_clearance at no turn)
+        psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, space)
+        g0 = clearance_placed(p, psi, cpsi, spsi, tx, ty)
         if g0 <= 0.0:
             gap[k] = 0.0  # in contact at rest
         else:
-            turn = _first_contact(p, u, space, 1.0, g0, lip, limit)
+            turn = _first_contact(p, u, space, 1.0, g0, lip, limit, theta, slope)
             gap[k] = math.inf if turn >= limit else turn
     return count
 
