@@ -2,7 +2,7 @@
 (the seed's objective) and over the whole face (MODEL.md 10: linear coning, taper and crowning).
 
 Run: .venv/bin/python tests/benchmarks/bench_optimizer.py [--seeds 5] [--reference-evaluations 120000]
-     [--objective section|face|both|strength] [--reference-seeds 3]
+     [--objective section|face|both|strength] [--reference-seeds 3] [--multistart 64]
 
 For XB60 case III (alpha 1, beta 1.5) and a ratio-50 and a ratio-160 drive
 (tests/benchmarks/ratio50.toml, ratio160.toml; the template's bounds, taper in
@@ -25,7 +25,11 @@ With --objective strength it runs the XB60 alone over the face, under the streng
 constraints as `make run` sets them (g9: a ratcheting torque of at least 1,375 N m
 at every section) and g10 (Goodman's safety of at least STRENGTH_SAFETY at the rated
 torque, with the roots' notch factor STRENGTH_NOTCH_FACTOR given instead of the rim
-model's, so that the benchmark needs no FE), against the same reference.
+model's, so that the benchmark needs no FE), against the same reference (none with
+--reference-seeds 0) and a second one, which the differential evolution falls far
+short of on this problem: a multistart (--multistart Sobol starts over the bounds,
+each refined as the default's refinement refines, the best polished). Neither
+reference has the default's GA or its start at the meshing problem's optimum.
 """
 
 from __future__ import annotations
@@ -40,14 +44,16 @@ from pathlib import Path
 
 import numpy as np
 from scipy.optimize import differential_evolution, minimize
+from scipy.stats import qmc
 
 from dataclasses import replace
 
 from hdcad.model import load_design
 from hdcad.model.design import Coning
 from hdcad.model.meshing import ANALYSIS_STEP_DEG, OPTIMIZER_STEP_DEG
-from hdcad.model.optimize import optimize
+from hdcad.model.optimize import GUIDE, GUIDED_ITERATIONS, optimize
 from hdcad.model.problem import SearchProblem
+from hdcad.model.refine import refine
 
 ROOT = Path(__file__).resolve().parents[2]
 DRIVES = {
@@ -93,6 +99,22 @@ def reference(design, evaluations: int, seed: int = 12345) -> tuple[float, np.nd
     return float(F), best, spent
 
 
+def multistart(design, starts: int, keep: int = 8, seed: int = 7) -> tuple[float, np.ndarray, int]:
+    """A search of another kind, on the design's own search problem: `starts` Sobol designs over the bounds, each
+    refined (over a face first on the guided objective, GUIDED_ITERATIONS at most, as the default's refinement), the
+    `keep` best of them refined on F, the best polished on the analysis grid. Neither the GA nor the meshing
+    optimum's start of the default is in it."""
+    search = SearchProblem(design)
+    X0 = qmc.scale(qmc.Sobol(search.n_var, seed=seed).random(starts), search.low, search.high)
+    guided = refine(search, X0, ALPHA, BETA, OPTIMIZER_STEP_DEG, GUIDED_ITERATIONS, None, GUIDE if search.face else 0.0)
+    order = sorted(range(starts), key=lambda i: (guided.violation[i], -guided.F[i]))[:keep]
+    coarse = refine(search, guided.X[order], ALPHA, BETA, OPTIMIZER_STEP_DEG)
+    best = min(range(len(order)), key=lambda i: (coarse.violation[i], -coarse.F[i]))
+    polished = refine(search, coarse.X[best], ALPHA, BETA, ANALYSIS_STEP_DEG)
+    F = float(polished.F[0]) if polished.violation[0] == 0 else -np.inf
+    return F, polished.X[0], guided.evaluations + coarse.evaluations + polished.evaluations
+
+
 def seed_run_seconds(path: Path) -> float:
     """Wall time of `hdcad optimize --algorithm seed` (400 x 100), start-up included."""
     start = time.perf_counter()
@@ -107,6 +129,8 @@ def main() -> None:
     parser.add_argument("--reference-evaluations", type=int, default=120_000)
     parser.add_argument("--reference-seeds", type=int, default=3, help="differential evolutions over a face")
     parser.add_argument("--objective", choices=("section", "face", "both", "strength"), default="both")
+    parser.add_argument("--multistart", type=int, default=64,
+                        help="with --objective strength: the multistart reference's Sobol starts (0: none)")
     args = parser.parse_args()
     optimize(load_design(DRIVES["XB60 (ratio 75)"]), population=8, generations=1, local_starts=1, progress=False)
     objectives = ("section", "face") if args.objective == "both" else (args.objective,)
@@ -135,9 +159,22 @@ def main() -> None:
         start = time.perf_counter()
         tries = [reference(design, args.reference_evaluations, 12345 + k)
                  for k in range(args.reference_seeds if over == "face" else 1)]  # fmt: skip
-        ref_F, ref_x, _ = max(tries, key=lambda t: t[0])
-        spent = sum(t[2] for t in tries)
         ref_wall = time.perf_counter() - start
+        de_F, de_x, _ = max(tries, key=lambda t: t[0], default=(-np.inf, None, 0))
+        spent = sum(t[2] for t in tries)
+        ref_F, ref_x = de_F, de_x
+        if tries:
+            print(f"{label}: reference (differential evolution, {len(tries)} run(s), {spent} designs, Nelder-Mead"
+                  f" polish on the analysis grid) F = {de_F:.4f} in {ref_wall:.0f} s (each run:"
+                  f" {', '.join(f'{t[0]:.4f}' for t in tries)}) at x = {np.round(de_x, 4).tolist()}", flush=True)  # fmt: skip
+        if objective == "strength" and args.multistart > 0:
+            start = time.perf_counter()
+            ms_F, ms_x, ms_spent = multistart(design, args.multistart)
+            print(f"{label}: reference (multistart: {args.multistart} Sobol starts refined, {ms_spent} designs)"
+                  f" F = {ms_F:.4f} in {time.perf_counter() - start:.0f} s at x = {np.round(ms_x, 4).tolist()}",
+                  flush=True)  # fmt: skip
+            if ms_F > ref_F:
+                ref_F, ref_x = ms_F, ms_x
         F = [r.F for _, r, _ in runs]
         walls = [w for *_, w in runs]
         summary[label] = {"F": F, "spread": max(F) - min(F), "median_seconds": statistics.median(walls),
@@ -145,15 +182,16 @@ def main() -> None:
                           "ga_F": [r.ga_F for _, r, _ in runs]}  # fmt: skip
         print(f"{label}: default F {min(F):.4f} .. {max(F):.4f} over {len(F)} seeds (spread {max(F) - min(F):.5f}),"
               f" wall {statistics.median(walls):.1f} s median, {max(walls):.1f} s at most", flush=True)  # fmt: skip
-        print(f"{label}: reference (differential evolution, {len(tries)} run(s), {spent} designs, Nelder-Mead polish on"
-              f" the analysis grid) F = {ref_F:.4f} in {ref_wall:.0f} s (each run: {', '.join(f'{t[0]:.4f}' for t in tries)})"
-              f" at x = {np.round(ref_x, 4).tolist()}; shortfall of the default's worst seed: {ref_F - min(F):+.5f}"
+        print(f"{label}: the best reference F = {ref_F:.4f}; shortfall of the default's worst seed: {ref_F - min(F):+.5f}"
               " (target: under 0.01)", flush=True)  # fmt: skip
         if objective == "strength":  # how near g9 and g10 the two optima sit: the smallest over the face
             from hdcad.model.analysis import analyze
 
             worst = min(runs, key=lambda r: r[1].F)[1].mesh
-            for who, mesh in (("default's worst seed", worst), ("reference", SearchProblem(design).mesh(ref_x))):
+            pairs = [("default's worst seed", worst)]
+            if ref_x is not None:
+                pairs.append(("reference", SearchProblem(design).mesh(ref_x)))
+            for who, mesh in pairs:
                 report = analyze(design.with_mesh(mesh))
                 rows = [report["constraints"]] + [row["constraints"] for row in report.get("sections", [])]
                 least = {g: min(row[g] for row in rows if g in row) for g in ("g3", "g4", "g9", "g10")}
