@@ -1,9 +1,11 @@
 """The ratcheting torque by FE against the estimate, on three working depths.
 
 Run: .venv/bin/python tests/benchmarks/bench_ratchet.py [shallow] [optimum] [deep] [--jobs N] [--keep DIR]
+     [--tip-size MM]
 The designs: the XB60's face optimum (bench_stiffness.py's) and its teeth 0.2 module shallower and deeper at both
 tips, as tests/test_ratchet.py's `three` has them. Each runs `fe_ratcheting` (hdcad/MODEL.md 12.1: about a hundred
-increments, most of them short; an hour or more each here); --jobs 2 runs two at once, each solver on one thread.
+increments, most of them short; an hour or more each here); --jobs 2 runs two at once, each solver on one thread;
+--tip-size the mesh over the flexspline's tops (RATCHET_TIP_SIZE_MM by default; halved, the run's convergence there).
 Prints, per design, the FE's peak beside the estimate (ratcheting_torque) and their difference, the estimate's
 torque at the FE's rotations over the FE's (its path against the FE's curve, up to the FE's peak), the flanks' share
 of the FE's torque, how the parts stand at the peak, and the most loaded ball's load there beside the load the
@@ -25,13 +27,16 @@ from designs import DEPTHS, face_optimum  # noqa: E402
 
 def main() -> None:
     from hdcad.drive import Drive
-    from hdcad.fem.ratchet import fe_ratcheting
+    from hdcad.fem.ratchet import RATCHET_TIP_SIZE_MM, fe_ratcheting
 
     ap = argparse.ArgumentParser()
     ap.add_argument("names", nargs="*", metavar="NAME", help=f"of {', '.join(DEPTHS)} (all if none)")
     ap.add_argument("--jobs", type=int, default=1, choices=[1, 2])
     ap.add_argument("--keep", type=Path, help="run in this folder and keep the decks and results")
+    ap.add_argument("--tip-size", type=float, default=RATCHET_TIP_SIZE_MM, help="mm, over the flexspline's tops")
     args = ap.parse_args()
+    if not args.tip_size > 0:
+        ap.error(f"--tip-size = {args.tip_size}: expected a size above 0 mm")
     names = args.names or list(DEPTHS)
     if set(names) - set(DEPTHS):
         ap.error(f"NAME = {sorted(set(names) - set(DEPTHS))[0]}: expected one of {', '.join(DEPTHS)}")
@@ -40,7 +45,8 @@ def main() -> None:
         drives = {name: Drive(face_optimum(DEPTHS[name])) for name in names}
         threads = 2 if args.jobs == 1 else 1
         with ThreadPoolExecutor(args.jobs) as pool:
-            runs = dict(zip(names, pool.map(lambda n: fe_ratcheting(drives[n], folder / n, threads=threads), names)))
+            runs = dict(zip(names, pool.map(lambda n: fe_ratcheting(drives[n], folder / n, tip_size=args.tip_size,
+                                                                    threads=threads), names)))  # fmt: skip
     for name, run in runs.items():
         s, h0 = run.shape, float(drives[name].geometry.h0)
         print(f"{name} (h0 {h0:.3f}): FE {run.torque_nm:,.0f} N m at {run.rotation_rad * 1e3:.2f} mrad"
