@@ -1043,15 +1043,15 @@ def cam_angle_at_neutral_arc(p, s):
     r, so from s / r and a step of slope r the secant converges in four or five
     evaluations.
     """
-    r = p[R_NEUTRAL]
-    return cam_angle_near(p, s, s / r, r)[0]
+    return cam_angle_near(p, s, 0.0, 0.0, p[R_NEUTRAL])[0]
 
 
 @nb.njit(cache=True)
-def cam_angle_near(p, s, t0, slope):
-    """cam_angle_at_neutral_arc from the guess t0, the secant's first step at the slope ds/dtheta `slope`: a guess
-    from a neighbouring angle and its slope saves about half the evaluations. Returns the angle and the secant's
-    last slope over a step of more than 1e-9 mm (the next guess's)."""
+def cam_angle_near(p, s, s_near, t_near, slope):
+    """cam_angle_at_neutral_arc from a neighbouring arc length s_near, its cam angle t_near and the slope ds/dtheta
+    there (from the major axis: 0, 0, r): a neighbour's saves about half the evaluations. Returns the angle and the
+    secant's last slope over a step of more than 1e-9 mm (the next guess's)."""
+    t0 = t_near + (s - s_near) / slope
     f0 = neutral_arc(p, t0) - s
     t1 = t0 - f0 / slope
     for _ in range(50):
@@ -1073,15 +1073,15 @@ def cam_angle_near(p, s, t0, slope):
 def turned_clearance(p, u, phi, delta):
     """g of the FS tooth of undeformed angle u (rad, relative to the cam) with the flexspline turned by delta,
     against the CS space frame phi it sits in at delta = 0 (hdcad/MODEL.md 4, angular backlash)."""
-    r = p[R_NEUTRAL]
-    return _turned(p, u, phi, delta, u + delta, r)[0]
+    return _turned(p, u, phi, delta, -u, 0.0, p[R_NEUTRAL])[0]
 
 
 @nb.njit(cache=True)
-def _turned(p, u, phi, delta, guess, slope):
-    """turned_clearance, its cam angle sought from guess with the slope ds/dtheta there (cam_angle_near);
-    returns g, the cam angle and the slope."""
-    theta, slope = cam_angle_near(p, p[R_NEUTRAL] * (u + delta), guess, slope)
+def _turned(p, u, phi, delta, delta_near, t_near, slope):
+    """turned_clearance, its cam angle sought from a neighbouring turn's, delta_near's cam angle t_near and the
+    slope ds/dtheta there (cam_angle_near); returns g, the cam angle and the slope."""
+    r = p[R_NEUTRAL]
+    theta, slope = cam_angle_near(p, r * (u + delta), r * (u + delta_near), t_near, slope)
     st = math.sin(theta)
     ct = math.cos(theta)
     mu, smu, cmu, nx, ny = _neutral_point(p, st, ct)
@@ -1111,7 +1111,6 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit, theta0, slope0):
     g = g0
     d_prev = -1.0
     g_prev = 0.0
-    r = p[R_NEUTRAL]
     last, theta, slope = 0.0, theta0, slope0  # the last turn evaluated, its cam angle and slope
     for _ in range(400):
         if g <= CONTACT_MM:
@@ -1123,7 +1122,7 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit, theta0, slope0):
                 nxt = min(secant, limit)
         if nxt >= limit:
             nxt = limit
-        g_nxt, theta, slope = _turned(p, u, phi, sign * nxt, theta + r * sign * (nxt - last) / slope, slope)
+        g_nxt, theta, slope = _turned(p, u, phi, sign * nxt, sign * last, theta, slope)
         last = nxt
         if g_nxt < 0.0:
             # bracket [d, nxt]: Illinois regula falsi on g
@@ -1133,7 +1132,7 @@ def _first_contact(p, u, phi, sign, g0, lipschitz, limit, theta0, slope0):
                 mid = hi - f_hi * (hi - lo) / (f_hi - f_lo)
                 if not (lo < mid < hi):
                     mid = 0.5 * (lo + hi)
-                f_mid, theta, slope = _turned(p, u, phi, sign * mid, theta + r * sign * (mid - last) / slope, slope)
+                f_mid, theta, slope = _turned(p, u, phi, sign * mid, sign * last, theta, slope)
                 last = mid
                 if f_mid < 0.0:
                     hi, f_hi = mid, f_mid
@@ -1177,13 +1176,12 @@ def angular_backlash(p, wg, lipschitz, out):
     place = np.empty((z1, 5))
     bound = np.empty(z1)  # a lower bound of each tooth's clearance at rest
     rest_angle = np.empty((z1, 2))  # each tooth's cam angle at rest and ds/dtheta there (_first_contact's start)
-    r = p[R_NEUTRAL]
     for k in range(z1):
         uk = 2.0 * math.pi * k / p[Z1] - (1.0 + 2.0 / p[Z1]) * wg
         uk -= math.pi * math.floor(uk / math.pi + 0.5)
         u[k] = uk
         phi[k] = p[Z1] * uk / p[Z2]
-        theta, rest_angle[k, 1] = cam_angle_near(p, r * uk, r * uk / r, r)
+        theta, rest_angle[k, 1] = cam_angle_near(p, p[R_NEUTRAL] * uk, 0.0, 0.0, p[R_NEUTRAL])
         rest_angle[k, 0] = theta
         mu, smu, cmu, nx, ny = _neutral_point(p, math.sin(theta), math.cos(theta))
         psi, cpsi, spsi, tx, ty = _in_cs_frame(p, mu, smu, cmu, nx, ny, phi[k])
@@ -1246,15 +1244,14 @@ def lobe_teeth(p, lip, reach, at, depth, gap):
     over = min(p[RA2], p[RA2E])
     count = 0
     r = p[R_NEUTRAL]
-    u_last, theta, slope = NAN, NAN, r  # the last tooth's u and cam angle, and ds/dtheta there: the next one's guess
+    u_last, theta, slope = 0.0, 0.0, r  # the last tooth's u, cam angle and ds/dtheta there (the major axis first)
     for tooth in range(-(z1 // 4) - 1, z1 // 4 + 2):
         u = 2.0 * math.pi * tooth / p[Z1]
         if not -0.5 * math.pi <= u < 0.5 * math.pi:
             continue
         k = count
         count += 1
-        guess = u if u_last != u_last else theta + r * (u - u_last) / slope
-        theta, slope = cam_angle_near(p, r * u, guess, slope)
+        theta, slope = cam_angle_near(p, r * u, r * u_last, theta, slope)
         u_last = u
         st, ct = math.sin(theta), math.cos(theta)
         arc = cam_arc_length(p, st, ct)

@@ -368,7 +368,7 @@ def _lobes(teeth_at, teeth_depth, teeth_gap, teeth_count, ring, modes, out_scala
         S_fs = np.zeros((m, m))
         for _ in range(PASSES):  # the balls' secant foundation at the most loaded ball's load, to its fixed point
             rim = _ring_constants(row, Q)[1]
-            k_w = rim[2]
+            k_w = rim[2]  # (the fixed point's next Q below)
             S_fs, T_fs = _ring(cos_t, sin_t, m, row, rim)
             S = S_cs + S_fs
             best, phi = _path(_system(S, T_cs + T_fs, row), S, gap, limit, row[ROW_RC], m, force, out_curve[d])
